@@ -1,0 +1,25 @@
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+
+.PHONY: venv test demo lint clean
+
+venv: $(BIN)/radarplan
+
+$(BIN)/radarplan: pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	$(BIN)/pip install --quiet -e '.[dev]'
+	@touch $@
+
+test: venv
+	$(BIN)/pytest -q
+
+demo: venv
+	$(BIN)/radarplan validate scenarios/paper_scenario1.yaml
+
+lint: venv
+	$(BIN)/ruff check radarplan tests examples
+
+clean:
+	rm -rf $(VENV) build *.egg-info

@@ -1,0 +1,351 @@
+"""Scenario schema: the single source of truth for the YAML format.
+
+Field names carry their unit (``x_km``, ``altitude_m``, ``t_loss_s``); everything is
+converted to SI by the code that builds the models.  Unknown keys are errors.
+Checks that involve several fields (bounds ordered, names unique, route points
+distinct and off radar sites, RCS tables readable) live in ``cross_checks`` so each
+problem can name the exact field it concerns.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Literal
+
+from pydantic import AfterValidator, BaseModel, ConfigDict, Discriminator, Field, PrivateAttr, Tag
+
+from radarplan.models.fuel import PAPER_K1, PAPER_K2, PAPER_K3
+
+# Horizontal distances below these count as "the same place".
+SAME_POINT_KM = 1e-3
+ON_RADAR_SITE_KM = 0.1
+
+
+def _open_probability(value: float) -> float:
+    if not 0.0 < value < 1.0:
+        raise ValueError(f"must be between 0 and 1, exclusive (got {value:g})")
+    return value
+
+
+def _probability_upto_one(value: float) -> float:
+    if not 0.0 < value <= 1.0:
+        raise ValueError(f"must be greater than 0 and at most 1 (got {value:g})")
+    return value
+
+
+def _positive(value: float) -> float:
+    if not value > 0.0:
+        raise ValueError(f"must be greater than 0 (got {value:g})")
+    return value
+
+
+def _non_negative(value: float) -> float:
+    if not value >= 0.0:
+        raise ValueError(f"must be 0 or greater (got {value:g})")
+    return value
+
+
+Probability = Annotated[float, AfterValidator(_open_probability)]
+ProbabilityUpToOne = Annotated[float, AfterValidator(_probability_upto_one)]
+Positive = Annotated[float, AfterValidator(_positive)]
+NonNegative = Annotated[float, AfterValidator(_non_negative)]
+# Cubic polynomial coefficients, highest power first.
+Cubic = Annotated[list[float], Field(min_length=4, max_length=4)]
+Name = Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.\-]+$")]
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=False)
+
+
+class DetectionReference(Strict):
+    """A target of ``rcs_dbsm`` at slant range ``range_km`` is detected with ``pd``."""
+
+    range_km: Positive
+    rcs_dbsm: float
+    pd: Probability
+
+
+class RadarSpec(Strict):
+    name: Name
+    band: str = ""
+    x_km: float
+    y_km: float
+    altitude_m: float = 0.0
+    detection: DetectionReference
+    pfa: Probability = 1e-6
+    role: str | None = None
+
+
+class StartPoint(Strict):
+    name: Name = "start"
+    x_km: float
+    y_km: float
+    altitude_m: float
+    speed_mps: Positive | None = None
+    heading_deg: float | None = None
+
+
+class Waypoint(Strict):
+    name: Name
+    x_km: float
+    y_km: float
+    altitude_m: float | None = None
+
+
+class EndPoint(Strict):
+    name: Name = "end"
+    x_km: float
+    y_km: float
+    altitude_m: float | None = None
+
+
+class Route(Strict):
+    start: StartPoint
+    waypoints: list[Waypoint] = []
+    end: EndPoint
+
+    def points(self) -> list[StartPoint | Waypoint | EndPoint]:
+        return [self.start, *self.waypoints, self.end]
+
+
+class PeakSpec(Strict):
+    azimuth_deg: float
+    rcs_dbsm: float
+    width_deg: Annotated[float, Field(gt=0.0, lt=180.0)]
+
+
+class PeaksRcsSpec(Strict):
+    model: Literal["peaks"] = "peaks"
+    base_rcs_dbsm: float = -20.0
+    base_cos_db: list[float] = []
+    base_sin_db: list[float] = []
+    peak_shape: Literal["gaussian", "lorentzian"] = "gaussian"
+    width_meaning: Literal["fwhm", "full_width_10db", "sigma"] = "fwhm"
+    peaks: list[PeakSpec] = []
+
+
+class TableRcsSpec(Strict):
+    model: Literal["table"]
+    file: Annotated[str, Field(min_length=1)]
+    _azimuth_deg: list[float] = PrivateAttr(default_factory=list)
+    _rcs_dbsm: list[float] = PrivateAttr(default_factory=list)
+
+
+def _rcs_model(value) -> str | None:
+    """The RCS union's tag; ``model`` may be left out for the peaks model."""
+    if isinstance(value, dict):
+        tag = value.get("model", "peaks")
+        return tag if tag in ("peaks", "table") else None
+    return getattr(value, "model", None)
+
+
+# Fields holding a tagged union: validation errors inside them carry the tag in their loc.
+UNION_FIELDS = frozenset({"rcs"})
+
+
+class FuelSpec(Strict):
+    f1_per_mps2: float = 0.05
+    f2_per_radps: float = 3.18
+    flow_unit: Literal["lb_per_h", "kg_per_h", "kg_per_s"] = "lb_per_h"
+    k1: Cubic = list(PAPER_K1)
+    k2: Cubic = list(PAPER_K2)
+    k3: Cubic = list(PAPER_K3)
+    abs_smoothing_radps: Positive = 1e-4
+
+
+class UavSpec(Strict):
+    speed_min_mps: Positive = 165.0
+    speed_max_mps: Positive = 232.0
+    n_x_min: float = -2.0
+    n_x_max: float = 2.0
+    n_y_min: float = -4.0
+    n_y_max: float = 4.0
+    n_h_min: float = -4.0
+    n_h_max: float = 4.0
+    altitude_min_m: float = 100.0
+    altitude_max_m: float = 6000.0
+    gamma_min_deg: Annotated[float, Field(ge=-89.0, le=89.0)] = -30.0
+    gamma_max_deg: Annotated[float, Field(ge=-89.0, le=89.0)] = 30.0
+    rcs: Annotated[Annotated[PeaksRcsSpec, Tag("peaks")] | Annotated[TableRcsSpec, Tag("table")],
+                   Discriminator(_rcs_model)] = Field(default_factory=PeaksRcsSpec)
+    fuel: FuelSpec = Field(default_factory=FuelSpec)
+
+
+class GameSpec(Strict):
+    t_search_s: NonNegative = 8.0
+    t_resp_s: NonNegative = 7.0
+    t_loss_s: Positive = 60.0
+    p_low: Probability = 0.2
+    p_high: ProbabilityUpToOne = 1.0
+
+    @property
+    def t_exposure_s(self) -> float:
+        return self.t_search_s + self.t_resp_s
+
+
+PRESETS: dict[str, tuple[float, float, float]] = {
+    "integrated": (1.0, 1.0, 1.0),
+    "min_time": (1.0, 0.0, 0.0),
+    "min_detection": (0.0, 1.0, 0.0),
+    "min_fuel": (0.0, 0.0, 1.0),
+}
+
+
+class ObjectiveSpec(Strict):
+    """A preset, or explicit weights on the normalised time, detection and fuel terms."""
+
+    preset: Literal["integrated", "min_time", "min_detection", "min_fuel"] | None = None
+    w1: NonNegative | None = None
+    w2: NonNegative | None = None
+    w3: NonNegative | None = None
+
+    def weights(self) -> tuple[float, float, float]:
+        if self.w1 is None and self.w2 is None and self.w3 is None:
+            return PRESETS[self.preset or "integrated"]
+        return (self.w1 or 0.0, self.w2 or 0.0, self.w3 or 0.0)
+
+
+class SolverSpec(Strict):
+    nodes_per_phase: Annotated[int, Field(ge=3, le=200)] = 20
+    intervals_per_phase: Annotated[int, Field(ge=1, le=50)] = 1
+    tolerance: Annotated[float, Field(gt=0.0, lt=1.0)] = 1e-6
+    max_iterations: Annotated[int, Field(ge=1)] = 3000
+    max_wall_time_s: Positive = 600.0
+    mesh_max_rounds: Annotated[int, Field(ge=0, le=20)] = 3
+
+
+class Scenario(Strict):
+    name: Name
+    description: str = ""
+    radars: list[RadarSpec] = []
+    route: Route
+    uav: UavSpec = Field(default_factory=UavSpec)
+    game: GameSpec = Field(default_factory=GameSpec)
+    objective: ObjectiveSpec = Field(default_factory=ObjectiveSpec)
+    solver: SolverSpec = Field(default_factory=SolverSpec)
+
+
+Loc = tuple[str | int, ...]
+
+
+def cross_checks(s: Scenario) -> list[tuple[Loc, str]]:
+    """Problems that involve several fields, each with the location it concerns."""
+    problems: list[tuple[Loc, str]] = []
+    problems += _check_bounds(s)
+    problems += _check_names(s)
+    problems += _check_route(s)
+    problems += _check_objective(s.objective)
+    for i, radar in enumerate(s.radars):
+        if radar.detection.pd <= radar.pfa:
+            problems.append(((("radars", i, "detection", "pd")),
+                             f"must exceed the radar's pfa {radar.pfa:g} (got {radar.detection.pd:g})"))
+    if s.game.p_low >= s.game.p_high:
+        problems.append((("game", "p_low"),
+                         f"must be below p_high {s.game.p_high:g} (got {s.game.p_low:g})"))
+    if isinstance(s.uav.rcs, PeaksRcsSpec):
+        problems += _check_peaks(s.uav.rcs)
+    return problems
+
+
+def _check_bounds(s: Scenario) -> list[tuple[Loc, str]]:
+    u = s.uav
+    pairs = [("speed_min_mps", "speed_max_mps"), ("n_x_min", "n_x_max"),
+             ("n_y_min", "n_y_max"), ("n_h_min", "n_h_max"),
+             ("altitude_min_m", "altitude_max_m"), ("gamma_min_deg", "gamma_max_deg")]
+    out = []
+    for lo, hi in pairs:
+        if getattr(u, lo) >= getattr(u, hi):
+            out.append((("uav", lo), f"must be below {hi} {getattr(u, hi):g} "
+                                     f"(got {getattr(u, lo):g})"))
+    # Level flight needs n_h = cos(gamma) = 1 and a straight leg needs n_x = sin(gamma) = 0.
+    if not u.n_h_min <= 1.0 <= u.n_h_max:
+        out.append((("uav", "n_h_min"), "the range n_h_min..n_h_max must contain 1 "
+                                        "(level flight needs n_h = 1)"))
+    if not u.n_x_min <= 0.0 <= u.n_x_max:
+        out.append((("uav", "n_x_min"), "the range n_x_min..n_x_max must contain 0 "
+                                        "(steady flight needs n_x = 0)"))
+    if not u.gamma_min_deg <= 0.0 <= u.gamma_max_deg:
+        out.append((("uav", "gamma_min_deg"), "the range gamma_min_deg..gamma_max_deg "
+                                              "must contain 0 (level flight)"))
+    start = s.route.start
+    if start.speed_mps is not None and not u.speed_min_mps <= start.speed_mps <= u.speed_max_mps:
+        out.append((("route", "start", "speed_mps"),
+                    f"must lie within the uav speed bounds {u.speed_min_mps:g}.."
+                    f"{u.speed_max_mps:g} m/s (got {start.speed_mps:g})"))
+    for loc, point in _route_locs(s):
+        if point.altitude_m is not None and not (
+                u.altitude_min_m <= point.altitude_m <= u.altitude_max_m):
+            out.append(((*loc, "altitude_m"),
+                        f"must lie within the uav altitude bounds {u.altitude_min_m:g}.."
+                        f"{u.altitude_max_m:g} m (got {point.altitude_m:g})"))
+    return out
+
+
+def _route_locs(s: Scenario):
+    yield ("route", "start"), s.route.start
+    for i, w in enumerate(s.route.waypoints):
+        yield ("route", "waypoints", i), w
+    yield ("route", "end"), s.route.end
+
+
+def _check_names(s: Scenario) -> list[tuple[Loc, str]]:
+    out = []
+    seen: dict[str, int] = {}
+    for i, r in enumerate(s.radars):
+        if r.name in seen:
+            out.append((("radars", i, "name"),
+                        f"duplicate radar name {r.name!r} (also radars[{seen[r.name]}])"))
+        seen.setdefault(r.name, i)
+    names: dict[str, Loc] = {}
+    for loc, point in _route_locs(s):
+        # The end may share the start's name and place (a return to base).
+        if point.name in names and not (loc == ("route", "end") and
+                                        names[point.name] == ("route", "start")):
+            out.append(((*loc, "name"), f"duplicate route point name {point.name!r}"))
+        names.setdefault(point.name, loc)
+    return out
+
+
+def _check_route(s: Scenario) -> list[tuple[Loc, str]]:
+    out = []
+    located = list(_route_locs(s))
+    for (_, a), (loc_b, b) in zip(located, located[1:], strict=False):
+        if math.hypot(b.x_km - a.x_km, b.y_km - a.y_km) < SAME_POINT_KM:
+            out.append(((*loc_b, "x_km"),
+                        f"{b.name!r} is at the same place as the previous route point "
+                        f"{a.name!r}; consecutive route points must be distinct"))
+    for loc, point in located:
+        for radar in s.radars:
+            d = math.hypot(point.x_km - radar.x_km, point.y_km - radar.y_km)
+            if d < ON_RADAR_SITE_KM:
+                out.append(((*loc, "x_km"),
+                            f"{point.name!r} lies on the site of radar {radar.name!r} "
+                            f"({d * 1000:.0f} m away); the aspect to it would be undefined"))
+    return out
+
+
+def _check_objective(o: ObjectiveSpec) -> list[tuple[Loc, str]]:
+    given = [w for w in ("w1", "w2", "w3") if getattr(o, w) is not None]
+    if given and o.preset is not None:
+        return [(("objective", "preset"), "give either a preset or weights w1, w2, w3, not both")]
+    if given and len(given) < 3:
+        missing = [w for w in ("w1", "w2", "w3") if w not in given]
+        return [(("objective",), f"weights need all of w1, w2, w3 (missing {', '.join(missing)})")]
+    if given and sum(getattr(o, w) for w in given) <= 0.0:
+        return [(("objective", "w1"), "at least one weight must be positive")]
+    return []
+
+
+def _check_peaks(rcs: PeaksRcsSpec) -> list[tuple[Loc, str]]:
+    out = []
+    if rcs.width_meaning == "sigma" and rcs.peak_shape != "gaussian":
+        out.append((("uav", "rcs", "width_meaning"),
+                    "'sigma' applies to the gaussian peak shape only"))
+    base_max = rcs.base_rcs_dbsm + sum(abs(c) for c in rcs.base_cos_db + rcs.base_sin_db)
+    for i, p in enumerate(rcs.peaks):
+        if p.rcs_dbsm <= base_max:
+            out.append((("uav", "rcs", "peaks", i, "rcs_dbsm"),
+                        f"peak must rise above the base curve (at most {base_max:g} dBsm; "
+                        f"got {p.rcs_dbsm:g})"))
+    return out

@@ -1,0 +1,86 @@
+"""Build the physics models of a validated scenario, in SI units."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+
+from radarplan.models.aircraft import N_STATE, dynamics_function
+from radarplan.models.fuel import FuelModel
+from radarplan.models.geometry import relative_aspect, slant_range_sq
+from radarplan.models.radar import Radar, db_to_linear, network_pd
+from radarplan.models.rcs import Peak, PeaksRcs, RcsModel, TableRcs
+from radarplan.scenario import PeaksRcsSpec, Scenario
+
+
+@dataclass(frozen=True)
+class World:
+    """Radars, RCS and fuel models of one scenario, plus detection Functions over them."""
+
+    radars: tuple[Radar, ...]
+    rcs: RcsModel
+    fuel: FuelModel
+
+    def detection_function(self, rcs: RcsModel | None = None) -> ca.Function:
+        """state -> (network Pd, per-radar Pd, per-radar RCS dBsm, cos az, sin az)."""
+        rcs = rcs or self.rcs
+        s = ca.SX.sym("state", N_STATE)
+        pds, rcs_db, cos_list, sin_list = [], [], [], []
+        for r in self.radars:
+            c, sn = relative_aspect(s[0], s[1], s[4], r.x_m, r.y_m)
+            db = rcs.dbsm(c, sn)
+            pds.append(r.pd(slant_range_sq(s[0], s[1], s[2], r.x_m, r.y_m, r.h_m),
+                            10.0 ** (db / 10.0)))
+            rcs_db.append(db)
+            cos_list.append(c)
+            sin_list.append(sn)
+        pd_col = ca.vertcat(*pds) if pds else ca.SX(0, 1)
+        net = network_pd(pd_col) if pds else ca.SX(0.0)
+        return ca.Function(
+            "detection", [s],
+            [net, pd_col, _col(rcs_db), _col(cos_list), _col(sin_list)],
+            ["state"], ["pd_network", "pd", "rcs_dbsm", "cos_az", "sin_az"])
+
+    dynamics = staticmethod(dynamics_function)
+
+
+def _col(items):
+    return ca.vertcat(*items) if items else ca.SX(0, 1)
+
+
+def build_world(scenario: Scenario) -> World:
+    radars = tuple(
+        Radar(name=r.name, x_m=r.x_km * 1e3, y_m=r.y_km * 1e3, h_m=r.altitude_m,
+              ref_range_m=r.detection.range_km * 1e3,
+              ref_rcs_m2=float(db_to_linear(r.detection.rcs_dbsm)),
+              ref_pd=r.detection.pd, pfa=r.pfa)
+        for r in scenario.radars)
+    f = scenario.uav.fuel
+    fuel = FuelModel(f.f1_per_mps2, f.f2_per_radps, tuple(f.k1), tuple(f.k2), tuple(f.k3),
+                     f.flow_unit, f.abs_smoothing_radps)
+    return World(radars, build_rcs(scenario), fuel)
+
+
+def build_rcs(scenario: Scenario) -> RcsModel:
+    spec = scenario.uav.rcs
+    if isinstance(spec, PeaksRcsSpec):
+        return PeaksRcs(spec.base_rcs_dbsm,
+                        tuple(Peak(p.azimuth_deg, p.rcs_dbsm, p.width_deg) for p in spec.peaks),
+                        spec.peak_shape, spec.width_meaning,
+                        tuple(spec.base_cos_db), tuple(spec.base_sin_db))
+    return TableRcs(spec._azimuth_deg, spec._rcs_dbsm)
+
+
+def leg_lengths_km(scenario: Scenario) -> list[tuple[str, str, float]]:
+    pts = scenario.route.points()
+    return [(a.name, b.name, math.hypot(b.x_km - a.x_km, b.y_km - a.y_km))
+            for a, b in zip(pts, pts[1:], strict=False)]
+
+
+def pd_half_ranges_km(radar: Radar, rcs_dbsm_list=(-20.0, -10.0, 0.0), pd: float = 0.5):
+    return [radar.range_for_pd(pd, float(db_to_linear(v))) / 1e3 for v in rcs_dbsm_list]
+
+
+__all__ = ["World", "build_world", "build_rcs", "leg_lengths_km", "pd_half_ranges_km"]
