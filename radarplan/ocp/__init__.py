@@ -1,0 +1,27 @@
+"""A generic multi-phase Gauss pseudospectral optimal control layer.
+
+It knows nothing about radars. Describe phases (``Phase``), put them in a ``Problem``
+and call ``solve``; see docs/ocp.md.
+"""
+
+from radarplan.ocp.guess import Guess
+from radarplan.ocp.mesh import Refinement
+from radarplan.ocp.problem import (
+    BoundaryConstraint,
+    Endpoints,
+    Link,
+    Mesh,
+    Parameter,
+    PathConstraint,
+    Phase,
+    Problem,
+    ProblemDefinitionError,
+)
+from radarplan.ocp.solution import PhaseSolution
+from radarplan.ocp.solve import METHODS, Result, RoundStats, SolveStats, Status, solve
+
+__all__ = [
+    "BoundaryConstraint", "Endpoints", "Guess", "Link", "METHODS", "Mesh", "Parameter",
+    "PathConstraint", "Phase", "PhaseSolution", "Problem", "ProblemDefinitionError",
+    "Refinement", "Result", "RoundStats", "SolveStats", "Status", "solve",
+]

@@ -1,0 +1,337 @@
+"""Solve a transcribed problem with IPOPT, optionally refining the mesh, into a Result."""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from radarplan.ocp.guess import DefaultGuess, Guess, pick
+from radarplan.ocp.mesh import Refinement, interval_errors, refine_mesh
+from radarplan.ocp.problem import Problem, ProblemDefinitionError
+from radarplan.ocp.solution import PhaseSolution
+from radarplan.ocp.transcription import Transcription, transcribe
+
+METHODS = ("lg", "lgr")
+
+
+class Status(enum.Enum):
+    CONVERGED = "converged"
+    ACCEPTABLE = "acceptable"
+    INFEASIBLE = "infeasible"
+    ITERATION_LIMIT = "iteration_limit"
+    TIME_LIMIT = "time_limit"
+    STOPPED = "stopped"
+    FAILED = "failed"
+
+
+_IPOPT_STATUS = {
+    "Solve_Succeeded": Status.CONVERGED,
+    "Solved_To_Acceptable_Level": Status.ACCEPTABLE,
+    "Infeasible_Problem_Detected": Status.INFEASIBLE,
+    "Maximum_Iterations_Exceeded": Status.ITERATION_LIMIT,
+    "Maximum_CpuTime_Exceeded": Status.TIME_LIMIT,
+    "Maximum_WallTime_Exceeded": Status.TIME_LIMIT,
+    "User_Requested_Stop": Status.STOPPED,
+}
+
+
+def status_from_ipopt(return_status: str, ipopt_success: bool) -> Status:
+    status = _IPOPT_STATUS.get(return_status, Status.FAILED)
+    if status in (Status.CONVERGED, Status.ACCEPTABLE) and not ipopt_success:
+        return Status.FAILED
+    return status
+
+
+@dataclass
+class RoundStats:
+    """One NLP solve on one mesh."""
+
+    round: int
+    nodes: dict[str, list[int]]
+    status: Status
+    iterations: int
+    build_s: float
+    solve_s: float
+    ipopt_s: float
+    objective: float
+    max_error: float | None = None
+    n_variables: int = 0
+    n_constraints: int = 0
+
+
+@dataclass
+class SolveStats:
+    rounds: list[RoundStats] = field(default_factory=list)
+
+    @property
+    def iterations(self) -> int:
+        return sum(r.iterations for r in self.rounds)
+
+    @property
+    def wall_s(self) -> float:
+        return sum(r.build_s + r.solve_s for r in self.rounds)
+
+    @property
+    def ipopt_s(self) -> float:
+        return sum(r.ipopt_s for r in self.rounds)
+
+
+@dataclass
+class Result:
+    status: Status
+    message: str
+    objective: float
+    phases: list[PhaseSolution]
+    parameters: dict[str, float]
+    max_violation: float
+    stats: SolveStats
+    errors: dict[str, np.ndarray] = field(default_factory=dict)
+    mesh_converged: bool | None = None
+    transcription: Transcription | None = None
+
+    @property
+    def success(self) -> bool:
+        return self.status in (Status.CONVERGED, Status.ACCEPTABLE)
+
+    def phase(self, name: str) -> PhaseSolution:
+        for ph in self.phases:
+            if ph.name == name:
+                return ph
+        raise KeyError(name)
+
+    def sol(self, t) -> tuple[np.ndarray, np.ndarray]:
+        """States and controls at times ``t`` (phases must share state and control names)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        first = self.phases[0]
+        x = np.empty((len(first.states), t.size))
+        u = np.empty((len(first.controls), t.size))
+        owner = np.searchsorted([ph.t0 for ph in self.phases[1:]], t, side="right")
+        for i in np.unique(owner):
+            mask = owner == i
+            x[:, mask], u[:, mask] = self.phases[i].state(t[mask]), self.phases[i].control(t[mask])
+        return x, u
+
+    __call__ = sol
+
+
+def solve(problem: Problem, method: str = "lg", guess=None, *,
+          tolerance: float = 1e-8, max_iterations: int = 3000,
+          max_wall_time_s: float | None = None, refine: Refinement | None = None,
+          ipopt_options: Mapping | None = None, warm_start: bool = False,
+          on_iteration: Callable[[dict], bool | None] | None = None,
+          verbose: bool = False) -> Result:
+    """Transcribe ``problem`` with ``method`` ('lg' Gauss or 'lgr' Radau) and solve it.
+
+    ``guess`` is None, a dict of phase name -> ``Guess``, or a previous ``Result`` (any
+    mesh).  With ``refine``, the mesh is refined and the problem re-solved, each round
+    warm-started from the last, until the error estimate meets the tolerance or the
+    rounds run out.  ``on_iteration`` receives IPOPT's per-iteration values and may
+    return True to stop.
+    """
+    if method not in METHODS:
+        raise ProblemDefinitionError(f"unknown method {method!r}; choose one of {METHODS}")
+    options = dict(tol=tolerance, max_iter=max_iterations, print_level=5 if verbose else 0,
+                   sb="yes", mu_strategy="adaptive")
+    if max_wall_time_s is not None:
+        options["max_wall_time"] = float(max_wall_time_s)
+    options.update(ipopt_options or {})
+    stats = SolveStats()
+    current, result = problem, None
+    rounds = refine.max_rounds if refine else 0
+    for k in range(rounds + 1):
+        result = _solve_once(current, method, guess if k == 0 else result, options, stats, k,
+                             on_iteration, warm_start and k == 0)
+        if refine is None or not result.success:
+            break
+        errors = {ph.name: interval_errors(ph, lay.node_fn, _params(result))
+                  for ph, lay in zip(result.phases, result.transcription.layouts, strict=True)}
+        result.errors = errors
+        worst = max(float(e.max()) for e in errors.values())
+        stats.rounds[-1].max_error = worst
+        result.mesh_converged = worst <= refine.tolerance
+        if result.mesh_converged or k == rounds:
+            break
+        current = dataclasses.replace(current, phases=tuple(
+            dataclasses.replace(ph, mesh=refine_mesh(ph.mesh, errors[ph.name], refine))
+            for ph in current.phases))
+    result.stats = stats
+    return result
+
+
+def _params(result: Result) -> np.ndarray:
+    return np.array(list(result.parameters.values()), dtype=float)
+
+
+def _initial_vector(problem: Problem, guess):
+    """The physical initial point, built once the layouts are known."""
+
+    def build(layouts, p_slice):
+        n = p_slice.stop
+        v = np.zeros(n)
+        previous_end = None
+        for lay in layouts:
+            ph = lay.phase
+            source = _guess_for(ph, guess, previous_end)
+            t0, tf = source.times(ph)
+            v[lay.t0], v[lay.tf] = t0, tf
+            t_pts = t0 + (tf - t0) * (lay.tau_points + 1.0) / 2.0
+            t_col = t0 + (tf - t0) * (lay.tau_col + 1.0) / 2.0
+            x, _ = source.sample(ph, t_pts)
+            _, u = source.sample(ph, t_col)
+            v[lay.x] = np.asarray(x).T.ravel()
+            v[lay.u] = np.asarray(u).T.ravel()
+            previous_end = (tf, dict(zip(ph.states, np.asarray(x)[:, -1], strict=True)))
+        for i, par in enumerate(problem.parameters):
+            if isinstance(guess, Result) and par.name in guess.parameters:
+                v[p_slice.start + i] = guess.parameters[par.name]
+            elif par.guess is not None:
+                v[p_slice.start + i] = par.guess
+            else:
+                v[p_slice.start + i] = pick(par.lower, par.upper, 0.0)
+        return v
+
+    return build
+
+
+def _guess_for(phase, guess, previous_end):
+    if isinstance(guess, Result):
+        try:
+            return guess.phase(phase.name)
+        except KeyError:
+            pass
+    elif isinstance(guess, Mapping) and phase.name in guess:
+        g = guess[phase.name]
+        if not isinstance(g, (Guess, PhaseSolution)):
+            raise ProblemDefinitionError(f"guess for phase {phase.name!r} must be a Guess")
+        return g
+    elif guess is not None and not isinstance(guess, Mapping):
+        raise ProblemDefinitionError("guess must be None, a dict of phase name -> Guess, "
+                                     "or a previous Result")
+    return DefaultGuess(phase, previous_end)
+
+
+class _IterationCallback(ca.Callback):
+    """Forwards IPOPT's iterates to a Python function (live progress, user stop)."""
+
+    def __init__(self, n_x: int, n_g: int, fn):
+        ca.Callback.__init__(self)
+        self.n_x, self.n_g, self.fn, self.iteration = n_x, n_g, fn, 0
+        self.construct("iteration_callback", {})
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "ret"
+
+    def get_sparsity_in(self, i):
+        name = ca.nlpsol_out(i)
+        if name in ("f",):
+            return ca.Sparsity.scalar()
+        if name in ("x", "lam_x"):
+            return ca.Sparsity.dense(self.n_x)
+        if name in ("g", "lam_g"):
+            return ca.Sparsity.dense(self.n_g)
+        return ca.Sparsity(0, 0)
+
+    def eval(self, arg):
+        self.iteration += 1
+        stop = self.fn({"iteration": self.iteration, "objective": float(arg[1])})
+        return [1 if stop else 0]
+
+
+def _solve_once(problem, method, guess, options, stats, round_no, on_iteration, warm):
+    t_build = time.perf_counter()
+    tr = transcribe(problem, method, _initial_vector(problem, guess))
+    opts = {"expand": True, "print_time": False, "ipopt": dict(options)}
+    callback = None
+    if on_iteration is not None:
+        callback = _IterationCallback(tr.n_variables, tr.lbg.size, on_iteration)
+        opts["iteration_callback"] = callback
+    if warm:
+        opts["ipopt"].update(warm_start_init_point="yes", warm_start_bound_push=1e-6,
+                             warm_start_mult_bound_push=1e-6, mu_init=1e-4)
+    solver = ca.nlpsol("ocp", "ipopt", tr.nlp, opts)
+    z0 = tr.to_scaled(_initial_vector(problem, guess)(tr.layouts, tr.p))
+    z0 = np.clip(z0, tr.lbx, tr.ubx)
+    build_s = time.perf_counter() - t_build
+    t_solve = time.perf_counter()
+    out = solver(x0=z0, lbx=tr.lbx, ubx=tr.ubx, lbg=tr.lbg, ubg=tr.ubg)
+    solve_s = time.perf_counter() - t_solve
+    st = solver.stats()
+    status = status_from_ipopt(st.get("return_status", "unknown"), bool(st.get("success")))
+    z = np.asarray(out["x"]).ravel()
+    lam_g = np.asarray(out["lam_g"]).ravel() / np.where(tr.g_scale > 0, tr.g_scale, 1.0)
+    result = _extract(tr, z, lam_g, float(out["f"]), status, st.get("return_status", "unknown"))
+    ipopt_s = float(st.get("t_wall_total", solve_s)) if "t_wall_total" in st else solve_s
+    stats.rounds.append(RoundStats(
+        round=round_no, nodes={ph.name: list(ph.mesh.nodes) for ph in problem.phases},
+        status=status, iterations=int(st.get("iter_count", 0)), build_s=build_s,
+        solve_s=solve_s, ipopt_s=ipopt_s, objective=result.objective,
+        n_variables=tr.n_variables, n_constraints=int(tr.lbg.size)))
+    return result
+
+
+def _extract(tr: Transcription, z, lam_g, objective, status, message) -> Result:
+    v = tr.to_physical(z)
+    phases = []
+    for lay in tr.layouts:
+        ph = lay.phase
+        t0, tf = float(v[lay.t0]), float(v[lay.tf])
+        x = v[lay.x].reshape(lay.n_points, ph.n_x).T
+        u = v[lay.u].reshape(lay.n_col, ph.n_u).T
+        costate = _costates(lay, lam_g)
+        phases.append(PhaseSolution(
+            name=ph.name, states=ph.states, controls=ph.controls, t0=t0, tf=tf,
+            t=t0 + (tf - t0) * (lay.tau_points + 1.0) / 2.0, x=x,
+            t_col=t0 + (tf - t0) * (lay.tau_col + 1.0) / 2.0, u=u, costate=costate,
+            layout=lay))
+    params = {par.name: float(v[tr.p.start + i]) for i, par in enumerate(tr.problem.parameters)}
+    return Result(status=status, message=message, objective=objective, phases=phases,
+                  parameters=params, max_violation=_max_violation(tr, z),
+                  stats=SolveStats(), transcription=tr)
+
+
+def _costates(lay, lam_g: np.ndarray) -> np.ndarray:
+    """GPM costate mapping: lambda_i = -(Lambda_i / w_i + Lambda_F) at the nodes.
+
+    Lambda are the defect multipliers (IPOPT's sign convention, L = f + lam' g) and
+    Lambda_F the interval's quadrature multiplier (Gauss only); w_i are the phase-tau
+    quadrature weights.
+    """
+    n_x = lay.phase.n_x
+    lam_d = lam_g[lay.defect_rows].reshape(lay.n_col, n_x).T
+    costate = -lam_d / lay.quad_weights[None, :]
+    if lay.method == "lg":
+        lam_f = lam_g[lay.quad_rows].reshape(len(lay.intervals), n_x).T
+        for k, iv in enumerate(lay.intervals):
+            costate[:, iv["col"]] -= lam_f[:, k:k + 1]
+    return costate
+
+
+def _max_violation(tr: Transcription, z: np.ndarray) -> float:
+    """Largest bound or constraint violation, in physical units."""
+    g_fn = ca.Function("g", [tr.nlp["x"]], [tr.nlp["g"]])
+    g = np.asarray(g_fn(z)).ravel() * tr.g_scale
+    lbg, ubg = tr.lbg * tr.g_scale, tr.ubg * tr.g_scale
+    worst = 0.0
+    if g.size:
+        worst = max(worst, float(np.max(np.maximum(lbg - g, 0.0))),
+                    float(np.max(np.maximum(g - ubg, 0.0))))
+    v, lo, hi = tr.to_physical(z), tr.to_physical(tr.lbx), tr.to_physical(tr.ubx)
+    with np.errstate(invalid="ignore"):
+        worst = max(worst, float(np.nanmax(np.maximum(lo - v, 0.0))),
+                    float(np.nanmax(np.maximum(v - hi, 0.0))))
+    return worst

@@ -1,0 +1,299 @@
+"""Transcribe a multi-phase problem into one NLP over a flat, scaled decision vector.
+
+Per phase the decision block is ``[t0, tf, X (n_x x M, column-major), U (n_u x C)]``;
+static parameters come last.  Physical values are ``scale * z + shift`` with scales
+taken from the bounds (or, where a bound is infinite, from the initial guess), so
+IPOPT sees variables of order one; each dynamics defect is divided by its state's scale.
+
+Node-wise functions are one SX Function per phase, mapped over all collocation
+nodes at once; the NLP is built in MX and expanded to SX by ``nlpsol``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from radarplan.ocp.nodes import interval_scheme
+from radarplan.ocp.problem import Endpoints, Phase, Problem, ProblemDefinitionError, as_interval
+
+
+@dataclass
+class PhaseLayout:
+    """Where one phase's variables and constraints sit in the NLP, and its mesh geometry."""
+
+    phase: Phase
+    method: str
+    t0: int
+    tf: int
+    x: slice
+    u: slice
+    n_points: int
+    n_col: int
+    tau_points: np.ndarray          # phase tau in [-1, 1] of every state point
+    tau_col: np.ndarray             # phase tau of every collocation node
+    col_points: np.ndarray          # state-point index of every collocation node
+    quad_weights: np.ndarray        # phase-tau quadrature weight of every collocation node
+    intervals: list[dict] = field(default_factory=list)
+    defect_rows: slice = field(default_factory=lambda: slice(0))
+    quad_rows: slice = field(default_factory=lambda: slice(0))
+    path_rows: slice = field(default_factory=lambda: slice(0))
+    node_fn: ca.Function | None = None
+    n_path: int = 0
+    path_sizes: list[int] = field(default_factory=list)
+
+
+@dataclass
+class Transcription:
+    problem: Problem
+    method: str
+    nlp: dict
+    lbx: np.ndarray
+    ubx: np.ndarray
+    lbg: np.ndarray
+    ubg: np.ndarray
+    scale: np.ndarray
+    shift: np.ndarray
+    g_scale: np.ndarray
+    g_labels: list[str]
+    layouts: list[PhaseLayout]
+    p: slice
+
+    @property
+    def n_variables(self) -> int:
+        return self.scale.size
+
+    def to_physical(self, z: np.ndarray) -> np.ndarray:
+        return self.scale * np.asarray(z).ravel() + self.shift
+
+    def to_scaled(self, v: np.ndarray) -> np.ndarray:
+        return (np.asarray(v).ravel() - self.shift) / self.scale
+
+
+def layout_phase(phase: Phase, method: str, offset: int) -> PhaseLayout:
+    """Index maps and node geometry of one phase whose block starts at ``offset``."""
+    breaks = 2.0 * np.asarray(phase.mesh.breaks) - 1.0
+    tau_points, tau_col, col_points, quad_w, intervals = [], [], [], [], []
+    start = 0
+    for k, n in enumerate(phase.mesh.nodes):
+        support, colloc, d, w = interval_scheme(method, n)
+        length = breaks[k + 1] - breaks[k]
+        local_to_phase = breaks[k] + (support + 1.0) * length / 2.0
+        support_idx = start + np.arange(n + 1)
+        end = start + n + 1 if method == "lg" else start + n
+        n_new = n + 1 if method == "lg" else n
+        tau_points.extend(local_to_phase[:n_new])
+        tau_col.extend(local_to_phase[colloc])
+        col_points.extend(support_idx[colloc])
+        quad_w.extend(w * length / 2.0)
+        intervals.append(dict(support=support_idx, start=start, end=end, length=length,
+                              d=d * (2.0 / length), w=w, n=n,
+                              col=slice(len(tau_col) - n, len(tau_col)),
+                              tau0=breaks[k], tau1=breaks[k + 1]))
+        start = end
+    tau_points.append(1.0)
+    n_points, n_col = start + 1, len(tau_col)
+    x0 = offset + 2
+    return PhaseLayout(
+        phase=phase, method=method, t0=offset, tf=offset + 1,
+        x=slice(x0, x0 + phase.n_x * n_points),
+        u=slice(x0 + phase.n_x * n_points, x0 + phase.n_x * n_points + phase.n_u * n_col),
+        n_points=n_points, n_col=n_col, tau_points=np.asarray(tau_points),
+        tau_col=np.asarray(tau_col), col_points=np.asarray(col_points),
+        quad_weights=np.asarray(quad_w), intervals=intervals)
+
+
+def node_function(phase: Phase, n_p: int) -> tuple[ca.Function, list[int]]:
+    """SX Function (x, u, t, p) -> (rate, running cost, path values); each path's size."""
+    x, u = ca.SX.sym("x", phase.n_x), ca.SX.sym("u", phase.n_u)
+    t, p = ca.SX.sym("t"), ca.SX.sym("p", n_p)
+    rate = ca.vec(ca.SX(phase.dynamics(x, u, t, p)))
+    if rate.numel() != phase.n_x:
+        raise ProblemDefinitionError(f"phase {phase.name!r}: dynamics returned {rate.numel()} "
+                                     f"values for {phase.n_x} states")
+    cost = ca.SX(phase.lagrange(x, u, t, p)) if phase.lagrange else ca.SX(0.0)
+    if cost.numel() != 1:
+        raise ProblemDefinitionError(f"phase {phase.name!r}: lagrange must return a scalar")
+    paths = [ca.vec(ca.SX(c.fn(x, u, t, p))) for c in phase.path]
+    path = ca.vertcat(*paths) if paths else ca.SX(0, 1)
+    fn = ca.Function(f"node_{phase.name}", [x, u, t, p], [rate, cost, path],
+                     ["x", "u", "t", "p"], ["rate", "cost", "path"])
+    return fn, [q.numel() for q in paths]
+
+
+def _bound_rows(values, n: int, label: str) -> np.ndarray:
+    arr = np.broadcast_to(np.asarray(values, dtype=float), (n,)) if np.ndim(values) == 0 else \
+        np.asarray(values, dtype=float).ravel()
+    if arr.size != n:
+        raise ProblemDefinitionError(f"{label}: {arr.size} bounds for {n} constraint values")
+    return arr
+
+
+def _scale_from(lo, hi, guess_mag):
+    """Affine scaling of one variable: the bounded range if finite, else the guess size."""
+    finite = np.isfinite(lo) & np.isfinite(hi) & (hi > lo)
+    scale = np.where(finite, hi - lo, np.where(guess_mag > 0, guess_mag, 1.0))
+    shift = np.where(finite, 0.5 * (np.where(finite, lo, 0.0) + np.where(finite, hi, 0.0)), 0.0)
+    return scale, shift
+
+
+def _phase_scaling(lay: PhaseLayout, v0: np.ndarray, scale: np.ndarray, shift: np.ndarray):
+    """One scale per state and control row, from its path bounds or the guess's size."""
+    ph = lay.phase
+    for sl, names, bounds, count in ((lay.x, ph.states, ph.state_bounds, lay.n_points),
+                                     (lay.u, ph.controls, ph.control_bounds, lay.n_col)):
+        if not names:
+            continue
+        lo, hi = ph.bounds_vector(bounds, names)
+        mag = np.abs(v0[sl].reshape(count, len(names))).max(axis=0)
+        s, c = _scale_from(lo, hi, mag)
+        scale[sl], shift[sl] = np.tile(s, count), np.tile(c, count)
+    span = max(abs(v0[lay.t0]), abs(v0[lay.tf]), abs(v0[lay.tf] - v0[lay.t0]))
+    scale[lay.t0] = scale[lay.tf] = span if span > 0 else 1.0
+
+
+def transcribe(problem: Problem, method: str, guess_physical) -> Transcription:
+    """Build the NLP.  ``guess_physical(layouts)`` returns the physical initial vector."""
+    n_p = len(problem.parameters)
+    layouts, offset = [], 0
+    for phase in problem.phases:
+        lay = layout_phase(phase, method, offset)
+        lay.node_fn, lay.path_sizes = node_function(phase, n_p)
+        lay.n_path = sum(lay.path_sizes)
+        layouts.append(lay)
+        offset = lay.u.stop
+    p_slice = slice(offset, offset + n_p)
+    n_z = offset + n_p
+    lo, hi = np.full(n_z, -np.inf), np.full(n_z, np.inf)
+    for lay in layouts:
+        _variable_bounds(lay, lo, hi)
+    for i, par in enumerate(problem.parameters):
+        lo[p_slice.start + i], hi[p_slice.start + i] = par.lower, par.upper
+    v0 = guess_physical(layouts, p_slice)
+    scale, shift = np.ones(n_z), np.zeros(n_z)
+    for lay in layouts:
+        _phase_scaling(lay, np.clip(v0, lo, hi), scale, shift)
+    for i, par in enumerate(problem.parameters):
+        j = p_slice.start + i
+        scale[j], shift[j] = _scale_from(np.array(par.lower), np.array(par.upper),
+                                         np.array(abs(v0[j])))
+    z = ca.MX.sym("z", n_z)
+    phys = z * ca.DM(scale) + ca.DM(shift)
+    p = phys[p_slice.start:p_slice.stop]
+    cost, ends = 0, []
+    cons = _Constraints()
+    add = cons.add
+    for lay in layouts:
+        ph = lay.phase
+        t0, tf = phys[lay.t0], phys[lay.tf]
+        xs = ca.reshape(phys[lay.x], ph.n_x, lay.n_points)
+        us = ca.reshape(phys[lay.u], ph.n_u, lay.n_col)
+        x_scale = scale[lay.x][: ph.n_x]
+        h = (tf - t0) / 2.0
+        t_col = t0 + (tf - t0) * ca.DM((lay.tau_col + 1.0) / 2.0).T
+        rate, run, path = lay.node_fn.map(lay.n_col)(
+            xs[:, lay.col_points], us, t_col, ca.repmat(p, 1, lay.n_col))
+        d_big = np.zeros((lay.n_col, lay.n_points))
+        for iv in lay.intervals:
+            d_big[iv["col"], iv["support"]] = iv["d"]
+        defect = ca.mtimes(xs, ca.DM(d_big).T) - h * rate
+        lay.defect_rows = add(defect, 0.0, 0.0, np.tile(x_scale, lay.n_col), f"{ph.name} defects")
+        if lay.method == "lg":
+            e_big = np.zeros((len(lay.intervals), lay.n_points))
+            q_big = np.zeros((len(lay.intervals), lay.n_col))
+            for k, iv in enumerate(lay.intervals):
+                e_big[k, iv["start"]], e_big[k, iv["end"]] = -1.0, 1.0
+                q_big[k, iv["col"]] = iv["w"] * iv["length"] / 2.0
+            quad = ca.mtimes(xs, ca.DM(e_big).T) - h * ca.mtimes(rate, ca.DM(q_big).T)
+            lay.quad_rows = add(quad, 0.0, 0.0, np.tile(x_scale, len(lay.intervals)),
+                                f"{ph.name} quadrature")
+        if lay.n_path:
+            sizes = list(zip(ph.path, lay.path_sizes, strict=True))
+            lower, upper = (np.concatenate([_bound_rows(getattr(c, side), n, f"{ph.name} {c.name}")
+                                            for c, n in sizes]) for side in ("lower", "upper"))
+            mag = np.fmax(np.where(np.isfinite(lower), abs(lower), 0.0),
+                          np.where(np.isfinite(upper), abs(upper), 0.0))
+            pscale = np.where(mag > 0, mag, 1.0)
+            lay.path_rows = add(path, np.tile(lower, lay.n_col), np.tile(upper, lay.n_col),
+                                np.tile(pscale, lay.n_col), f"{ph.name} path")
+        cost = cost + h * ca.mtimes(run, ca.DM(lay.quad_weights))
+        dur_lo, dur_hi = as_interval(ph.duration, f"phase {ph.name!r}: duration")
+        tscale = max(scale[lay.t0], 1.0)
+        add(tf - t0, dur_lo, dur_hi, tscale, f"{ph.name} duration")
+        e = Endpoints(t0, xs[:, 0], tf, xs[:, -1])
+        ends.append(e)
+        if ph.mayer:
+            cost = cost + ph.mayer(e, p)
+        for c in ph.boundary:
+            add(c.fn(e, p), c.lower, c.upper, 1.0, f"{ph.name} {c.name}")
+    _links(problem, layouts, ends, p, scale, add)
+    nlp = {"x": z, "f": cost, "g": ca.vertcat(*cons.g) if cons.g else ca.MX(0, 1)}
+    lbg, ubg, g_scale = cons.arrays()
+    return Transcription(problem=problem, method=method, nlp=nlp, lbx=(lo - shift) / scale,
+                         ubx=(hi - shift) / scale, lbg=lbg, ubg=ubg, scale=scale, shift=shift,
+                         g_scale=g_scale, g_labels=cons.labels, layouts=layouts, p=p_slice)
+
+
+class _Constraints:
+    """Scaled constraint rows with their bounds, scales and labels."""
+
+    def __init__(self):
+        self.g, self.lbg, self.ubg, self.scales, self.labels = [], [], [], [], []
+        self.rows = 0
+
+    def add(self, expr, lower, upper, row_scale, label) -> slice:
+        expr = ca.vec(expr)
+        n = expr.numel()
+        row_scale = np.broadcast_to(np.asarray(row_scale, dtype=float), (n,))
+        self.g.append(expr / ca.DM(row_scale))
+        self.lbg.append(_bound_rows(lower, n, label))
+        self.ubg.append(_bound_rows(upper, n, label))
+        self.scales.append(row_scale)
+        self.labels.extend([label] * n)
+        self.rows += n
+        return slice(self.rows - n, self.rows)
+
+    def arrays(self):
+        """Scaled lower and upper bounds, and the row scales."""
+        if not self.g:
+            return np.zeros(0), np.zeros(0), np.zeros(0)
+        scales = np.concatenate(self.scales)
+        return np.concatenate(self.lbg) / scales, np.concatenate(self.ubg) / scales, scales
+
+
+def _links(problem, layouts, ends, p, scale, add):
+    names = [ph.name for ph in problem.phases]
+    if problem.link_phases:
+        for a, b in zip(range(len(layouts) - 1), range(1, len(layouts)), strict=True):
+            pa, pb = layouts[a].phase, layouts[b].phase
+            add(ends[b].t0 - ends[a].tf, 0.0, 0.0, max(scale[layouts[a].tf], 1.0),
+                f"link {pa.name}->{pb.name} time")
+            for j, s in enumerate(pa.states):
+                if s in pb.states:
+                    k = pb.states.index(s)
+                    add(ends[b].x0[k] - ends[a].xf[j], 0.0, 0.0, scale[layouts[a].x][j],
+                        f"link {pa.name}->{pb.name} {s}")
+    for link in problem.links:
+        expr = link.fn(ends[names.index(link.phase_a)], ends[names.index(link.phase_b)], p)
+        add(expr, link.lower, link.upper, 1.0, f"link {link.phase_a}->{link.phase_b}")
+
+
+def _variable_bounds(lay: PhaseLayout, lo: np.ndarray, hi: np.ndarray) -> None:
+    ph = lay.phase
+    t0 = as_interval(ph.t0, f"phase {ph.name!r}: t0")
+    tf = as_interval(ph.tf, f"phase {ph.name!r}: tf")
+    lo[lay.t0], hi[lay.t0] = t0
+    lo[lay.tf], hi[lay.tf] = tf
+    s_lo, s_hi = ph.bounds_vector(ph.state_bounds, ph.states)
+    i_lo, i_hi = ph.bounds_vector(ph.initial, ph.states, (s_lo, s_hi))
+    f_lo, f_hi = ph.bounds_vector(ph.final, ph.states, (s_lo, s_hi))
+    x_lo = np.tile(s_lo[:, None], (1, lay.n_points))
+    x_hi = np.tile(s_hi[:, None], (1, lay.n_points))
+    x_lo[:, 0], x_hi[:, 0] = i_lo, i_hi
+    x_lo[:, -1], x_hi[:, -1] = f_lo, f_hi
+    lo[lay.x], hi[lay.x] = x_lo.T.ravel(), x_hi.T.ravel()
+    c_lo, c_hi = ph.bounds_vector(ph.control_bounds, ph.controls)
+    lo[lay.u] = np.tile(c_lo, lay.n_col)
+    hi[lay.u] = np.tile(c_hi, lay.n_col)

@@ -1,0 +1,217 @@
+"""The generic OCP layer against published optima and analytic solutions."""
+
+import math
+
+import casadi as ca
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+from radarplan import ocp
+
+G = 9.80665
+
+
+def brachistochrone(mesh=None):
+    # Dymos' brachistochrone: theta from the vertical, start (0, 10) at rest, end x=10, y=5.
+    def dynamics(x, u, t, p):
+        v, theta = x[2], u[0]
+        return ca.vertcat(v * ca.sin(theta), -v * ca.cos(theta), G * ca.cos(theta))
+
+    return ocp.Problem([ocp.Phase(
+        "descent", ["x", "y", "v"], ["theta"], dynamics,
+        state_bounds={"x": (0, 10), "y": (0, 10), "v": (0, 100)},
+        control_bounds={"theta": (0.01, math.pi - 0.01)},
+        initial={"x": 0, "y": 10, "v": 0}, final={"x": 10, "y": 5},
+        t0=0.0, tf=(0.5, 10), mayer=lambda e, p: e.tf,
+        mesh=mesh or ocp.Mesh.uniform(4, 10))])
+
+
+def lq(nodes, intervals=1):
+    # min 1/2 int_0^1 (x^2 + u^2), x' = u, x(0) = 1: x = cosh(1-t)/cosh(1),
+    # costate lambda = sinh(1-t)/cosh(1), J = tanh(1)/2.
+    return ocp.Problem([ocp.Phase(
+        "lq", ["x"], ["u"], lambda x, u, t, p: u, initial={"x": 1.0}, t0=0.0, tf=1.0,
+        lagrange=lambda x, u, t, p: 0.5 * (x[0] ** 2 + u[0] ** 2),
+        mesh=ocp.Mesh.uniform(intervals, nodes))])
+
+
+def sliding_mass(n_phases, nodes=1):
+    phases = []
+    for k in range(n_phases):
+        last = k == n_phases - 1
+        phases.append(ocp.Phase(
+            f"p{k}", ["x", "v"], ["f"], lambda x, u, t, p: ca.vertcat(x[1], u[0]),
+            control_bounds={"f": (-20, 20)},
+            initial={"x": 0, "v": 0} if k == 0 else {},
+            final={"x": 1, "v": 0} if last else {},
+            t0=0.0 if k == 0 else (0, 10), tf=(0, 10), duration=(1e-3, 10),
+            mayer=(lambda e, p: e.tf) if last else None, mesh=ocp.Mesh.uniform(1, nodes)))
+    return ocp.Problem(phases)
+
+
+@pytest.mark.parametrize("method", ocp.METHODS)
+def test_brachistochrone_matches_dymos(method):
+    r = ocp.solve(brachistochrone(), method)
+    assert r.status is ocp.Status.CONVERGED and r.success
+    assert r.objective == pytest.approx(1.8016031, rel=1e-5)
+    assert r.max_violation < 1e-6
+
+
+def test_methods_agree_on_brachistochrone_path():
+    a, b = (ocp.solve(brachistochrone(), m) for m in ocp.METHODS)
+    t = np.linspace(0, min(a.phases[0].tf, b.phases[0].tf), 30)
+    assert a.sol(t)[0] == pytest.approx(b.sol(t)[0], abs=1e-4)
+
+
+@pytest.mark.parametrize("n_phases", [2, 3, 4])
+def test_sliding_mass_split_into_phases(n_phases):
+    # Bang-bang: +20 then -20, t_f = 2 / sqrt(20).  One Gauss node per phase makes each
+    # phase's control constant, so the phase boundaries can sit at the switch exactly.
+    r = ocp.solve(sliding_mass(n_phases), "lg")
+    assert r.success
+    assert r.objective == pytest.approx(2 / math.sqrt(20), rel=1e-6)
+    for a, b in zip(r.phases, r.phases[1:], strict=False):
+        assert b.t0 == pytest.approx(a.tf, abs=1e-9)
+        assert b.x[:, 0] == pytest.approx(a.x[:, -1], abs=1e-9)
+
+
+@pytest.mark.parametrize("method", ocp.METHODS)
+def test_spectral_convergence_and_costates(method):
+    errors = []
+    for n in (3, 5, 7, 9):
+        r = lq(n)
+        res = ocp.solve(r, method)
+        ph = res.phases[0]
+        errors.append(np.max(np.abs(ph.x[0] - np.cosh(1 - ph.t) / np.cosh(1))))
+        assert res.objective == pytest.approx(0.5 * math.tanh(1), abs=max(errors[-1], 1e-12) * 10)
+    assert all(b < a / 20 for a, b in zip(errors, errors[1:], strict=False))
+    assert errors[-1] < 1e-9
+    res = ocp.solve(lq(12), method)
+    ph = res.phases[0]
+    assert ph.costate[0] == pytest.approx(np.sinh(1 - ph.t_col) / np.cosh(1), abs=1e-9)
+
+
+def test_interpolant_between_nodes():
+    res = ocp.solve(lq(6, intervals=3), "lg")
+    t = np.random.default_rng(3).uniform(0, 1, 50)
+    x, u = res.sol(t)
+    assert x[0] == pytest.approx(np.cosh(1 - t) / np.cosh(1), abs=1e-6)
+    assert u[0] == pytest.approx(-np.sinh(1 - t) / np.cosh(1), abs=1e-5)
+
+
+def _hypersensitive(tf=50.0):
+    return ocp.Problem([ocp.Phase(
+        "h", ["x"], ["u"], lambda x, u, t, p: -x ** 3 + u, initial={"x": 1.0},
+        final={"x": 1.5}, t0=0.0, tf=tf, lagrange=lambda x, u, t, p: 0.5 * (x[0] ** 2 + u[0] ** 2),
+        mesh=ocp.Mesh.uniform(4, 6))])
+
+
+def test_hypersensitive_needs_and_gets_mesh_refinement():
+    rule = ocp.Refinement(tolerance=1e-6, max_rounds=10)
+    r = ocp.solve(_hypersensitive(), "lg", refine=rule)
+    assert r.success and r.mesh_converged
+    first, last = r.stats.rounds[0], r.stats.rounds[-1]
+    assert first.max_error > 1e-3 and last.max_error <= 1e-6
+    assert sum(last.nodes["h"]) > sum(first.nodes["h"])
+    # For a long horizon the cost is the sum of two infinite-horizon boundary layers,
+    # from the HJB equation: V'(x) = -x^3 + x sqrt(x^4 + 1) leaving x = 1, and
+    # x^3 + x sqrt(x^4 + 1) arriving at x = 1.5; GPOPS-II reports 3.3620563 (t_f = 10000).
+    hjb = quad(lambda x: -x**3 + x * math.sqrt(x**4 + 1), 0, 1)[0] + \
+        quad(lambda x: x**3 + x * math.sqrt(x**4 + 1), 0, 1.5)[0]
+    assert r.objective == pytest.approx(hjb, rel=1e-6)
+    assert r.objective == pytest.approx(3.3620563, rel=1e-6)
+
+
+def test_refinement_on_lgr_too():
+    r = ocp.solve(_hypersensitive(), "lgr", refine=ocp.Refinement(tolerance=1e-5, max_rounds=10))
+    assert r.mesh_converged and r.objective == pytest.approx(3.3620563, rel=1e-5)
+
+
+def test_infeasible_problem_reports_infeasible():
+    ph = ocp.Phase("p", ["x"], ["u"], lambda x, u, t, p: u, control_bounds={"u": (-1, 1)},
+                   initial={"x": 0.0}, final={"x": 5.0}, t0=0.0, tf=1.0,
+                   lagrange=lambda x, u, t, p: u[0] ** 2)
+    r = ocp.solve(ocp.Problem([ph]))
+    assert r.status is ocp.Status.INFEASIBLE and not r.success
+    assert r.max_violation > 1.0
+
+
+def test_limits_and_bad_options_are_not_success():
+    assert ocp.solve(brachistochrone(), max_iterations=2).status is ocp.Status.ITERATION_LIMIT
+    r = ocp.solve(brachistochrone(), ipopt_options={"linear_solver": "ma27"})
+    assert r.status is ocp.Status.FAILED and not r.success and r.message == "Invalid_Option"
+
+
+def test_warm_start_from_a_solution_on_another_mesh():
+    coarse = ocp.solve(brachistochrone(ocp.Mesh.uniform(2, 6)))
+    fine_cold = ocp.solve(brachistochrone(ocp.Mesh.uniform(5, 12)))
+    fine_warm = ocp.solve(brachistochrone(ocp.Mesh.uniform(5, 12)), guess=coarse)
+    assert fine_warm.success
+    assert fine_warm.objective == pytest.approx(fine_cold.objective, rel=1e-7)
+    assert fine_warm.stats.iterations < fine_cold.stats.iterations
+
+
+def test_guess_from_sampled_trajectory():
+    t = np.linspace(0, 2, 5)
+    g = ocp.Guess(t=t, x={"x": t * 5, "y": 10 - 2.5 * t, "v": 5 * t}, u={"theta": np.full(5, 1.5)})
+    r = ocp.solve(brachistochrone(), guess={"descent": g})
+    assert r.objective == pytest.approx(1.8016031, rel=1e-5)
+
+
+def test_static_parameter_and_user_link():
+    # Phase a: x' = k for 1 s from 0; phase b: x jumps by +1 at the link, then x' = k for
+    # 1 s to reach 5: 2k + 1 = 5, so k = 2.
+    dyn = lambda x, u, t, p: p[0]  # noqa: E731
+    a = ocp.Phase("a", ["x"], [], dyn, initial={"x": 0.0}, t0=0.0, tf=1.0)
+    b = ocp.Phase("b", ["x"], [], dyn, final={"x": 5.0}, t0=1.0, tf=2.0)
+    link = ocp.Link("a", "b", lambda ea, eb, p: eb.x0[0] - ea.xf[0] - 1.0)
+    prob = ocp.Problem([a, b], parameters=[ocp.Parameter("k", -10, 10)], links=[link],
+                       link_phases=False)
+    r = ocp.solve(prob)
+    assert r.success and r.parameters["k"] == pytest.approx(2.0, abs=1e-8)
+
+
+def test_path_constraint_is_held_at_the_nodes():
+    # The free cycloid dips below the end point (x span 10 > 5 pi / 2); forbidding that
+    # (y >= 5 m) must cost time, and no node may dip.
+    prob = brachistochrone()
+    ph = prob.phases[0]
+    ph.path = (ocp.PathConstraint(lambda x, u, t, p: x[1], lower=5.0, upper=np.inf, name="floor"),)
+    free = ocp.solve(brachistochrone())
+    assert np.min(free.phases[0].x[1]) < 4.9
+    r = ocp.solve(prob)
+    assert r.success and r.objective > 1.8016031 * 1.0005
+    assert np.min(r.phases[0].x[1]) >= 5.0 - 1e-6
+
+
+def test_iteration_callback_reports_and_can_stop():
+    seen = []
+    r = ocp.solve(brachistochrone(), on_iteration=seen.append)
+    assert r.success and len(seen) >= r.stats.iterations
+    stopped = ocp.solve(brachistochrone(), on_iteration=lambda it: it["iteration"] >= 2)
+    assert stopped.status is ocp.Status.STOPPED and not stopped.success
+
+
+@pytest.mark.parametrize("make, fragment", [
+    (lambda: ocp.Phase("p", ["x"], ["u"], lambda x, u, t, p: u,
+                       state_bounds={"x": (1, 0)}), "exceeds upper bound"),
+    (lambda: ocp.Phase("p", ["x"], ["u"], lambda x, u, t, p: u,
+                       initial={"y": 0}), "unknown variable 'y'"),
+    (lambda: ocp.Phase("p", ["x", "x"], [], lambda x, u, t, p: x), "unique"),
+    (lambda: ocp.Mesh((3, 3), (0.0, 0.7, 0.5)), "increase strictly"),
+    (lambda: ocp.Mesh((3,), (0.0, 0.5, 1.0)), "need 2 breaks"),
+    (lambda: ocp.solve(ocp.Problem([ocp.Phase("p", ["x", "y"], ["u"], lambda x, u, t, p: u)])),
+     "returned 1 values for 2 states"),
+    (lambda: ocp.solve(brachistochrone(), "chebyshev"), "unknown method"),
+    (lambda: ocp.solve(brachistochrone(), guess={"descent": ocp.Guess(
+        t=[0, 1], x=np.zeros((2, 2)))}), "shape"),
+    (lambda: ocp.Problem([]), "at least one phase"),
+    (lambda: ocp.Phase("p", ["x"], ["u"], lambda x, u, t, p: u, state_bounds={"x": (0, 1)},
+                       initial={"x": 2.0}).bounds_vector({"x": 2.0}, ["x"],
+                                                         (np.array([0.0]), np.array([1.0]))),
+     "no feasible value"),
+])
+def test_bad_definitions_raise_clear_errors(make, fragment):
+    with pytest.raises(ocp.ProblemDefinitionError, match=fragment):
+        make()
