@@ -215,3 +215,14 @@ def test_iteration_callback_reports_and_can_stop():
 def test_bad_definitions_raise_clear_errors(make, fragment):
     with pytest.raises(ocp.ProblemDefinitionError, match=fragment):
         make()
+
+
+def test_phase_integrals_reach_the_endpoint_functions():
+    # x' = 1 from 0 over a free duration T: int x dt = T^2 / 2; asking for it to equal 2
+    # gives T = 2.
+    ph = ocp.Phase("p", ["x"], [], lambda x, u, t, p: 1.0, initial={"x": 0.0}, t0=0.0,
+                   tf=(0.1, 10), integrals=lambda x, u, t, p: x[0],
+                   boundary=[ocp.BoundaryConstraint(lambda e, p: e.q[0], 2.0, 2.0)],
+                   mayer=lambda e, p: 0.0)
+    r = ocp.solve(ocp.Problem([ph]))
+    assert r.success and r.phases[0].tf == pytest.approx(2.0, rel=1e-8)

@@ -5,6 +5,8 @@ User functions receive CasADi symbols: ``x`` (state column), ``u`` (control colu
 
 - ``dynamics(x, u, t, p)`` -> state rate (n_x column)
 - ``lagrange(x, u, t, p)`` -> running cost (scalar), integrated over the phase
+- ``integrals(x, u, t, p)`` -> integrands (column); their integrals over the phase are
+  ``e.q`` in the endpoint functions, as GPOPS-II's integral variables
 - ``PathConstraint.fn(x, u, t, p)`` -> column held within [lower, upper] at every node
 - ``mayer(e, p)`` and ``BoundaryConstraint.fn(e, p)`` with ``e`` an ``Endpoints``
 - ``Link.fn(a, b, p)`` with the endpoints of two phases
@@ -27,12 +29,13 @@ class ProblemDefinitionError(ValueError):
 
 @dataclass(frozen=True)
 class Endpoints:
-    """Symbols of a phase's initial and final time and state."""
+    """Symbols of a phase's initial and final time and state, and its integrals ``q``."""
 
     t0: object
     x0: object
     tf: object
     xf: object
+    q: object = None
 
 
 @dataclass(frozen=True)
@@ -101,6 +104,7 @@ class Phase:
     tf: Bound = (0.0, INF)
     duration: Bound = (0.0, INF)
     lagrange: Callable | None = None
+    integrals: Callable | None = None
     mayer: Callable | None = None
     path: Sequence[PathConstraint] = ()
     boundary: Sequence[BoundaryConstraint] = ()

@@ -106,7 +106,7 @@ def layout_phase(phase: Phase, method: str, offset: int) -> PhaseLayout:
 
 
 def node_function(phase: Phase, n_p: int) -> tuple[ca.Function, list[int]]:
-    """SX Function (x, u, t, p) -> (rate, running cost, path values); each path's size."""
+    """SX Function (x, u, t, p) -> (rate, running cost, path, integrands); path sizes."""
     x, u = ca.SX.sym("x", phase.n_x), ca.SX.sym("u", phase.n_u)
     t, p = ca.SX.sym("t"), ca.SX.sym("p", n_p)
     rate = ca.vec(ca.SX(phase.dynamics(x, u, t, p)))
@@ -118,8 +118,9 @@ def node_function(phase: Phase, n_p: int) -> tuple[ca.Function, list[int]]:
         raise ProblemDefinitionError(f"phase {phase.name!r}: lagrange must return a scalar")
     paths = [ca.vec(ca.SX(c.fn(x, u, t, p))) for c in phase.path]
     path = ca.vertcat(*paths) if paths else ca.SX(0, 1)
-    fn = ca.Function(f"node_{phase.name}", [x, u, t, p], [rate, cost, path],
-                     ["x", "u", "t", "p"], ["rate", "cost", "path"])
+    integrand = ca.vec(ca.SX(phase.integrals(x, u, t, p))) if phase.integrals else ca.SX(0, 1)
+    fn = ca.Function(f"node_{phase.name}", [x, u, t, p], [rate, cost, path, integrand],
+                     ["x", "u", "t", "p"], ["rate", "cost", "path", "integrand"])
     return fn, [q.numel() for q in paths]
 
 
@@ -193,7 +194,7 @@ def transcribe(problem: Problem, method: str, guess_physical) -> Transcription:
         x_scale = scale[lay.x][: ph.n_x]
         h = (tf - t0) / 2.0
         t_col = t0 + (tf - t0) * ca.DM((lay.tau_col + 1.0) / 2.0).T
-        rate, run, path = lay.node_fn.map(lay.n_col)(
+        rate, run, path, integrand = lay.node_fn.map(lay.n_col)(
             xs[:, lay.col_points], us, t_col, ca.repmat(p, 1, lay.n_col))
         d_big = np.zeros((lay.n_col, lay.n_points))
         for iv in lay.intervals:
@@ -222,7 +223,8 @@ def transcribe(problem: Problem, method: str, guess_physical) -> Transcription:
         dur_lo, dur_hi = as_interval(ph.duration, f"phase {ph.name!r}: duration")
         tscale = max(scale[lay.t0], 1.0)
         add(tf - t0, dur_lo, dur_hi, tscale, f"{ph.name} duration")
-        e = Endpoints(t0, xs[:, 0], tf, xs[:, -1])
+        q = h * ca.mtimes(integrand, ca.DM(lay.quad_weights)) if integrand.numel() else None
+        e = Endpoints(t0, xs[:, 0], tf, xs[:, -1], q)
         ends.append(e)
         if ph.mayer:
             cost = cost + ph.mayer(e, p)
