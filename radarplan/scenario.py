@@ -104,6 +104,7 @@ class Route(Strict):
     start: StartPoint
     waypoints: list[Waypoint] = []
     end: EndPoint
+    max_duration_s: Positive | None = None
 
     def points(self) -> list[StartPoint | Waypoint | EndPoint]:
         return [self.start, *self.waypoints, self.end]
@@ -213,6 +214,8 @@ class SolverSpec(Strict):
     max_iterations: Annotated[int, Field(ge=1)] = 3000
     max_wall_time_s: Positive = 600.0
     mesh_max_rounds: Annotated[int, Field(ge=0, le=20)] = 3
+    schedule_candidates: Annotated[int, Field(ge=1, le=50)] = 3
+    waypoint_tolerance_m: Positive = 250.0
 
 
 class Scenario(Strict):

@@ -36,7 +36,7 @@ def lq(nodes, intervals=1):
         mesh=ocp.Mesh.uniform(intervals, nodes))])
 
 
-def sliding_mass(n_phases, nodes=1):
+def sliding_mass(n_phases, nodes=1, between=True):
     phases = []
     for k in range(n_phases):
         last = k == n_phases - 1
@@ -46,7 +46,8 @@ def sliding_mass(n_phases, nodes=1):
             initial={"x": 0, "v": 0} if k == 0 else {},
             final={"x": 1, "v": 0} if last else {},
             t0=0.0 if k == 0 else (0, 10), tf=(0, 10), duration=(1e-3, 10),
-            mayer=(lambda e, p: e.tf) if last else None, mesh=ocp.Mesh.uniform(1, nodes)))
+            mayer=(lambda e, p: e.tf) if last else None, mesh=ocp.Mesh.uniform(1, nodes),
+            bound_controls_between_nodes=between))
     return ocp.Problem(phases)
 
 
@@ -65,15 +66,24 @@ def test_methods_agree_on_brachistochrone_path():
 
 
 @pytest.mark.parametrize("n_phases", [2, 3, 4])
-def test_sliding_mass_split_into_phases(n_phases):
-    # Bang-bang: +20 then -20, t_f = 2 / sqrt(20).  One Gauss node per phase makes each
-    # phase's control constant, so the phase boundaries can sit at the switch exactly.
-    r = ocp.solve(sliding_mass(n_phases), "lg")
+@pytest.mark.parametrize("method, nodes", [("lg", 1), ("lg", 3), ("lgr", 2), ("lgr", 3)])
+def test_sliding_mass_split_into_phases(n_phases, method, nodes):
+    # Bang-bang: +20 then -20, t_f = 2 / sqrt(20); a phase boundary can sit on the switch.
+    r = ocp.solve(sliding_mass(n_phases, nodes), method)
     assert r.success
     assert r.objective == pytest.approx(2 / math.sqrt(20), rel=1e-6)
     for a, b in zip(r.phases, r.phases[1:], strict=False):
         assert b.t0 == pytest.approx(a.tf, abs=1e-9)
         assert b.x[:, 0] == pytest.approx(a.x[:, -1], abs=1e-9)
+
+
+def test_control_bounds_at_nodes_only_let_the_optimiser_cheat():
+    # Bounded only at its nodes, a 2-node control polynomial exceeds |f| = 20 between
+    # them and "beats" the true minimum time; bounding it between nodes prevents that.
+    cheat = ocp.solve(sliding_mass(2, nodes=2, between=False), "lg")
+    assert cheat.objective < 2 / math.sqrt(20) * 0.99
+    honest = ocp.solve(sliding_mass(2, nodes=2, between=True), "lg")
+    assert honest.objective == pytest.approx(2 / math.sqrt(20), rel=1e-6)
 
 
 @pytest.mark.parametrize("method", ocp.METHODS)

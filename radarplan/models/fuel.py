@@ -56,11 +56,16 @@ class FuelModel:
         """Eq. (6) in the model's own flow unit."""
         return _cubic(self.k1, h) * v * v + _cubic(self.k2, h) * v + _cubic(self.k3, h)
 
-    def rate_kg_per_s(self, state, control, g: float = G0):
-        """Eq. (5) integrand in kg/s."""
+    def rate_kg_per_s(self, state, control, g: float = G0, abs_turn_rate=None):
+        """Eq. (5) integrand in kg/s.
+
+        ``abs_turn_rate`` replaces the smoothed |dheading/dt| when the caller has it
+        exactly (the planner splits n_y into its positive and negative parts).
+        """
         h, v, gamma = state[2], state[3], state[5]
         v_dot = dynamics(state, control, g)[3]
-        turn = smooth_abs(heading_rate(v, gamma, control[1], g), self.abs_smoothing_radps)
+        turn = abs_turn_rate if abs_turn_rate is not None else smooth_abs(
+            heading_rate(v, gamma, control[1], g), self.abs_smoothing_radps)
         factor = 1.0 + self.f1_per_mps2 * v_dot + self.f2_per_radps * turn
         return self.base_flow(v, h) * FLOW_UNITS_TO_KG_PER_S[self.flow_unit] * factor
 

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from radarplan.ocp.nodes import interval_scheme
+from radarplan.ocp.nodes import interpolation_matrix, interval_scheme
 from radarplan.ocp.problem import Endpoints, Phase, Problem, ProblemDefinitionError, as_interval
 
 
@@ -135,7 +135,7 @@ def _bound_rows(values, n: int, label: str) -> np.ndarray:
 def _scale_from(lo, hi, guess_mag):
     """Affine scaling of one variable: the bounded range if finite, else the guess size."""
     finite = np.isfinite(lo) & np.isfinite(hi) & (hi > lo)
-    scale = np.where(finite, hi - lo, np.where(guess_mag > 0, guess_mag, 1.0))
+    scale = np.where(finite, hi - lo, np.maximum(guess_mag, 1.0))
     shift = np.where(finite, 0.5 * (np.where(finite, lo, 0.0) + np.where(finite, hi, 0.0)), 0.0)
     return scale, shift
 
@@ -219,6 +219,8 @@ def transcribe(problem: Problem, method: str, guess_physical) -> Transcription:
             pscale = np.where(mag > 0, mag, 1.0)
             lay.path_rows = add(path, np.tile(lower, lay.n_col), np.tile(upper, lay.n_col),
                                 np.tile(pscale, lay.n_col), f"{ph.name} path")
+        if ph.bound_controls_between_nodes and ph.n_u:
+            _between_node_bounds(lay, us, scale[lay.u][: ph.n_u], add)
         cost = cost + h * ca.mtimes(run, ca.DM(lay.quad_weights))
         dur_lo, dur_hi = as_interval(ph.duration, f"phase {ph.name!r}: duration")
         tscale = max(scale[lay.t0], 1.0)
@@ -236,6 +238,33 @@ def transcribe(problem: Problem, method: str, guess_physical) -> Transcription:
     return Transcription(problem=problem, method=method, nlp=nlp, lbx=(lo - shift) / scale,
                          ubx=(hi - shift) / scale, lbg=lbg, ubg=ubg, scale=scale, shift=shift,
                          g_scale=g_scale, g_labels=cons.labels, layouts=layouts, p=p_slice)
+
+
+def _between_node_bounds(lay: PhaseLayout, us, u_scale, add) -> None:
+    """Bound each interval's control polynomial at its ends and between its nodes."""
+    ph = lay.phase
+    lo, hi = ph.bounds_vector(ph.control_bounds, ph.controls)
+    rows = [k for k in range(ph.n_u) if np.isfinite(lo[k]) or np.isfinite(hi[k])]
+    if not rows:
+        return
+    blocks = []
+    for iv in lay.intervals:
+        support, colloc, _, _ = interval_scheme(lay.method, iv["n"])
+        nodes = support[colloc]
+        if nodes.size < 2:
+            continue
+        checks = np.concatenate([[-1.0], 0.5 * (nodes[1:] + nodes[:-1]), [1.0]])
+        checks = checks[~np.isin(checks, nodes)]
+        m = np.zeros((checks.size, lay.n_col))
+        m[:, iv["col"]] = interpolation_matrix(nodes, checks)
+        blocks.append(m)
+    if not blocks:
+        return
+    m = np.vstack(blocks)
+    values = ca.mtimes(us[rows, :], ca.DM(m).T)  # (rows, checks)
+    n = m.shape[0]
+    add(values, np.tile(lo[rows], n), np.tile(hi[rows], n), np.tile(u_scale[rows], n),
+        f"{ph.name} control bounds between nodes")
 
 
 class _Constraints:

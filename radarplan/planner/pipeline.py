@@ -1,0 +1,290 @@
+"""From scenario to verified plan: warm start, schedule, full solve, verify, refine."""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from radarplan import ocp
+from radarplan.planner import guess as guesses
+from radarplan.planner.formulation import (
+    FREE,
+    PhasePlan,
+    Schedule,
+    aircraft_controls,
+    build_problem,
+    references,
+)
+from radarplan.planner.profile import profile_of
+from radarplan.planner.schedule import (
+    Candidate,
+    build_schedule,
+    candidates,
+    find_crossings,
+    propose,
+    quiet_arcs,
+)
+from radarplan.scenario import Scenario
+from radarplan.verify import FlightPhase, Track, Verdict, judge, resimulate
+from radarplan.world import World
+
+PROFILE_STEP_S = 0.1
+
+
+class PlanningError(Exception):
+    """No plan could be produced (the solver failed or the scenario is infeasible)."""
+
+
+class Reporter:
+    """Receives progress; the CLI shows it live, tests ignore it."""
+
+    def stage(self, name: str) -> None: ...
+
+    def iteration(self, info: dict) -> None: ...
+
+    def note(self, text: str) -> None: ...
+
+
+@dataclass
+class StageRecord:
+    name: str
+    wall_s: float
+    ipopt_s: float = 0.0
+    iterations: int = 0
+    status: str = ""
+    detail: str = ""
+
+
+@dataclass
+class CandidateRecord:
+    label: str
+    schedule: str
+    status: str
+    objective: float | None
+    verdict: str
+    wall_s: float
+    reasons: list[str] = field(default_factory=list)
+
+
+@dataclass
+class Plan:
+    scenario: Scenario
+    world: World
+    schedule: Schedule
+    result: ocp.Result
+    verdict: Verdict
+    track: Track
+    phases: list[FlightPhase]
+    weights: tuple[float, float, float]
+    stages: list[StageRecord] = field(default_factory=list)
+    candidates: list[CandidateRecord] = field(default_factory=list)
+    continuation: list[str] = field(default_factory=list)
+    rules: bool = True
+
+    @property
+    def won(self) -> bool:
+        return self.verdict.won
+
+
+@dataclass
+class Options:
+    rules: bool = True
+    weights: tuple[float, float, float] | None = None
+    candidate_budget: int | None = None
+    reporter: Reporter = field(default_factory=Reporter)
+
+
+def plan(scenario: Scenario, world: World, options: Options | None = None) -> Plan:
+    """Run every stage; the returned plan carries its verdict (won or lost)."""
+    opts = options or Options()
+    weights = opts.weights or scenario.objective.weights()
+    refs = references(scenario, world)
+    rep = opts.reporter
+    stages: list[StageRecord] = []
+    solver = scenario.solver
+
+    def solve(problem, guess, label, warm=False):
+        t0 = time.perf_counter()
+        r = ocp.solve(problem, guess=guess, tolerance=solver.tolerance,
+                      max_iterations=solver.max_iterations, max_wall_time_s=solver.max_wall_time_s,
+                      warm_start=warm, on_iteration=lambda info: rep.iteration({**info,
+                                                                                "stage": label}))
+        stages.append(StageRecord(label, time.perf_counter() - t0, r.stats.ipopt_s,
+                                  r.stats.iterations, r.status.value))
+        return r
+
+    rep.stage("warm start")
+    legs = len(scenario.route.points()) - 1
+    free = Schedule([PhasePlan(FREE, leg, 600.0) for leg in range(legs)])
+    warm = solve(build_problem(scenario, world, free, weights=weights, refs=refs),
+                 guesses.straight_line(scenario, free), "warm start")
+    if not warm.success:
+        raise PlanningError(f"warm start (no radar rules) failed: {warm.status.value} "
+                            f"({warm.message})")
+    if not opts.rules:
+        rep.stage("verify")
+        return _finish(scenario, world, free, warm, weights, stages, [], [], rules=False)
+
+    rep.stage("schedule")
+    t_sched = time.perf_counter()
+    leg_ends = [ph.tf for ph in warm.phases]
+    t = np.arange(0.0, leg_ends[-1], PROFILE_STEP_S)
+    x, u = warm.sol(t)
+    arcs = quiet_arcs(world.rcs)
+    profile = profile_of(world, t, x, leg_ends, arcs)
+    game = scenario.game
+    crossings = find_crossings(profile, game.p_low)
+    proposal = propose(profile, crossings, game.p_low, game.t_exposure_s, game.t_loss_s)
+    tried = candidates(proposal, game.t_exposure_s,
+                       opts.candidate_budget or solver.schedule_candidates)
+    stages.append(StageRecord("schedule", time.perf_counter() - t_sched,
+                              detail=f"{len(crossings)} peak crossings, {len(proposal)} exposures "
+                                     f"proposed, {len(tried)} candidates"))
+    best: Plan | None = None
+    records: list[CandidateRecord] = []
+    for k, cand in enumerate(tried, start=1):
+        rep.stage(f"candidate {k}/{len(tried)}: {cand.label}")
+        t_cand = time.perf_counter()
+        outcome = _solve_candidate(scenario, world, cand, profile, crossings, arcs, t, x, u,
+                                   weights, refs, solve, rep)
+        wall = time.perf_counter() - t_cand
+        if outcome is None:
+            records.append(CandidateRecord(cand.label, "-", "failed", None, "none", wall))
+            continue
+        schedule, result, continuation = outcome
+        candidate_plan = _finish(scenario, world, schedule, result, weights, stages, [],
+                                 continuation)
+        candidate_plan = _refine(candidate_plan, solve, rep, refs)
+        records.append(CandidateRecord(cand.label, schedule.describe(),
+                                       candidate_plan.result.status.value,
+                                       candidate_plan.result.objective,
+                                       candidate_plan.verdict.label, wall,
+                                       candidate_plan.verdict.reasons))
+        if best is None or _better(candidate_plan, best):
+            best = candidate_plan
+    if best is None:
+        raise PlanningError(_diagnose(scenario, stages))
+    best.candidates = records
+    best.stages = stages
+    return best
+
+
+def _better(a: Plan, b: Plan) -> bool:
+    if a.won != b.won:
+        return a.won
+    return a.result.objective < b.result.objective
+
+
+def _solve_candidate(scenario, world, cand: Candidate, profile, crossings, arcs, t, x, u,
+                     weights, refs, solve, rep):
+    """Continuation: first the path that respects every quiet sector with the schedule's
+    timing held near the guess, then the full radar rules from there."""
+    schedule, ends = build_schedule(cand, profile, crossings, arcs, scenario.game.p_low)
+    guess = guesses.split(schedule, t, x, u, profile.leg_ends, ends)
+    windows = [(e - 10.0, e + 10.0) for e in ends]
+    windows[-1] = (0.0, np.inf)
+    steps = []
+    shaped = solve(build_problem(scenario, world, schedule, weights=weights, refs=refs,
+                                 p_low=1.0, end_windows=windows), guess, "sectors")
+    if shaped.success:
+        guess = shaped
+        steps.append("quiet sectors with the schedule's timing held")
+    full = solve(build_problem(scenario, world, schedule, weights=weights, refs=refs),
+                 guess, "full solve")
+    if not full.success:
+        rep.note("full solve failed; relaxing p_low and tightening again")
+        for level in (min(0.5, 2.5 * scenario.game.p_low), 1.5 * scenario.game.p_low):
+            relaxed = solve(build_problem(scenario, world, schedule, weights=weights, refs=refs,
+                                          p_low=level), guess, f"relaxed p_low {level:.2g}")
+            if relaxed.success:
+                guess = relaxed
+                steps.append(f"p_low relaxed to {level:.2g}")
+        full = solve(build_problem(scenario, world, schedule, weights=weights, refs=refs),
+                     guess, "full solve")
+    if not full.success:
+        return None
+    steps.append(f"p_low {scenario.game.p_low:g}")
+    return schedule, full, steps
+
+
+def flight_phases(schedule: Schedule, result: ocp.Result) -> list[FlightPhase]:
+    out = []
+    for plan_phase, ph in zip(schedule.phases, result.phases, strict=True):
+        breaks = tuple(ph.t0 + (ph.tf - ph.t0) * (iv["tau0"] + 1.0) / 2.0
+                       for iv in ph.layout.intervals[1:])
+        out.append(FlightPhase(plan_phase.kind, plan_phase.leg, ph.t0, ph.tf, breaks))
+    return out
+
+
+def planned_controls(result: ocp.Result):
+    return lambda t: aircraft_controls(result.sol(t)[1])
+
+
+def _finish(scenario, world, schedule, result, weights, stages, records, continuation,
+            rules=True) -> Plan:
+    t0 = time.perf_counter()
+    phases = flight_phases(schedule, result)
+    track = resimulate(scenario, world, result.phases[0].x[:, 0], planned_controls(result), phases)
+    verdict = judge(scenario, track, phases, planned_states=lambda t: result.sol(t)[0],
+                    planned_controls=planned_controls(result),
+                    waypoint_tolerance_m=scenario.solver.waypoint_tolerance_m)
+    stages.append(StageRecord("verify", time.perf_counter() - t0, status=verdict.label,
+                              detail="; ".join(verdict.reasons)))
+    return Plan(scenario, world, schedule, result, verdict, track, phases, weights, stages,
+                records, continuation, rules)
+
+
+def _refine(p: Plan, solve, rep, refs) -> Plan:
+    """Split the mesh intervals where the dense check failed, re-solve, re-check."""
+    for round_no in range(1, p.scenario.solver.mesh_max_rounds + 1):
+        if p.won:
+            return p
+        bad_times = [a for a, b in p.verdict.stealth_violations] + \
+                    [b for a, b in p.verdict.stealth_violations]
+        dyn = p.verdict.max_position_drift_m > 0.5 * p.scenario.solver.waypoint_tolerance_m
+        if not bad_times and not dyn:
+            return p
+        rep.stage(f"refine round {round_no}")
+        problem = build_problem(p.scenario, p.world, p.schedule, weights=p.weights, refs=refs)
+        phases = []
+        for ph, sol in zip(problem.phases, p.result.phases, strict=True):
+            phases.append(dataclasses.replace(
+                ph, mesh=_split_at(sol, sol.layout.phase.mesh, bad_times, refine_all=dyn)))
+        result = solve(dataclasses.replace(problem, phases=tuple(phases)), p.result,
+                       f"refine round {round_no}", warm=True)
+        if not result.success:
+            return p
+        p = _finish(p.scenario, p.world, p.schedule, result, p.weights, p.stages, p.candidates,
+                    p.continuation + [f"mesh refined (round {round_no})"])
+    return p
+
+
+def _split_at(sol: ocp.PhaseSolution, mesh: ocp.Mesh, times: list[float],
+              refine_all: bool) -> ocp.Mesh:
+    """Halve every interval holding one of ``times`` (or every interval)."""
+    span = sol.tf - sol.t0
+    nodes, breaks = [], [0.0]
+    for k, n in enumerate(mesh.nodes):
+        a, b = mesh.breaks[k], mesh.breaks[k + 1]
+        ta, tb = sol.t0 + a * span, sol.t0 + b * span
+        hit = refine_all or any(ta <= t <= tb for t in times)
+        if hit:
+            nodes += [n, n]
+            breaks += [0.5 * (a + b), b]
+        else:
+            nodes.append(n)
+            breaks.append(b)
+    return ocp.Mesh(tuple(nodes), tuple(breaks))
+
+
+def _diagnose(scenario: Scenario, stages: list[StageRecord]) -> str:
+    failed = [s for s in stages if s.status and s.status not in ("converged", "acceptable",
+                                                                 "won", "lost")]
+    last = failed[-1] if failed else None
+    what = f"{last.name}: {last.status}" if last else "no candidate schedule could be solved"
+    return f"no feasible plan found ({what}); see docs for what makes a scenario infeasible"
+
+

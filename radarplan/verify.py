@@ -1,0 +1,218 @@
+"""Independent check of a plan: dense re-simulation and the radar-game verdict.
+
+Nothing here uses the transcription: the controls are taken as functions of time,
+clipped to the aircraft's limits (it cannot fly beyond them), and integrated from the
+start state with a tight-tolerance Runge-Kutta method, one mesh interval at a time so
+no step straddles a control discontinuity.  The radar rules are then checked on the
+network Pd sampled densely along the re-simulated flight.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from radarplan.models.aircraft import G0, dynamics_function
+from radarplan.models.geometry import azimuth_deg
+from radarplan.models.numeric import evaluate
+from radarplan.scenario import Scenario
+from radarplan.world import World
+
+CHECK_RATE_HZ = 50.0
+
+
+@dataclass(frozen=True)
+class FlightPhase:
+    kind: str          # stealth, exposure or free
+    leg: int
+    t0: float
+    tf: float
+    breaks: tuple[float, ...] = ()   # control discontinuities inside the phase
+
+
+@dataclass
+class Track:
+    """The re-simulated flight, sampled on a uniform clock plus every phase boundary."""
+
+    t: np.ndarray
+    x: np.ndarray            # (6, n) states
+    u: np.ndarray            # (3, n) controls as flown (clipped)
+    pd_network: np.ndarray
+    pd: np.ndarray           # (radars, n)
+    rcs_dbsm: np.ndarray     # (radars, n)
+    azimuth_deg: np.ndarray  # (radars, n)
+    fuel_kg: np.ndarray      # cumulative
+    distance_m: np.ndarray   # cumulative ground distance
+    phase_index: np.ndarray
+
+
+@dataclass
+class Verdict:
+    won: bool
+    reasons: list[str]
+    max_exposure_s: float
+    n_exposures: int
+    min_stealth_gap_s: float | None
+    max_pd_in_stealth: float
+    max_position_drift_m: float
+    waypoint_miss_m: list[float]
+    control_overshoot: float
+    exposures: list[tuple[float, float]] = field(default_factory=list)
+    stealth_violations: list[tuple[float, float]] = field(default_factory=list)
+
+    @property
+    def label(self) -> str:
+        return "won" if self.won else "lost"
+
+    def summary(self) -> dict:
+        return {
+            "verdict": self.label, "reasons": self.reasons,
+            "max_exposure_s": self.max_exposure_s, "n_exposures": self.n_exposures,
+            "min_stealth_gap_s": self.min_stealth_gap_s,
+            "max_pd_in_stealth": self.max_pd_in_stealth,
+            "max_position_drift_m": self.max_position_drift_m,
+            "waypoint_miss_m": self.waypoint_miss_m,
+            "control_overshoot": self.control_overshoot,
+            "exposures": [[a, b] for a, b in self.exposures],
+        }
+
+
+def resimulate(scenario: Scenario, world: World, x0: np.ndarray,
+               controls: Callable[[np.ndarray], np.ndarray], phases: Sequence[FlightPhase],
+               rate_hz: float = CHECK_RATE_HZ) -> Track:
+    """Integrate the dynamics under ``controls(t)`` -> (3, n) and sample the flight."""
+    f = dynamics_function(G0)
+    lo, hi = _control_limits(scenario)
+
+    def flown(t):
+        return np.clip(controls(np.atleast_1d(t)), lo[:, None], hi[:, None])
+
+    def rhs(t, s):
+        return np.asarray(f(s, flown(t)[:, 0])).ravel()
+
+    scale = np.array([1e3, 1e3, 10.0, 1.0, 1e-3, 1e-3])
+    t_end = phases[-1].tf
+    clock = np.arange(phases[0].t0, t_end, 1.0 / rate_hz)
+    marks = [p.t0 for p in phases] + [t_end]
+    times = np.unique(np.concatenate([clock, marks]))
+    states = np.empty((6, times.size))
+    state = np.asarray(x0, dtype=float)
+    edges = sorted({*marks, *(b for p in phases for b in p.breaks)})
+    for a, b in zip(edges[:-1], edges[1:], strict=True):
+        if b - a <= 1e-12:
+            continue
+        mask = (times >= a) & (times <= b)
+        sol = solve_ivp(rhs, (a, b), state, method="DOP853", rtol=1e-10, atol=1e-8 * scale,
+                        dense_output=True)
+        states[:, mask] = sol.sol(times[mask])
+        state = sol.y[:, -1]
+    return _track(world, times, states, flown(times), phases)
+
+
+def _control_limits(scenario: Scenario):
+    u = scenario.uav
+    return (np.array([u.n_x_min, u.n_y_min, u.n_h_min]),
+            np.array([u.n_x_max, u.n_y_max, u.n_h_max]))
+
+
+def _track(world: World, t, x, u, phases) -> Track:
+    pd_net, pd, rcs, cos_az, sin_az = evaluate(world.detection_function(), x)
+    n_r = len(world.radars)
+    shape = (n_r, t.size)
+    fuel_rate = evaluate(world.fuel.function(), x, u)[0]
+    fuel = np.concatenate([[0.0], np.cumsum(0.5 * (fuel_rate[1:] + fuel_rate[:-1]) * np.diff(t))])
+    step = np.hypot(np.diff(x[0]), np.diff(x[1]))
+    starts = np.array([p.t0 for p in phases])
+    index = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(phases) - 1)
+    return Track(t=t, x=x, u=u, pd_network=np.atleast_1d(pd_net), pd=np.reshape(pd, shape),
+                 rcs_dbsm=np.reshape(rcs, shape),
+                 azimuth_deg=azimuth_deg(np.reshape(cos_az, shape), np.reshape(sin_az, shape)),
+                 fuel_kg=fuel, distance_m=np.concatenate([[0.0], np.cumsum(step)]),
+                 phase_index=index)
+
+
+def exposure_intervals(t: np.ndarray, pd: np.ndarray, p_low: float) -> list[tuple[float, float]]:
+    """Maximal intervals with Pd above p_low, each widened to the neighbouring samples
+    (the crossing lies somewhere between them, so this errs on the long side)."""
+    above = pd > p_low
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], above.astype(int), [0]])))
+    out = []
+    for a, b in zip(edges[::2], edges[1::2], strict=True):
+        out.append((float(t[max(a - 1, 0)]), float(t[min(b, t.size - 1)])))
+    return out
+
+
+def judge(scenario: Scenario, track: Track, phases: Sequence[FlightPhase],
+          planned_states: Callable[[np.ndarray], np.ndarray] | None = None,
+          planned_controls: Callable[[np.ndarray], np.ndarray] | None = None,
+          waypoint_tolerance_m: float = 250.0) -> Verdict:
+    """The radar-game verdict on a re-simulated flight."""
+    game = scenario.game
+    reasons: list[str] = []
+    exposures = exposure_intervals(track.t, track.pd_network, game.p_low)
+    lengths = [b - a for a, b in exposures]
+    gaps = [b[0] - a[1] for a, b in zip(exposures, exposures[1:], strict=False)]
+    max_exposure = max(lengths, default=0.0)
+    if max_exposure > game.t_exposure_s:
+        worst = exposures[int(np.argmax(lengths))]
+        reasons.append(f"continuous exposure of {max_exposure:.1f} s from t = {worst[0]:.1f} s "
+                       f"exceeds t_exposure {game.t_exposure_s:g} s")
+    short = [g for g in gaps if g < game.t_loss_s]
+    if short:
+        reasons.append(f"{len(short)} stealth gap(s) shorter than t_loss {game.t_loss_s:g} s "
+                       f"(shortest {min(short):.1f} s)")
+    stealth = np.array([phases[i].kind == "stealth" for i in track.phase_index])
+    max_pd_stealth = float(track.pd_network[stealth].max()) if stealth.any() else 0.0
+    violations = exposure_intervals(track.t, np.where(stealth, track.pd_network, 0.0), game.p_low)
+    misses = _waypoint_misses(scenario, track, phases)
+    for k, miss in enumerate(misses):
+        if miss > waypoint_tolerance_m:
+            name = scenario.route.points()[k + 1].name
+            reasons.append(f"route point {name!r} missed by {miss:.0f} m "
+                           f"(tolerance {waypoint_tolerance_m:g} m)")
+    reasons += _bound_problems(scenario, track)
+    overshoot = 0.0
+    if planned_controls is not None:
+        lo, hi = _control_limits(scenario)
+        raw = planned_controls(track.t)
+        overshoot = float(max(np.max(lo[:, None] - raw), np.max(raw - hi[:, None]), 0.0))
+    drift = 0.0
+    if planned_states is not None:
+        xs = planned_states(track.t)
+        drift = float(np.max(np.hypot(*(xs[:2] - track.x[:2])), initial=0.0))
+    return Verdict(won=not reasons, reasons=reasons, max_exposure_s=max_exposure,
+                   n_exposures=len(exposures), min_stealth_gap_s=min(gaps) if gaps else None,
+                   max_pd_in_stealth=max_pd_stealth, max_position_drift_m=drift,
+                   waypoint_miss_m=misses, control_overshoot=overshoot, exposures=exposures,
+                   stealth_violations=violations)
+
+
+def _waypoint_misses(scenario: Scenario, track: Track, phases) -> list[float]:
+    pts = scenario.route.points()
+    misses = []
+    for leg in range(len(pts) - 1):
+        t_end = max(p.tf for p in phases if p.leg == leg)
+        k = int(np.argmin(np.abs(track.t - t_end)))
+        target = pts[leg + 1]
+        misses.append(float(math.hypot(track.x[0, k] - target.x_km * 1e3,
+                                       track.x[1, k] - target.y_km * 1e3)))
+    return misses
+
+
+def _bound_problems(scenario: Scenario, track: Track) -> list[str]:
+    u = scenario.uav
+    out = []
+    checks = [("speed", track.x[3], u.speed_min_mps, u.speed_max_mps, "m/s"),
+              ("altitude", track.x[2], u.altitude_min_m, u.altitude_max_m, "m"),
+              ("flight-path angle", np.degrees(track.x[5]), u.gamma_min_deg, u.gamma_max_deg,
+               "deg")]
+    for name, values, lo, hi, unit in checks:
+        slack = 1e-3 * (hi - lo)
+        if values.min() < lo - slack or values.max() > hi + slack:
+            out.append(f"{name} leaves its bounds {lo:g}..{hi:g} {unit} "
+                       f"(flown {values.min():.4g}..{values.max():.4g})")
+    return out
