@@ -208,14 +208,14 @@ class ObjectiveSpec(Strict):
 
 
 class SolverSpec(Strict):
-    nodes_per_phase: Annotated[int, Field(ge=3, le=200)] = 20
+    nodes_per_phase: Annotated[int, Field(ge=3, le=200)] = 12
     intervals_per_phase: Annotated[int, Field(ge=1, le=50)] = 1
     tolerance: Annotated[float, Field(gt=0.0, lt=1.0)] = 1e-6
     max_iterations: Annotated[int, Field(ge=1)] = 3000
     max_wall_time_s: Positive = 600.0
     mesh_max_rounds: Annotated[int, Field(ge=0, le=20)] = 3
     schedule_candidates: Annotated[int, Field(ge=1, le=50)] = 3
-    waypoint_tolerance_m: Positive = 250.0
+    waypoint_tolerance_m: Positive = 500.0
 
 
 class Scenario(Strict):

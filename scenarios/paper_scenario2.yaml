@@ -91,4 +91,4 @@ objective:
   preset: integrated
 
 solver:
-  nodes_per_phase: 20
+  nodes_per_phase: 12

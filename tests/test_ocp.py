@@ -47,7 +47,7 @@ def sliding_mass(n_phases, nodes=1, between=True):
             final={"x": 1, "v": 0} if last else {},
             t0=0.0 if k == 0 else (0, 10), tf=(0, 10), duration=(1e-3, 10),
             mayer=(lambda e, p: e.tf) if last else None, mesh=ocp.Mesh.uniform(1, nodes),
-            bound_controls_between_nodes=between))
+            bound_between_nodes=between))
     return ocp.Problem(phases)
 
 

@@ -109,7 +109,7 @@ class Phase:
     path: Sequence[PathConstraint] = ()
     boundary: Sequence[BoundaryConstraint] = ()
     mesh: Mesh = field(default_factory=Mesh.uniform)
-    bound_controls_between_nodes: bool = True
+    bound_between_nodes: bool = True
 
     def __post_init__(self):
         self.states, self.controls = tuple(self.states), tuple(self.controls)

@@ -219,8 +219,8 @@ def transcribe(problem: Problem, method: str, guess_physical) -> Transcription:
             pscale = np.where(mag > 0, mag, 1.0)
             lay.path_rows = add(path, np.tile(lower, lay.n_col), np.tile(upper, lay.n_col),
                                 np.tile(pscale, lay.n_col), f"{ph.name} path")
-        if ph.bound_controls_between_nodes and ph.n_u:
-            _between_node_bounds(lay, us, scale[lay.u][: ph.n_u], add)
+        if ph.bound_between_nodes:
+            _between_node_bounds(lay, xs, us, scale, add)
         cost = cost + h * ca.mtimes(run, ca.DM(lay.quad_weights))
         dur_lo, dur_hi = as_interval(ph.duration, f"phase {ph.name!r}: duration")
         tscale = max(scale[lay.t0], 1.0)
@@ -240,31 +240,48 @@ def transcribe(problem: Problem, method: str, guess_physical) -> Transcription:
                          g_scale=g_scale, g_labels=cons.labels, layouts=layouts, p=p_slice)
 
 
-def _between_node_bounds(lay: PhaseLayout, us, u_scale, add) -> None:
-    """Bound each interval's control polynomial at its ends and between its nodes."""
+def _between_node_bounds(lay: PhaseLayout, xs, us, scale: np.ndarray, add) -> None:
+    """Bound each interval's state and control polynomials between their nodes.
+
+    Both are linear in the node values, so these are linear constraints: at the midpoints
+    between consecutive state points, and for controls also at the interval ends.
+    """
     ph = lay.phase
-    lo, hi = ph.bounds_vector(ph.control_bounds, ph.controls)
-    rows = [k for k in range(ph.n_u) if np.isfinite(lo[k]) or np.isfinite(hi[k])]
-    if not rows:
-        return
-    blocks = []
-    for iv in lay.intervals:
-        support, colloc, _, _ = interval_scheme(lay.method, iv["n"])
-        nodes = support[colloc]
-        if nodes.size < 2:
+    x_lo, x_hi = ph.bounds_vector(ph.state_bounds, ph.states)
+    u_lo, u_hi = ph.bounds_vector(ph.control_bounds, ph.controls)
+    for values, lo, hi, row_scale, kind in (
+            (xs, x_lo, x_hi, scale[lay.x][: ph.n_x], "state"),
+            (us, u_lo, u_hi, scale[lay.u][: ph.n_u], "control")):
+        rows = [k for k in range(lo.size) if np.isfinite(lo[k]) or np.isfinite(hi[k])]
+        if not rows:
             continue
+        blocks = [_check_matrix(lay, iv, kind) for iv in lay.intervals]
+        blocks = [b for b in blocks if b is not None]
+        if not blocks:
+            continue
+        m = np.vstack(blocks)
+        n = m.shape[0]
+        add(ca.mtimes(values[rows, :], ca.DM(m).T), np.tile(lo[rows], n), np.tile(hi[rows], n),
+            np.tile(row_scale[rows], n), f"{ph.name} {kind} bounds between nodes")
+
+
+def _check_matrix(lay: PhaseLayout, iv: dict, kind: str) -> np.ndarray | None:
+    """Rows evaluating one interval's polynomial at its check points, over all nodes."""
+    support, colloc, _, _ = interval_scheme(lay.method, iv["n"])
+    if kind == "control":
+        nodes, columns, width = support[colloc], iv["col"], lay.n_col
+        if nodes.size < 2:
+            return None
         checks = np.concatenate([[-1.0], 0.5 * (nodes[1:] + nodes[:-1]), [1.0]])
-        checks = checks[~np.isin(checks, nodes)]
-        m = np.zeros((checks.size, lay.n_col))
-        m[:, iv["col"]] = interpolation_matrix(nodes, checks)
-        blocks.append(m)
-    if not blocks:
-        return
-    m = np.vstack(blocks)
-    values = ca.mtimes(us[rows, :], ca.DM(m).T)  # (rows, checks)
-    n = m.shape[0]
-    add(values, np.tile(lo[rows], n), np.tile(hi[rows], n), np.tile(u_scale[rows], n),
-        f"{ph.name} control bounds between nodes")
+    else:
+        nodes, columns, width = support, list(iv["support"]), lay.n_points
+        if lay.method == "lg":
+            nodes, columns = np.append(support, 1.0), columns + [iv["end"]]
+        checks = 0.5 * (nodes[1:] + nodes[:-1])
+    checks = checks[~np.isin(checks, nodes)]
+    m = np.zeros((checks.size, width))
+    m[:, columns] = interpolation_matrix(nodes, checks)
+    return m
 
 
 class _Constraints:

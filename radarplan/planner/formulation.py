@@ -48,6 +48,7 @@ def plan_controls(u3: np.ndarray) -> np.ndarray:
     """[n_x, n_y, n_h] rows -> the split form."""
     return np.vstack([u3[0], np.maximum(u3[1], 0.0), np.maximum(-u3[1], 0.0), u3[2]])
 MIN_EXPOSURE_S = 0.5
+BOUND_MARGIN = 0.01
 
 
 @dataclass(frozen=True)
@@ -147,16 +148,23 @@ def max_mission_time_s(scenario: Scenario) -> float:
 
 
 def state_bounds(scenario: Scenario) -> dict[str, tuple[float, float]]:
+    """State bounds of the NLP: the aircraft's, pulled in by BOUND_MARGIN of each range,
+    since collocation holds them only at the nodes and the flown path strays a little."""
     u = scenario.uav
     pts = route_points_m(scenario)
     span = max(np.ptp(pts[:, 0]), np.ptp(pts[:, 1]), 1e4)
     margin = max(1e5, span)
+
+    def inner(lo, hi):
+        d = BOUND_MARGIN * (hi - lo)
+        return lo + d, hi - d
+
     return {
         "x": (pts[:, 0].min() - margin, pts[:, 0].max() + margin),
         "y": (pts[:, 1].min() - margin, pts[:, 1].max() + margin),
-        "h": (u.altitude_min_m, u.altitude_max_m),
-        "v": (u.speed_min_mps, u.speed_max_mps),
-        "gamma": (math.radians(u.gamma_min_deg), math.radians(u.gamma_max_deg)),
+        "h": inner(u.altitude_min_m, u.altitude_max_m),
+        "v": inner(u.speed_min_mps, u.speed_max_mps),
+        "gamma": inner(math.radians(u.gamma_min_deg), math.radians(u.gamma_max_deg)),
     }
 
 
@@ -169,7 +177,7 @@ def control_bounds(scenario: Scenario) -> dict[str, tuple[float, float]]:
 def build_problem(scenario: Scenario, world: World, schedule: Schedule, *,
                   weights: tuple[float, float, float], refs: References,
                   detection: ca.Function | None = None, p_low: float | None = None,
-                  interval_s: float = 120.0, regularisation: float = 1e-2,
+                  interval_s: float = 60.0, regularisation: float = 1e-2,
                   end_windows: list[tuple[float, float]] | None = None) -> ocp.Problem:
     """The OCP of one schedule.  ``detection`` and ``p_low`` override the scenario's
     (continuation solves use widened peaks or a relaxed level); ``end_windows`` bound

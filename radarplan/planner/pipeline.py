@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from radarplan import ocp
+from radarplan.ocp.mesh import interval_errors, refine_mesh
 from radarplan.planner import guess as guesses
 from radarplan.planner.formulation import (
     FREE,
@@ -32,6 +33,7 @@ from radarplan.verify import FlightPhase, Track, Verdict, judge, resimulate
 from radarplan.world import World
 
 PROFILE_STEP_S = 0.1
+DYNAMICS_TOLERANCE = 1e-4  # relative error estimate an interval must meet when refining
 
 
 class PlanningError(Exception):
@@ -238,21 +240,29 @@ def _finish(scenario, world, schedule, result, weights, stages, records, continu
 
 
 def _refine(p: Plan, solve, rep, refs) -> Plan:
-    """Split the mesh intervals where the dense check failed, re-solve, re-check."""
+    """Refine the mesh where the plan failed its check, re-solve, re-check.
+
+    Intervals holding a stealth violation are halved; intervals whose dynamics error
+    estimate exceeds the tolerance get more nodes or are split (the ocp hp rule).
+    """
+    rule = ocp.Refinement(tolerance=DYNAMICS_TOLERANCE, min_nodes=6,
+                          max_nodes=max(p.scenario.solver.nodes_per_phase, 8))
     for round_no in range(1, p.scenario.solver.mesh_max_rounds + 1):
         if p.won:
             return p
-        bad_times = [a for a, b in p.verdict.stealth_violations] + \
-                    [b for a, b in p.verdict.stealth_violations]
-        dyn = p.verdict.max_position_drift_m > 0.5 * p.scenario.solver.waypoint_tolerance_m
-        if not bad_times and not dyn:
+        bad_times = [t for a, b in p.verdict.stealth_violations for t in (a, b)]
+        problem = build_problem(p.scenario, p.world, p.schedule, weights=p.weights, refs=refs)
+        phases, changed = [], False
+        for ph, sol, lay in zip(problem.phases, p.result.phases, p.result.transcription.layouts,
+                                strict=True):
+            errors = interval_errors(sol, lay.node_fn, np.zeros(0))
+            mesh = refine_mesh(lay.phase.mesh, errors, rule)
+            mesh = _split_at(sol, mesh, bad_times)
+            changed |= mesh != lay.phase.mesh
+            phases.append(dataclasses.replace(ph, mesh=mesh))
+        if not changed:
             return p
         rep.stage(f"refine round {round_no}")
-        problem = build_problem(p.scenario, p.world, p.schedule, weights=p.weights, refs=refs)
-        phases = []
-        for ph, sol in zip(problem.phases, p.result.phases, strict=True):
-            phases.append(dataclasses.replace(
-                ph, mesh=_split_at(sol, sol.layout.phase.mesh, bad_times, refine_all=dyn)))
         result = solve(dataclasses.replace(problem, phases=tuple(phases)), p.result,
                        f"refine round {round_no}", warm=True)
         if not result.success:
@@ -262,16 +272,13 @@ def _refine(p: Plan, solve, rep, refs) -> Plan:
     return p
 
 
-def _split_at(sol: ocp.PhaseSolution, mesh: ocp.Mesh, times: list[float],
-              refine_all: bool) -> ocp.Mesh:
-    """Halve every interval holding one of ``times`` (or every interval)."""
+def _split_at(sol: ocp.PhaseSolution, mesh: ocp.Mesh, times: list[float]) -> ocp.Mesh:
+    """Halve every interval that holds one of ``times``."""
     span = sol.tf - sol.t0
     nodes, breaks = [], [0.0]
     for k, n in enumerate(mesh.nodes):
         a, b = mesh.breaks[k], mesh.breaks[k + 1]
-        ta, tb = sol.t0 + a * span, sol.t0 + b * span
-        hit = refine_all or any(ta <= t <= tb for t in times)
-        if hit:
+        if any(sol.t0 + a * span <= t <= sol.t0 + b * span for t in times):
             nodes += [n, n]
             breaks += [0.5 * (a + b), b]
         else:
