@@ -16,7 +16,7 @@ test: venv
 	$(BIN)/pytest -q
 
 demo: venv
-	$(BIN)/radarplan validate scenarios/paper_scenario1.yaml
+	$(BIN)/radarplan solve scenarios/paper_scenario1.yaml -o out/paper_scenario1
 
 lint: venv
 	$(BIN)/ruff check radarplan tests examples

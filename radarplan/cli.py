@@ -15,7 +15,8 @@ app = typer.Typer(add_completion=False, no_args_is_help=True,
 out = Console()
 err = Console(stderr=True, highlight=False, soft_wrap=True)
 
-EXIT_BAD_INPUT = 2
+EXIT_WON, EXIT_BAD_INPUT, EXIT_LOST, EXIT_NO_PLAN = 0, 2, 3, 4
+PRESET_NAMES = ("integrated", "min_time", "min_detection", "min_fuel")
 
 
 def _version(value: bool):
@@ -72,6 +73,104 @@ def validate(scenario: Path = typer.Argument(..., help="Scenario YAML file.")):
     out.print(f"game: t_exposure {g.t_exposure_s:g} s, t_loss {g.t_loss_s:g} s, "
               f"p_low {g.p_low:g}, p_high {g.p_high:g}")
     out.print("[green]scenario is valid[/green]")
+
+
+class LiveReporter:
+    """One status line on stderr: stage, IPOPT iteration, objective, infeasibility."""
+
+    def __init__(self, console: Console):
+        self.console = console
+        self.status = console.status("starting")
+        self.name = ""
+
+    def __enter__(self):
+        self.status.start()
+        return self
+
+    def __exit__(self, *exc):
+        self.status.stop()
+
+    def stage(self, name: str) -> None:
+        self.name = name
+        self.status.update(f"[bold]{name}[/bold]")
+
+    def iteration(self, info: dict) -> None:
+        self.status.update(f"[bold]{self.name}[/bold] ({info.get('stage', '')}): iteration "
+                           f"{info['iteration']}, objective {info['objective']:.5g}, "
+                           f"infeasibility {info.get('infeasibility', 0.0):.1e}")
+
+    def note(self, text: str) -> None:
+        self.console.print(f"  {text}", markup=False)
+
+
+@app.command()
+def solve(
+    scenario: Path = typer.Argument(..., help="Scenario YAML file."),
+    output: Path = typer.Option(Path("out"), "-o", "--output", help="Output directory."),
+    objective: str = typer.Option(None, "--objective",
+                                  help="Override the scenario's objective with a preset: "
+                                       + ", ".join(PRESET_NAMES) + "."),
+    no_radar_rules: bool = typer.Option(False, "--no-radar-rules",
+                                        help="Plan without the radar game (warm start only), "
+                                             "then judge the result against it."),
+    candidates: int = typer.Option(None, "--candidates", min=1,
+                                   help="Schedules to try (default: the scenario's)."),
+    as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
+    quiet: bool = typer.Option(False, "--quiet", help="Print only the verdict line."),
+):
+    """Plan a trajectory that wins the radar game, verify it, write trajectory.csv and
+    summary.json.  Exit code 0: won; 3: plan found but verification lost; 4: no feasible
+    plan; 2: bad input."""
+    import json
+
+    from radarplan.io import summary, write_outputs
+    from radarplan.planner.feasibility import InfeasibleScenario, check
+    from radarplan.planner.pipeline import Options, PlanningError, Reporter, plan
+    from radarplan.scenario import PRESETS
+    from radarplan.world import build_world
+
+    if objective is not None and objective not in PRESET_NAMES:
+        err.print(f"--objective: unknown preset {objective!r} (choose one of "
+                  f"{', '.join(PRESET_NAMES)})", markup=False)
+        raise typer.Exit(EXIT_BAD_INPUT)
+    s = load_or_exit(scenario)
+    world = build_world(s)
+    weights = PRESETS[objective] if objective else None
+    try:
+        check(s, world)
+        if quiet or as_json:
+            result = plan(s, world, Options(rules=not no_radar_rules, weights=weights,
+                                            candidate_budget=candidates, reporter=Reporter()))
+        else:
+            with LiveReporter(err) as live:
+                result = plan(s, world, Options(rules=not no_radar_rules, weights=weights,
+                                                candidate_budget=candidates, reporter=live))
+    except (InfeasibleScenario, PlanningError) as exc:
+        err.print(f"{scenario}: no feasible plan: {exc}", markup=False)
+        raise typer.Exit(EXIT_NO_PLAN) from None
+    data = summary(result, scenario)
+    try:
+        write_outputs(result, output, data)
+    except OSError as exc:
+        err.print(f"{output}: cannot write outputs ({exc.strerror or exc})", markup=False)
+        raise typer.Exit(EXIT_NO_PLAN) from None
+    v = result.verdict
+    line = (f"{s.name}: {v.label} - {data['flight']['time_s']:.0f} s, "
+            f"{data['flight']['distance_km']:.1f} km, {data['flight']['fuel_kg']:.1f} kg, "
+            f"{v.n_exposures} exposures (longest {v.max_exposure_s:.1f} s)")
+    if as_json:
+        typer.echo(json.dumps(data, indent=2, default=float))
+    elif quiet:
+        typer.echo(line)
+    else:
+        out.print(f"schedule: {result.schedule.describe()}", markup=False)
+        out.print(f"continuation: {' -> '.join(result.continuation) or 'none'}", markup=False)
+        for reason in v.reasons:
+            out.print(f"  lost: {reason}", markup=False)
+        out.print(line, markup=False)
+        out.print(f"wrote {output / 'trajectory.csv'} and {output / 'summary.json'}",
+                  markup=False)
+    raise typer.Exit(EXIT_WON if v.won else EXIT_LOST)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -116,6 +116,10 @@ class PeakSpec(Strict):
     width_deg: Annotated[float, Field(gt=0.0, lt=180.0)]
 
 
+# The paper's three peaks (Sec. 3.2.3): azimuth from the nose (deg), maximum (dBsm).
+PAPER_PEAKS = ((60.0, 13.01), (180.0, 10.0), (300.0, 13.01))
+
+
 class PeaksRcsSpec(Strict):
     model: Literal["peaks"] = "peaks"
     base_rcs_dbsm: float = -20.0
@@ -123,7 +127,8 @@ class PeaksRcsSpec(Strict):
     base_sin_db: list[float] = []
     peak_shape: Literal["gaussian", "lorentzian"] = "gaussian"
     width_meaning: Literal["fwhm", "full_width_10db", "sigma"] = "fwhm"
-    peaks: list[PeakSpec] = []
+    peaks: list[PeakSpec] = Field(default_factory=lambda: [
+        PeakSpec(azimuth_deg=a, rcs_dbsm=r, width_deg=2.0) for a, r in PAPER_PEAKS])
 
 
 class TableRcsSpec(Strict):

@@ -17,4 +17,4 @@ def test_brachistochrone_example():
 
 
 def test_multiphase_example():
-    assert _run("multiphase_rendezvous.py")["main"]() == pytest.approx(2 * math.sqrt(3), rel=1e-4)
+    assert _run("multiphase_rendezvous.py")["main"]() == pytest.approx(2 * math.sqrt(3), rel=1e-6)

@@ -99,7 +99,7 @@ BAD_EDITS = {
                         "width_deg: -2}\n      - {azimuth_deg: 180"),
                        "uav.rcs.peaks[0].width_deg", "greater than 0"),
     "bad_preset": (("preset: integrated", "preset: fastest"), "objective.preset", "integrated"),
-    "nodes_not_int": (("nodes_per_phase: 20", "nodes_per_phase: 20.5"),
+    "nodes_not_int": (("nodes_per_phase: 12", "nodes_per_phase: 12.5"),
                       "solver.nodes_per_phase", "whole number"),
 }
 

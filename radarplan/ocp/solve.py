@@ -131,8 +131,8 @@ def solve(problem: Problem, method: str = "lg", guess=None, *,
     ``guess`` is None, a dict of phase name -> ``Guess``, or a previous ``Result`` (any
     mesh).  With ``refine``, the mesh is refined and the problem re-solved, each round
     warm-started from the last, until the error estimate meets the tolerance or the
-    rounds run out.  ``on_iteration`` receives IPOPT's per-iteration values and may
-    return True to stop.
+    rounds run out.  ``on_iteration`` receives the iteration number, objective and
+    scaled constraint violation of every IPOPT iterate, and may return True to stop.
     """
     if method not in METHODS:
         raise ProblemDefinitionError(f"unknown method {method!r}; choose one of {METHODS}")
@@ -219,9 +219,10 @@ def _guess_for(phase, guess, previous_end):
 class _IterationCallback(ca.Callback):
     """Forwards IPOPT's iterates to a Python function (live progress, user stop)."""
 
-    def __init__(self, n_x: int, n_g: int, fn):
+    def __init__(self, n_x: int, lbg: np.ndarray, ubg: np.ndarray, fn):
         ca.Callback.__init__(self)
-        self.n_x, self.n_g, self.fn, self.iteration = n_x, n_g, fn, 0
+        self.n_x, self.n_g, self.fn, self.iteration = n_x, lbg.size, fn, 0
+        self.lbg, self.ubg = lbg, ubg
         self.construct("iteration_callback", {})
 
     def get_n_in(self):
@@ -248,7 +249,11 @@ class _IterationCallback(ca.Callback):
 
     def eval(self, arg):
         self.iteration += 1
-        stop = self.fn({"iteration": self.iteration, "objective": float(arg[1])})
+        g = np.asarray(arg[ca.nlpsol_out().index("g")]).ravel()
+        infeasibility = float(max(np.max(self.lbg - g, initial=0.0), np.max(g - self.ubg, initial=0.0)))
+        stop = self.fn({"iteration": self.iteration,
+                        "objective": float(arg[ca.nlpsol_out().index("f")]),
+                        "infeasibility": infeasibility})
         return [1 if stop else 0]
 
 
@@ -258,7 +263,7 @@ def _solve_once(problem, method, guess, options, stats, round_no, on_iteration, 
     opts = {"expand": True, "print_time": False, "ipopt": dict(options)}
     callback = None
     if on_iteration is not None:
-        callback = _IterationCallback(tr.n_variables, tr.lbg.size, on_iteration)
+        callback = _IterationCallback(tr.n_variables, tr.lbg, tr.ubg, on_iteration)
         opts["iteration_callback"] = callback
     if warm:
         opts["ipopt"].update(warm_start_init_point="yes", warm_start_bound_push=1e-6,

@@ -17,7 +17,7 @@ def straight_line(scenario: Scenario, schedule: Schedule) -> dict[str, ocp.Guess
     speed = scenario.route.start.speed_mps or 0.5 * (u.speed_min_mps + u.speed_max_mps)
     pts = route_points_m(scenario)
     points = scenario.route.points()
-    headings = np.unwrap([math.atan2(b[1] - a[1], b[0] - a[0]) for a, b in zip(pts, pts[1:])])
+    headings = np.unwrap([math.atan2(b[1] - a[1], b[0] - a[0]) for a, b in zip(pts, pts[1:], strict=False)])
     altitudes = [p.altitude_m for p in points]
     h = scenario.route.start.altitude_m
     leg_h = []

@@ -128,7 +128,8 @@ def plan(scenario: Scenario, world: World, options: Options | None = None) -> Pl
                             f"({warm.message})")
     if not opts.rules:
         rep.stage("verify")
-        return _finish(scenario, world, free, warm, weights, stages, [], [], rules=False)
+        unruled = _finish(scenario, world, free, warm, weights, stages, [], [], rules=False)
+        return _refine(unruled, solve, rep, refs)
 
     rep.stage("schedule")
     t_sched = time.perf_counter()
@@ -268,7 +269,7 @@ def _refine(p: Plan, solve, rep, refs) -> Plan:
         if not result.success:
             return p
         p = _finish(p.scenario, p.world, p.schedule, result, p.weights, p.stages, p.candidates,
-                    p.continuation + [f"mesh refined (round {round_no})"])
+                    p.continuation + [f"mesh refined (round {round_no})"], p.rules)
     return p
 
 

@@ -1,0 +1,68 @@
+"""Necessary conditions a scenario must meet before any solve is worth trying.
+
+Each check is a lower bound that no trajectory can beat, so a failure is a proof of
+infeasibility, reported as one line naming the leg and the constraint.
+"""
+
+from __future__ import annotations
+
+import math
+
+from radarplan.models.radar import Radar, db_to_linear
+from radarplan.scenario import Scenario
+from radarplan.world import World
+
+
+class InfeasibleScenario(Exception):
+    """The scenario cannot be won, whatever the trajectory."""
+
+
+def check(scenario: Scenario, world: World) -> None:
+    _check_duration(scenario)
+    _check_route_points_near_radars(scenario, world)
+
+
+def _check_duration(scenario: Scenario) -> None:
+    limit = scenario.route.max_duration_s
+    if limit is None:
+        return
+    pts = scenario.route.points()
+    length = sum(math.hypot(b.x_km - a.x_km, b.y_km - a.y_km) for a, b in zip(pts, pts[1:], strict=False))
+    fastest = length * 1e3 / scenario.uav.speed_max_mps
+    if fastest > limit:
+        raise InfeasibleScenario(
+            f"route: the straight route is {length:.1f} km, {fastest:.0f} s even at "
+            f"speed_max_mps {scenario.uav.speed_max_mps:g}, longer than max_duration_s {limit:g}")
+
+
+def quiet_exposure_radius_m(radar: Radar, world: World, p_low: float) -> float:
+    """Slant range inside which this radar alone sees Pd > p_low at the quietest aspect."""
+    quietest = min(world.rcs.dbsm_at([a * 0.1 for a in range(3600)]))
+    return radar.range_for_pd(p_low, float(db_to_linear(quietest)))
+
+
+def _check_route_points_near_radars(scenario: Scenario, world: World) -> None:
+    game, uav = scenario.game, scenario.uav
+    points = scenario.route.points()
+    for k, point in enumerate(points):
+        for spec, radar in zip(scenario.radars, world.radars, strict=True):
+            radius = quiet_exposure_radius_m(radar, world, game.p_low)
+            h = point.altitude_m if point.altitude_m is not None else uav.altitude_max_m
+            dh = max(abs(h - radar.h_m), abs(uav.altitude_max_m - radar.h_m)) \
+                if point.altitude_m is None else abs(h - radar.h_m)
+            horizontal = math.sqrt(max(radius**2 - dh**2, 0.0))
+            d = math.hypot(point.x_km * 1e3 - radar.x_m, point.y_km * 1e3 - radar.y_m)
+            if d >= horizontal:
+                continue
+            # In and out (one way at the start or the end) at full speed, straight.
+            ways = 1 if k in (0, len(points) - 1) else 2
+            t_min = ways * (horizontal - d) / uav.speed_max_mps
+            if t_min > game.t_exposure_s:
+                leg = max(k, 1)
+                a, b = points[leg - 1].name, points[leg].name
+                raise InfeasibleScenario(
+                    f"leg {leg} ({a} -> {b}): route point {point.name!r} lies {d / 1e3:.1f} km "
+                    f"from radar {spec.name!r}, inside the {horizontal / 1e3:.1f} km within "
+                    f"which it detects even the quietest aspect with Pd > p_low; being there "
+                    f"costs at least {t_min:.0f} s of exposure, more than t_exposure "
+                    f"{game.t_exposure_s:g} s")

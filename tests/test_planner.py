@@ -1,0 +1,185 @@
+"""The radar-game planner end to end, checked from its outputs with independent code."""
+
+import csv
+import json
+import math
+
+import numpy as np
+import pytest
+import yaml
+from conftest import ROOT, SCENARIOS
+from typer.testing import CliRunner
+
+from radarplan.cli import app
+from radarplan.loader import load_scenario
+from radarplan.models.radar import Radar
+from radarplan.models.rcs import Peak, PeaksRcs
+from radarplan.planner.formulation import references
+from radarplan.world import build_world
+
+runner = CliRunner()
+SMALL = ROOT / "tests" / "data" / "small_crossing.yaml"
+
+
+def _solve(tmp_path, scenario, *args):
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["solve", str(scenario), "-o", str(out), "--quiet", *args])
+    return result, out
+
+
+def _read_csv(path):
+    with path.open() as fh:
+        rows = list(csv.DictReader(fh))
+    return {k: np.array([r[k] for r in rows]) for k in rows[0]}
+
+
+def _intervals_above(t, values, level):
+    above = values > level
+    out, start = [], None
+    for i, a in enumerate(above):
+        if a and start is None:
+            start = t[max(i - 1, 0)]
+        if not a and start is not None:
+            out.append((start, t[i]))
+            start = None
+    if start is not None:
+        out.append((start, t[-1]))
+    return out
+
+
+@pytest.fixture(scope="module")
+def small_run(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("small")
+    result, out = _solve(tmp, SMALL)
+    return result, out
+
+
+def test_small_scenario_wins(small_run):
+    result, out = small_run
+    assert result.exit_code == 0, result.output
+    assert "won" in result.output
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["verdict"]["verdict"] == "won"
+    assert summary["schedule"]["exposure_phases"] >= 1
+
+
+def test_small_scenario_rules_hold_when_rederived_from_the_csv(small_run):
+    # Recompute the detection from the CSV's positions and heading with textbook
+    # formulas (numpy atan2, Swerling I, the paper's peaks), then check the game's rules.
+    _, out = small_run
+    c = _read_csv(out / "trajectory.csv")
+    t = c["time_s"].astype(float)
+    x, y, h = c["x_km"].astype(float) * 1e3, c["y_km"].astype(float) * 1e3, c["h_m"].astype(float)
+    heading = np.radians(c["heading_deg"].astype(float))
+    bearing = np.arctan2(15e3 - y, 0.0 - x)
+    azimuth = np.degrees(heading - bearing) % 360.0
+    rcs = PeaksRcs(-20.0, (Peak(60, 13.01, 2), Peak(180, 10, 2), Peak(300, 13.01, 2)))
+    sigma = 10 ** (rcs.dbsm_at(azimuth) / 10)
+    snr0 = math.log(1e-6) / math.log(0.2) - 1
+    r2 = x**2 + (y - 15e3) ** 2 + h**2
+    pd = np.exp(math.log(1e-6) / (1 + snr0 * (10e3**2 / r2) ** 2 * sigma / 0.01))
+    assert pd == pytest.approx(c["pd_network"].astype(float), abs=1e-4)
+    assert np.max(np.abs(azimuth - c["azimuth_deg_R1"].astype(float) + 180) % 360 - 180) < 1e-3
+    exposures = _intervals_above(t, pd, 0.2)
+    assert exposures, "the peak sweep past the radar must show as an exposure"
+    assert max(b - a for a, b in exposures) <= 15.0 + 0.2
+    gaps = [b[0] - a[1] for a, b in zip(exposures, exposures[1:], strict=False)]
+    assert all(g >= 60.0 for g in gaps)
+    assert math.hypot(x[0] + 30e3, y[0]) < 1.0 and math.hypot(x[-1] - 30e3, y[-1]) < 500.0
+    v = c["v_mps"].astype(float)
+    assert v.min() >= 165 * 0.995 and v.max() <= 232 * 1.005
+    assert np.all(np.abs(c["n_y"].astype(float)) <= 4 + 1e-6)
+    # Kinematics: the positions follow the speed and heading columns.
+    gamma = np.radians(c["gamma_deg"].astype(float))
+    dt = np.diff(t)
+    ok = dt > 0.09  # the 10 Hz clock, not the extra phase-boundary samples
+    mid = lambda a: 0.5 * (a[1:] + a[:-1])  # noqa: E731
+    vx = mid(v * np.cos(gamma) * np.cos(heading))
+    assert np.diff(x)[ok] / dt[ok] == pytest.approx(vx[ok], abs=0.5)
+
+
+def test_scenario1_min_fuel_without_radar_rules_is_rejected(tmp_path):
+    result, out = _solve(tmp_path, SCENARIOS / "paper_scenario1.yaml", "--objective", "min_fuel",
+                         "--no-radar-rules")
+    assert result.exit_code == 3, result.output
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["verdict"]["verdict"] == "lost"
+    assert summary["verdict"]["max_exposure_s"] > 15.0
+    c = _read_csv(out / "trajectory.csv")
+    assert np.max(np.abs(c["y_km"].astype(float))) < 10.0  # near-straight
+    exposures = _intervals_above(c["time_s"].astype(float), c["pd_network"].astype(float), 0.2)
+    assert max(b - a for a, b in exposures) > 15.0
+
+
+def test_scenario1_integrated_with_the_rules_wins(tmp_path):
+    result, out = _solve(tmp_path, SCENARIOS / "paper_scenario1.yaml", "--candidates", "1")
+    assert result.exit_code == 0, result.output
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["verdict"]["max_exposure_s"] <= 15.0
+    assert summary["verdict"]["n_exposures"] >= 2  # the two radars' peaks, 60 s apart
+
+
+def _scenario(tmp_path, **changes):
+    data = yaml.safe_load(SMALL.read_text())
+    for path, value in changes.items():
+        node = data
+        keys = path.split(".")
+        for k in keys[:-1]:
+            node = node[int(k)] if isinstance(node, list) else node.setdefault(k, {})
+        node[keys[-1]] = value
+    p = tmp_path / "s.yaml"
+    p.write_text(yaml.safe_dump(data))
+    return p
+
+
+def test_far_radar_needs_no_exposure(tmp_path):
+    path = _scenario(tmp_path, **{"radars": [{"name": "far", "x_km": 0, "y_km": 900,
+                                              "detection": {"range_km": 10, "rcs_dbsm": -20,
+                                                            "pd": 0.2}}]})
+    result, out = _solve(tmp_path, path)
+    assert result.exit_code == 0, result.output
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["schedule"]["exposure_phases"] == 0
+    assert summary["verdict"]["n_exposures"] == 0
+
+
+def test_radar_beside_a_waypoint_is_diagnosed(tmp_path):
+    path = _scenario(tmp_path, **{"route.waypoints": [{"name": "T", "x_km": 0, "y_km": 12}]})
+    result, out = _solve(tmp_path, path)
+    assert result.exit_code == 4
+    lines = [ln for ln in result.output.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "Traceback" not in result.output
+    assert "leg 1 (A -> T)" in lines[0] and "'R1'" in lines[0] and "t_exposure" in lines[0]
+    assert not (out / "trajectory.csv").exists()
+
+
+def test_route_too_long_for_the_time_allowed(tmp_path):
+    result, _ = _solve(tmp_path, _scenario(tmp_path, **{"route.max_duration_s": 100}))
+    assert result.exit_code == 4 and "max_duration_s" in result.output
+
+
+def test_bad_objective_flag(tmp_path):
+    result, _ = _solve(tmp_path, SMALL, "--objective", "fastest")
+    assert result.exit_code == 2
+
+
+def test_objective_normalisation_is_scale_free(tmp_path):
+    # The same geometry at ten times the size: the references grow tenfold, so a plan of
+    # the same shape has the same normalised terms and a preset means the same thing.
+    small = load_scenario(SMALL)
+    data = yaml.safe_load(SMALL.read_text())
+    for p in (data["route"]["start"], data["route"]["end"]):
+        p["x_km"] *= 10
+    big_path = tmp_path / "big.yaml"
+    big_path.write_text(yaml.safe_dump(data))
+    big = load_scenario(big_path)
+    a, b = references(small, build_world(small)), references(big, build_world(big))
+    assert b.time_s / a.time_s == pytest.approx(10.0)
+    assert b.fuel_kg / a.fuel_kg == pytest.approx(10.0)
+    assert a.p == b.p == 0.2
+
+
+def test_reference_radar_range_used_by_the_check():
+    # A radar whose quietest-aspect p_low range is 10 km (the small scenario's R1).
+    r = Radar("R1", 0, 15e3, 0, 10e3, 0.01, 0.2)
+    assert r.range_for_pd(0.2, 0.01) == pytest.approx(10e3)
