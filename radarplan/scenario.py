@@ -86,11 +86,16 @@ class StartPoint(Strict):
     heading_deg: float | None = None
 
 
+PhaseKind = Literal["stealth", "exposure"]
+
+
 class Waypoint(Strict):
     name: Name
     x_km: float
     y_km: float
     altitude_m: float | None = None
+    # The phases of the leg that ends here, in order; overrides the scheduler.
+    phases: list[PhaseKind] | None = None
 
 
 class EndPoint(Strict):
@@ -98,6 +103,7 @@ class EndPoint(Strict):
     x_km: float
     y_km: float
     altitude_m: float | None = None
+    phases: list[PhaseKind] | None = None
 
 
 class Route(Strict):
@@ -244,6 +250,7 @@ def cross_checks(s: Scenario) -> list[tuple[Loc, str]]:
     problems += _check_names(s)
     problems += _check_route(s)
     problems += _check_objective(s.objective)
+    problems += _check_manual_phases(s)
     for i, radar in enumerate(s.radars):
         if radar.detection.pd <= radar.pfa:
             problems.append(((("radars", i, "detection", "pd")),
@@ -330,6 +337,29 @@ def _check_route(s: Scenario) -> list[tuple[Loc, str]]:
                 out.append(((*loc, "x_km"),
                             f"{point.name!r} lies on the site of radar {radar.name!r} "
                             f"({d * 1000:.0f} m away); the aspect to it would be undefined"))
+    return out
+
+
+def _check_manual_phases(s: Scenario) -> list[tuple[Loc, str]]:
+    out = []
+    legs = [(loc, p) for loc, p in _route_locs(s) if loc != ("route", "start")]
+    previous = None
+    for loc, point in legs:
+        kinds = point.phases
+        if kinds is None:
+            previous = "stealth"
+            continue
+        if not kinds:
+            out.append(((*loc, "phases"), "give at least one phase for the leg"))
+            continue
+        if previous is None and kinds[0] != "stealth":
+            out.append(((*loc, "phases"), "the first phase after take-off must be stealth"))
+        for a, b in zip([previous, *kinds], kinds, strict=False):
+            if a == b == "exposure":
+                out.append(((*loc, "phases"), "two exposures in a row are one exposure; put a "
+                                              "stealth phase between them"))
+                break
+        previous = kinds[-1]
     return out
 
 

@@ -183,3 +183,20 @@ def test_reference_radar_range_used_by_the_check():
     # A radar whose quietest-aspect p_low range is 10 km (the small scenario's R1).
     r = Radar("R1", 0, 15e3, 0, 10e3, 0.01, 0.2)
     assert r.range_for_pd(0.2, 0.01) == pytest.approx(10e3)
+
+
+def test_manual_phases_override_the_scheduler(tmp_path):
+    path = _scenario(tmp_path, **{"route.end.phases": ["stealth", "exposure", "stealth",
+                                                       "exposure", "stealth"]})
+    result, out = _solve(tmp_path, path)
+    assert result.exit_code == 0, result.output
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["schedule"]["chosen"] == "leg 1: S E S E S"
+    assert [c["label"] for c in summary["schedule"]["candidates"]] == ["manual (scenario phases)"]
+
+
+@pytest.mark.parametrize("phases, fragment", [(["exposure", "stealth"], "must be stealth"),
+                                              (["stealth", "exposure", "exposure"], "in a row")])
+def test_bad_manual_phases_are_input_errors(tmp_path, phases, fragment):
+    result, _ = _solve(tmp_path, _scenario(tmp_path, **{"route.end.phases": phases}))
+    assert result.exit_code == 2 and fragment in result.output

@@ -13,6 +13,7 @@ from radarplan.ocp.mesh import interval_errors, refine_mesh
 from radarplan.planner import guess as guesses
 from radarplan.planner.formulation import (
     FREE,
+    STEALTH,
     PhasePlan,
     Schedule,
     aircraft_controls,
@@ -25,6 +26,7 @@ from radarplan.planner.schedule import (
     build_schedule,
     candidates,
     find_crossings,
+    manual_schedule,
     propose,
     quiet_arcs,
 )
@@ -141,8 +143,9 @@ def plan(scenario: Scenario, world: World, options: Options | None = None) -> Pl
     game = scenario.game
     crossings = find_crossings(profile, game.p_low)
     proposal = propose(profile, crossings, game.p_low, game.t_exposure_s, game.t_loss_s)
-    tried = candidates(proposal, game.t_exposure_s,
-                       opts.candidate_budget or solver.schedule_candidates)
+    manual = _manual_phases(scenario)
+    tried = [Candidate("manual (scenario phases)", ())] if manual else candidates(
+        proposal, game.t_exposure_s, opts.candidate_budget or solver.schedule_candidates)
     stages.append(StageRecord("schedule", time.perf_counter() - t_sched,
                               detail=f"{len(crossings)} peak crossings, {len(proposal)} exposures "
                                      f"proposed, {len(tried)} candidates"))
@@ -151,8 +154,12 @@ def plan(scenario: Scenario, world: World, options: Options | None = None) -> Pl
     for k, cand in enumerate(tried, start=1):
         rep.stage(f"candidate {k}/{len(tried)}: {cand.label}")
         t_cand = time.perf_counter()
-        outcome = _solve_candidate(scenario, world, cand, profile, crossings, arcs, t, x, u,
-                                   weights, refs, solve, rep)
+        if manual:
+            layout = manual_schedule(manual, profile, crossings, arcs, game.p_low, game.t_exposure_s)
+        else:
+            layout = build_schedule(cand, profile, crossings, arcs, game.p_low)
+        outcome = _solve_candidate(scenario, world, layout, profile, t, x, u, weights, refs,
+                                   solve, rep)
         wall = time.perf_counter() - t_cand
         if outcome is None:
             records.append(CandidateRecord(cand.label, "-", "failed", None, "none", wall))
@@ -181,11 +188,17 @@ def _better(a: Plan, b: Plan) -> bool:
     return a.result.objective < b.result.objective
 
 
-def _solve_candidate(scenario, world, cand: Candidate, profile, crossings, arcs, t, x, u,
-                     weights, refs, solve, rep):
+def _manual_phases(scenario: Scenario) -> list[list[str]] | None:
+    legs = [p.phases for p in scenario.route.points()[1:]]
+    if all(kinds is None for kinds in legs):
+        return None
+    return [kinds or [STEALTH] for kinds in legs]
+
+
+def _solve_candidate(scenario, world, layout, profile, t, x, u, weights, refs, solve, rep):
     """Continuation: first the path that respects every quiet sector with the schedule's
     timing held near the guess, then the full radar rules from there."""
-    schedule, ends = build_schedule(cand, profile, crossings, arcs, scenario.game.p_low)
+    schedule, ends = layout
     guess = guesses.split(schedule, t, x, u, profile.leg_ends, ends)
     windows = [(e - 10.0, e + 10.0) for e in ends]
     windows[-1] = (0.0, np.inf)

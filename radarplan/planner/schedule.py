@@ -201,6 +201,34 @@ def build_schedule(candidate: Candidate, profile: Profile, crossings: list[Cross
     return schedule, ends
 
 
+def manual_schedule(leg_kinds: list[list[str]], profile: Profile, crossings: list[Crossing],
+                    arcs, p_low: float, t_exposure: float) -> tuple[Schedule, list[float]]:
+    """The scenario's own phase sequence; each crossing goes to the nearest exposure."""
+    phases, ends, leg_start = [], [], 0.0
+    exposure_times = []
+    for leg, (kinds, leg_end) in enumerate(zip(leg_kinds, profile.leg_ends, strict=True)):
+        n_exp = kinds.count(EXPOSURE)
+        exp_len = min(0.6 * t_exposure, 0.5 * (leg_end - leg_start) / max(n_exp, 1))
+        stealth_len = (leg_end - leg_start - n_exp * exp_len) / max(len(kinds) - n_exp, 1)
+        cursor = leg_start
+        for kind in kinds:
+            length = exp_len if kind == EXPOSURE else stealth_len
+            phases.append(PhasePlan(kind, leg, length))
+            if kind == EXPOSURE:
+                exposure_times.append((len(phases) - 1, cursor + length / 2))
+            cursor += length
+            ends.append(cursor)
+        ends[-1] = leg_end
+        leg_start = leg_end
+    for i, c in enumerate(crossings):
+        if c.needs_exposure and exposure_times:
+            k = min(exposure_times, key=lambda e: abs(e[1] - c.time_s))[0]
+            phases[k].crossings += (i,)
+    schedule = Schedule(phases)
+    _assign_sectors(schedule, ends, profile, crossings, arcs, p_low)
+    return schedule, ends
+
+
 def _assign_sectors(schedule: Schedule, ends: list[float], profile: Profile,
                     crossings: list[Crossing], arcs, p_low: float) -> None:
     n_radars = profile.arc.shape[0]
