@@ -75,6 +75,45 @@ def validate(scenario: Path = typer.Argument(..., help="Scenario YAML file.")):
     out.print("[green]scenario is valid[/green]")
 
 
+@app.command()
+def plot(
+    result: Path = typer.Argument(..., help="A trajectory.csv or a solve output directory."),
+    scenario: Path = typer.Option(None, "--scenario",
+                                  help="Scenario file (default: the one named in summary.json)."),
+    output: Path = typer.Option(None, "-o", "--output", help="Where to write (default: beside "
+                                                             "the trajectory)."),
+    fmt: str = typer.Option("png", "--format", help="png or svg."),
+    dpi: int = typer.Option(150, "--dpi", min=20, max=1200),
+):
+    """Draw the plan view, detection, profile, 3-D and RCS figures of a result."""
+    import json
+
+    from radarplan.plot import PlotError, all_figures, read_trajectory
+    from radarplan.world import build_world
+
+    if fmt not in ("png", "svg"):
+        err.print(f"--format: must be png or svg (got {fmt!r})", markup=False)
+        raise typer.Exit(EXIT_BAD_INPUT)
+    csv_path = result / "trajectory.csv" if result.is_dir() else result
+    if scenario is None:
+        summary_path = csv_path.parent / "summary.json"
+        try:
+            scenario = Path(json.loads(summary_path.read_text())["scenario"]["file"])
+        except (OSError, ValueError, KeyError, TypeError):
+            err.print(f"{summary_path}: no readable summary naming the scenario; "
+                      "pass --scenario", markup=False)
+            raise typer.Exit(EXIT_BAD_INPUT) from None
+    s = load_or_exit(scenario)
+    try:
+        trajectory = read_trajectory(csv_path)
+        paths = all_figures(trajectory, s, build_world(s), output or csv_path.parent, fmt, dpi)
+    except PlotError as exc:
+        err.print(str(exc), markup=False)
+        raise typer.Exit(EXIT_BAD_INPUT) from None
+    for p in paths:
+        out.print(f"wrote {p}", markup=False)
+
+
 class LiveReporter:
     """One status line on stderr: stage, IPOPT iteration, objective, infeasibility."""
 
@@ -117,6 +156,7 @@ def solve(
                                    help="Schedules to try (default: the scenario's)."),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
     quiet: bool = typer.Option(False, "--quiet", help="Print only the verdict line."),
+    no_plots: bool = typer.Option(False, "--no-plots", help="Do not draw the figures."),
 ):
     """Plan a trajectory that wins the radar game, verify it, write trajectory.csv and
     summary.json.  Exit code 0: won; 3: plan found but verification lost; 4: no feasible
@@ -149,8 +189,13 @@ def solve(
         err.print(f"{scenario}: no feasible plan: {exc}", markup=False)
         raise typer.Exit(EXIT_NO_PLAN) from None
     data = summary(result, scenario)
+
+    def figures(scratch: Path) -> None:
+        from radarplan.plot import all_figures, read_trajectory
+        all_figures(read_trajectory(scratch / "trajectory.csv"), s, world, scratch)
+
     try:
-        write_outputs(result, output, data)
+        write_outputs(result, output, data, extra=None if no_plots else figures)
     except OSError as exc:
         err.print(f"{output}: cannot write outputs ({exc.strerror or exc})", markup=False)
         raise typer.Exit(EXIT_NO_PLAN) from None
@@ -168,8 +213,8 @@ def solve(
         for reason in v.reasons:
             out.print(f"  lost: {reason}", markup=False)
         out.print(line, markup=False)
-        out.print(f"wrote {output / 'trajectory.csv'} and {output / 'summary.json'}",
-                  markup=False)
+        out.print(f"wrote {output / 'trajectory.csv'}, {output / 'summary.json'}"
+                  + ("" if no_plots else " and the figures"), markup=False)
     raise typer.Exit(EXIT_WON if v.won else EXIT_LOST)
 
 

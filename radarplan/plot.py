@@ -1,0 +1,230 @@
+"""Figures of a plan in the paper's conventions (Sec. 5), drawn from trajectory.csv.
+
+Headless (Agg); one function per figure, each returning its file path; file names are
+fixed (``plan_view.png`` ...) so reruns overwrite rather than accumulate.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.collections import LineCollection  # noqa: E402
+from matplotlib.patches import Patch  # noqa: E402
+
+from radarplan.models.radar import db_to_linear  # noqa: E402
+from radarplan.scenario import Scenario  # noqa: E402
+from radarplan.verify import exposure_intervals  # noqa: E402
+from radarplan.world import World  # noqa: E402
+
+FIGURES = ("plan_view", "detection", "profile", "view_3d", "rcs_polar")
+
+
+class PlotError(Exception):
+    """The result cannot be plotted (missing or malformed file)."""
+
+
+@dataclass
+class Trajectory:
+    columns: dict[str, np.ndarray]
+    radars: list[str]
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        return self.columns[key]
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.columns["time_s"]
+
+
+def read_trajectory(path: Path) -> Trajectory:
+    try:
+        with path.open(newline="") as fh:
+            reader = csv.DictReader(fh)
+            rows = list(reader)
+            header = reader.fieldnames or []
+    except OSError as exc:
+        raise PlotError(f"{path}: cannot be read ({exc.strerror})") from None
+    required = ("time_s", "phase_kind", "x_km", "y_km", "h_m", "pd_network")
+    missing = [c for c in required if c not in header]
+    if missing or not rows:
+        raise PlotError(f"{path}: not a radarplan trajectory (missing {', '.join(missing) or 'rows'})")
+    cols = {}
+    for name in header:
+        values = [r[name] for r in rows]
+        try:
+            cols[name] = np.array(values, dtype=float)
+        except ValueError:
+            cols[name] = np.array(values)
+    radars = [c[len("pd_"):] for c in header if c.startswith("pd_") and c != "pd_network"]
+    return Trajectory(cols, radars)
+
+
+def _save(fig, out_dir: Path, name: str, fmt: str, dpi: int) -> Path:
+    path = out_dir / f"{name}.{fmt}"
+    fig.savefig(path, format=fmt, dpi=dpi, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+def kind_segments(tr: Trajectory) -> list[tuple[str, slice]]:
+    """Runs of samples of one phase kind, each overlapping the next by one sample."""
+    kinds = tr["phase_kind"]
+    out, start = [], 0
+    for i in range(1, kinds.size + 1):
+        if i == kinds.size or kinds[i] != kinds[start]:
+            out.append((str(kinds[start]), slice(start, min(i + 1, kinds.size))))
+            start = i
+    return out
+
+
+def plan_view(tr: Trajectory, scenario: Scenario, world: World, out_dir: Path,
+              fmt: str = "png", dpi: int = 150) -> Path:
+    fig, ax = plt.subplots(figsize=(8, 7))
+    for spec, radar in zip(scenario.radars, world.radars, strict=True):
+        ax.plot(spec.x_km, spec.y_km, marker="D", color="black", ms=8, zorder=5)
+        ax.annotate(f"{spec.name} ({spec.band})" if spec.band else spec.name,
+                    (spec.x_km, spec.y_km), textcoords="offset points", xytext=(6, 6))
+        r = radar.range_for_pd(0.5, float(db_to_linear(-10.0))) / 1e3
+        ax.add_patch(plt.Circle((spec.x_km, spec.y_km), r, fill=False, ls="--", color="grey"))
+    x, y = tr["x_km"], tr["y_km"]
+    _lines_of_sight(ax, tr, scenario, fig)
+    for kind, sl in kind_segments(tr):
+        style = {"exposure": dict(color="red", lw=3.0), "stealth": dict(color="tab:blue", lw=1.2)}
+        ax.plot(x[sl], y[sl], **style.get(kind, dict(color="dimgrey", lw=1.2)))
+    pts = scenario.route.points()
+    for k, p in enumerate(pts):
+        last = k == len(pts) - 1
+        ax.plot(p.x_km, p.y_km, marker="^" if last else "o", ms=10, mfc="white",
+                mec="black", zorder=6)
+        ax.annotate(p.name, (p.x_km, p.y_km), textcoords="offset points", xytext=(6, -12))
+    ax.plot([], [], color="red", lw=3, label="exposure phase")
+    ax.plot([], [], color="tab:blue", lw=1.2, label="stealth phase")
+    ax.plot([], [], ls="--", color="grey", label="Pd = 0.5 at -10 dBsm")
+    ax.set_xlabel("x (km)")
+    ax.set_ylabel("y (km)")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_title(f"{scenario.name}: plan view")
+    ax.legend(loc="best", fontsize=8)
+    return _save(fig, out_dir, "plan_view", fmt, dpi)
+
+
+def _lines_of_sight(ax, tr: Trajectory, scenario: Scenario, fig, count: int = 24) -> None:
+    idx = np.linspace(0, tr.t.size - 1, count).astype(int)
+    segments, shades = [], []
+    for spec in scenario.radars:
+        pd = tr[f"pd_{spec.name}"]
+        for i in idx:
+            segments.append([(spec.x_km, spec.y_km), (tr["x_km"][i], tr["y_km"][i])])
+            shades.append(pd[i])
+    if not segments:
+        return
+    lines = LineCollection(segments, cmap="Greys", norm=plt.Normalize(0.0, 1.0), lw=0.8,
+                           alpha=0.8, zorder=1)
+    lines.set_array(np.asarray(shades))
+    ax.add_collection(lines)
+    fig.colorbar(lines, ax=ax, shrink=0.7, label="instantaneous Pd along the line of sight")
+
+
+def detection(tr: Trajectory, scenario: Scenario, out_dir: Path, fmt: str = "png",
+              dpi: int = 150) -> Path:
+    game = scenario.game
+    t = tr.t
+    fig, ax = plt.subplots(figsize=(10, 4.5))
+    for name in tr.radars:
+        ax.plot(t, tr[f"pd_{name}"], lw=0.8, label=f"Pd {name}")
+    ax.plot(t, tr["pd_network"], color="black", lw=1.4, label="network Pd")
+    ax.axhline(game.p_low, color="tab:green", ls="--", label=f"p_low = {game.p_low:g}")
+    windows = exposure_intervals(t, tr["pd_network"], game.p_low)
+    for a, b in windows:
+        too_long = b - a > game.t_exposure_s
+        ax.axvspan(a, b, color="red" if too_long else "orange", alpha=0.35 if too_long else 0.2)
+        ax.annotate(f"{b - a:.1f} s", ((a + b) / 2, 1.02), ha="center", fontsize=7,
+                    color="red" if too_long else "black", annotation_clip=False)
+    for (_, b), (c, _) in zip(windows, windows[1:], strict=False):
+        if c - b < game.t_loss_s:
+            ax.axvspan(b, c, color="purple", alpha=0.25)
+    handles, _ = ax.get_legend_handles_labels()
+    handles += [Patch(color="orange", alpha=0.2,
+                      label=f"exposure (limit {game.t_exposure_s:g} s; red: too long)"),
+                Patch(color="purple", alpha=0.25, label=f"stealth gap < t_loss {game.t_loss_s:g} s")]
+    ax.set_ylim(0, 1.08)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("detection probability")
+    ax.set_title(f"{scenario.name}: detection over time")
+    ax.legend(handles=handles, loc="upper right", fontsize=7, ncol=2)
+    return _save(fig, out_dir, "detection", fmt, dpi)
+
+
+def profile(tr: Trajectory, scenario: Scenario, out_dir: Path, fmt: str = "png",
+            dpi: int = 150) -> Path:
+    u = scenario.uav
+    panels = [("h_m", "altitude (m)", (u.altitude_min_m, u.altitude_max_m)),
+              ("v_mps", "speed (m/s)", (u.speed_min_mps, u.speed_max_mps)),
+              ("heading_deg", "heading (deg)", None),
+              ("n_x", "n_x (g)", (u.n_x_min, u.n_x_max)),
+              ("n_y", "n_y (g)", (u.n_y_min, u.n_y_max)),
+              ("n_h", "n_h (g)", (u.n_h_min, u.n_h_max))]
+    fig, axes = plt.subplots(3, 2, figsize=(11, 8), sharex=True)
+    for ax, (col, label, bounds) in zip(axes.T.ravel(), panels, strict=True):
+        ax.plot(tr.t, tr[col], lw=1.0)
+        if bounds:
+            for b in bounds:
+                ax.axhline(b, color="grey", ls="--", lw=0.8)
+        ax.set_ylabel(label)
+    for ax in axes[-1]:
+        ax.set_xlabel("time (s)")
+    fig.suptitle(f"{scenario.name}: flight profile (bounds dashed)")
+    return _save(fig, out_dir, "profile", fmt, dpi)
+
+
+def view_3d(tr: Trajectory, scenario: Scenario, out_dir: Path, fmt: str = "png",
+            dpi: int = 150) -> Path:
+    fig = plt.figure(figsize=(9, 7))
+    ax = fig.add_subplot(projection="3d")
+    for kind, sl in kind_segments(tr):
+        ax.plot(tr["x_km"][sl], tr["y_km"][sl], tr["h_m"][sl],
+                color="red" if kind == "exposure" else "tab:blue",
+                lw=2.5 if kind == "exposure" else 1.0)
+    for spec in scenario.radars:
+        ax.scatter([spec.x_km], [spec.y_km], [spec.altitude_m], marker="D", color="black")
+        ax.text(spec.x_km, spec.y_km, spec.altitude_m, f" {spec.name}")
+    ax.set_xlabel("x (km)")
+    ax.set_ylabel("y (km)")
+    ax.set_zlabel("altitude (m)")
+    ax.set_title(f"{scenario.name}: 3-D view")
+    return _save(fig, out_dir, "view_3d", fmt, dpi)
+
+
+def rcs_polar(tr: Trajectory, scenario: Scenario, world: World, out_dir: Path,
+              fmt: str = "png", dpi: int = 150) -> Path:
+    az = np.arange(0.0, 360.0, 0.1)
+    level = world.rcs.dbsm_at(az)
+    fig = plt.figure(figsize=(7, 7))
+    ax = fig.add_subplot(projection="polar")
+    ax.set_theta_zero_location("N")
+    ax.set_theta_direction(-1)  # azimuth from the nose, positive to starboard
+    ax.plot(np.radians(az), level, color="black", lw=1.0, label="RCS model (dBsm)")
+    for name in tr.radars:
+        seen = tr[f"azimuth_deg_{name}"]
+        ax.scatter(np.radians(seen[::10]), tr[f"rcs_dbsm_{name}"][::10], s=4,
+                   label=f"aspect seen by {name}")
+    ax.set_title(f"{scenario.name}: RCS pattern and the aspects each radar saw")
+    ax.legend(loc="lower left", bbox_to_anchor=(-0.1, -0.15), fontsize=7, ncol=2)
+    return _save(fig, out_dir, "rcs_polar", fmt, dpi)
+
+
+def all_figures(tr: Trajectory, scenario: Scenario, world: World, out_dir: Path,
+                fmt: str = "png", dpi: int = 150) -> list[Path]:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    return [plan_view(tr, scenario, world, out_dir, fmt, dpi),
+            detection(tr, scenario, out_dir, fmt, dpi),
+            profile(tr, scenario, out_dir, fmt, dpi),
+            view_3d(tr, scenario, out_dir, fmt, dpi),
+            rcs_polar(tr, scenario, world, out_dir, fmt, dpi)]
