@@ -31,12 +31,12 @@ def main(version: bool = typer.Option(False, "--version", callback=_version, is_
     """Plan trajectories that win the radar game."""
 
 
-def load_or_exit(path: Path):
+def load_or_exit(path: Path, overrides: list[str] | None = None):
     """Load a scenario; on bad input print one line per problem and exit with code 2."""
     from radarplan.loader import ScenarioError, load_scenario
 
     try:
-        return load_scenario(path)
+        return load_scenario(path, overrides)
     except ScenarioError as exc:
         for problem in exc.problems:
             err.print(str(problem), markup=False)
@@ -114,6 +114,53 @@ def plot(
         out.print(f"wrote {p}", markup=False)
 
 
+@app.command()
+def batch(
+    paths: list[Path] = typer.Argument(..., help="Scenario files or directories of them."),
+    output: Path = typer.Option(Path("out/batch"), "-o", "--output", help="Output directory."),
+    jobs: int = typer.Option(2, "--jobs", min=1, help="Scenarios solved at once."),
+    timeout_s: float = typer.Option(None, "--timeout-s", min=1.0,
+                                    help="Stop a scenario after this many seconds."),
+    overrides: list[str] = typer.Option(None, "--set", help="key.path=value for every "
+                                                            "scenario (repeatable)."),
+    dask: str = typer.Option(None, "--dask", help="Address of a Dask scheduler to run on "
+                                                  "(needs radarplan[dask])."),
+):
+    """Solve many scenarios in parallel; write summary.csv and summary.md.  Exit code 0
+    when every scenario won, 1 otherwise."""
+    from radarplan.batch import collect, run_batch, write_tables
+
+    files = collect(paths)
+    if not files:
+        err.print("batch: no scenario files found", markup=False)
+        raise typer.Exit(EXIT_BAD_INPUT)
+    missing = [f for f in files if not f.is_file()]
+    if missing:
+        err.print(f"{missing[0]}: no such file", markup=False)
+        raise typer.Exit(EXIT_BAD_INPUT)
+    if dask:
+        try:
+            from distributed import Client
+        except ImportError:
+            err.print("--dask: install the extra first: pip install 'radarplan[dask]'",
+                      markup=False)
+            raise typer.Exit(EXIT_BAD_INPUT) from None
+        try:
+            with Client(dask, timeout=30) as client:
+                results = run_batch(files, output, jobs, timeout_s, overrides or [],
+                                    client.submit)
+        except OSError as exc:
+            err.print(f"--dask: cannot reach the scheduler at {dask} ({exc})", markup=False)
+            raise typer.Exit(EXIT_NO_PLAN) from None
+    else:
+        results = run_batch(files, output, jobs, timeout_s, overrides or [])
+    csv_path, md_path = write_tables(results, output)
+    for r in results:
+        out.print(f"{r.exit_status:>10}  {r.scenario}  {r.message}", markup=False)
+    out.print(f"wrote {csv_path} and {md_path}", markup=False)
+    raise typer.Exit(0 if all(r.verdict == "won" for r in results) else 1)
+
+
 class LiveReporter:
     """One status line on stderr: stage, IPOPT iteration, objective, infeasibility."""
 
@@ -157,6 +204,8 @@ def solve(
     as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
     quiet: bool = typer.Option(False, "--quiet", help="Print only the verdict line."),
     no_plots: bool = typer.Option(False, "--no-plots", help="Do not draw the figures."),
+    overrides: list[str] = typer.Option(None, "--set", help="Override a scenario field, "
+                                        "key.path=value (repeatable), e.g. game.p_low=0.3."),
 ):
     """Plan a trajectory that wins the radar game, verify it, write trajectory.csv and
     summary.json.  Exit code 0: won; 3: plan found but verification lost; 4: no feasible
@@ -173,7 +222,7 @@ def solve(
         err.print(f"--objective: unknown preset {objective!r} (choose one of "
                   f"{', '.join(PRESET_NAMES)})", markup=False)
         raise typer.Exit(EXIT_BAD_INPUT)
-    s = load_or_exit(scenario)
+    s = load_or_exit(scenario, overrides)
     world = build_world(s)
     weights = PRESETS[objective] if objective else None
     try:

@@ -40,7 +40,9 @@ class ScenarioError(Exception):
         super().__init__("\n".join(str(p) for p in problems))
 
 
-def load_scenario(path: str | Path) -> Scenario:
+def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Scenario:
+    """Read and validate a scenario; ``overrides`` are ``key.path=value`` strings
+    (list items by index, values in YAML syntax) applied before validation."""
     path = Path(path)
     text = _read_text(path)
     try:
@@ -59,6 +61,8 @@ def load_scenario(path: str | Path) -> Scenario:
     duplicates = _duplicate_keys(root, str(path))
     if duplicates:
         raise ScenarioError(duplicates)
+    for item in overrides or ():
+        _apply_override(data, item, str(path))
     try:
         scenario = Scenario.model_validate(data)
     except ValidationError as exc:
@@ -70,6 +74,38 @@ def load_scenario(path: str | Path) -> Scenario:
     if issues:
         raise ScenarioError([_located(root, str(path), loc, msg) for loc, msg in issues])
     return scenario
+
+
+def _apply_override(data: dict, item: str, file: str) -> None:
+    key, sep, raw = item.partition("=")
+    parts = [p for p in key.strip().split(".") if p]
+
+    def fail(message: str) -> ScenarioError:
+        return ScenarioError([Problem(file, None, None, key.strip() or "--set", message)])
+
+    if not sep or not parts:
+        raise fail(f"--set needs key.path=value (got {item!r})")
+    try:
+        value = yaml.safe_load(raw)
+    except yaml.YAMLError:
+        raise fail(f"--set value {raw!r} is not valid YAML") from None
+    node = data
+    for i, part in enumerate(parts):
+        last = i == len(parts) - 1
+        if isinstance(node, list):
+            if not part.isdigit() or int(part) >= len(node):
+                raise fail(f"--set: no item {part!r} in a list of {len(node)}")
+            if last:
+                node[int(part)] = value
+            else:
+                node = node[int(part)]
+        elif isinstance(node, dict):
+            if last:
+                node[part] = value
+            else:
+                node = node.setdefault(part, {})
+        else:
+            raise fail(f"--set: {'.'.join(parts[:i])} is not a mapping or list")
 
 
 def _read_text(path: Path) -> str:
@@ -106,26 +142,21 @@ def _duplicate_keys(node: yaml.Node | None, file: str, prefix: Loc = ()) -> list
     return out
 
 
-def _walk(root: yaml.Node, loc: Loc) -> tuple[yaml.Node, yaml.Node | None, Loc]:
-    """The deepest node along ``loc``, the key node naming it, and the loc it reached.
-
-    """
-    node, key_node, shown = root, None, []
+def _walk(root: yaml.Node, loc: Loc) -> tuple[yaml.Node, yaml.Node | None]:
+    """The deepest node along ``loc`` and the key node naming it."""
+    node, key_node = root, None
     for part in loc:
         if isinstance(node, yaml.MappingNode):
             match = next(((k, v) for k, v in node.value if k.value == str(part)), None)
             if match is None:
-                shown.append(part)
                 break
             key_node, node = match
         elif isinstance(node, yaml.SequenceNode) and isinstance(part, int) and \
                 0 <= part < len(node.value):
             key_node, node = None, node.value[part]
         else:
-            shown.append(part)
             break
-        shown.append(part)
-    return node, key_node, tuple(shown)
+    return node, key_node
 
 
 def _strip_tags(loc: Loc) -> Loc:
@@ -141,9 +172,9 @@ def _strip_tags(loc: Loc) -> Loc:
 
 def _located(root: yaml.Node, file: str, loc: Loc, message: str,
              at_key: bool = False) -> Problem:
-    node, key_node, shown = _walk(root, loc)
+    node, key_node = _walk(root, loc)
     mark = (key_node if at_key and key_node is not None else node).start_mark
-    return Problem(file, mark.line + 1, mark.column + 1, _format_loc(shown), message)
+    return Problem(file, mark.line + 1, mark.column + 1, _format_loc(loc), message)
 
 
 def _format_loc(loc: Loc) -> str:

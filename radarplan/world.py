@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from radarplan.models.aircraft import N_STATE, dynamics_function
+from radarplan.models.aircraft import N_STATE
 from radarplan.models.fuel import FuelModel
 from radarplan.models.geometry import relative_aspect, slant_range_sq
 from radarplan.models.radar import Radar, db_to_linear, network_pd
@@ -43,7 +43,6 @@ class World:
             [net, pd_col, _col(rcs_db), _col(cos_list), _col(sin_list)],
             ["state"], ["pd_network", "pd", "rcs_dbsm", "cos_az", "sin_az"])
 
-    dynamics = staticmethod(dynamics_function)
 
 
 def _col(items):

@@ -1,0 +1,115 @@
+"""Many scenarios at once: each one a `radarplan solve` in its own worker process.
+
+A scenario that fails, crashes or runs past its time limit is recorded and never stops
+the others; the tables say what happened to each.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+STATUS_BY_CODE = {0: "won", 2: "bad input", 3: "lost", 4: "no plan"}
+COLUMNS = ("scenario", "verdict", "time_s", "distance_km", "fuel_kg", "max_exposure_s",
+           "solve_wall_s", "exit_status", "message")
+
+
+@dataclass
+class JobResult:
+    scenario: str
+    verdict: str
+    time_s: float | None
+    distance_km: float | None
+    fuel_kg: float | None
+    max_exposure_s: float | None
+    solve_wall_s: float
+    exit_status: str
+    message: str = ""
+
+
+def collect(paths: list[Path]) -> list[Path]:
+    """Scenario files named directly, or every *.yaml / *.yml in a named directory."""
+    found: list[Path] = []
+    for p in paths:
+        if p.is_dir():
+            found += sorted(q for q in p.iterdir() if q.suffix in (".yaml", ".yml"))
+        else:
+            found.append(p)
+    return found
+
+
+def _out_dirs(files: list[Path], root: Path) -> list[Path]:
+    seen: dict[str, int] = {}
+    out = []
+    for f in files:
+        n = seen.get(f.stem, 0)
+        seen[f.stem] = n + 1
+        out.append(root / (f.stem if n == 0 else f"{f.stem}-{n + 1}"))
+    return out
+
+
+def run_one(scenario: Path, out_dir: Path, timeout_s: float | None,
+            overrides: list[str]) -> JobResult:
+    cmd = [sys.executable, "-m", "radarplan.cli", "solve", str(scenario), "-o", str(out_dir),
+           "--quiet", "--no-plots", *[a for o in overrides for a in ("--set", o)]]
+    start = time.perf_counter()
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        return JobResult(str(scenario), "none", None, None, None, None,
+                         time.perf_counter() - start, "timeout",
+                         f"stopped after {timeout_s:g} s")
+    wall = time.perf_counter() - start
+    status = STATUS_BY_CODE.get(proc.returncode, f"crashed (exit {proc.returncode})")
+    message = (proc.stderr.strip().splitlines() or [""])[-1] if proc.returncode not in (0, 3) \
+        else proc.stdout.strip()
+    summary_path = out_dir / "summary.json"
+    if proc.returncode in (0, 3) and summary_path.exists():
+        s = json.loads(summary_path.read_text())
+        return JobResult(str(scenario), s["verdict"]["verdict"], s["flight"]["time_s"],
+                         s["flight"]["distance_km"], s["flight"]["fuel_kg"],
+                         s["verdict"]["max_exposure_s"], wall, status, message)
+    return JobResult(str(scenario), "none", None, None, None, None, wall, status, message)
+
+
+def run_batch(files: list[Path], root: Path, jobs: int, timeout_s: float | None,
+              overrides: list[str], submit=None) -> list[JobResult]:
+    """Run every scenario; ``submit(fn, *args)`` (a Dask client's, say) replaces the local
+    pool of worker processes when given."""
+    root.mkdir(parents=True, exist_ok=True)
+    dirs = _out_dirs(files, root)
+    if submit is not None:
+        futures = [submit(run_one, f, d, timeout_s, overrides) for f, d in zip(files, dirs,
+                                                                               strict=True)]
+        return [f.result() for f in futures]
+    # Threads only wait on the solver subprocesses: IPOPT needs a process of its own.
+    with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
+        return list(pool.map(lambda fd: run_one(fd[0], fd[1], timeout_s, overrides),
+                             zip(files, dirs, strict=True)))
+
+
+def _fmt(value) -> str:
+    return "" if value is None else (f"{value:.2f}" if isinstance(value, float) else str(value))
+
+
+def write_tables(results: list[JobResult], root: Path) -> tuple[Path, Path]:
+    csv_path, md_path = root / "summary.csv", root / "summary.md"
+    with csv_path.open("w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=COLUMNS)
+        writer.writeheader()
+        for r in results:
+            writer.writerow({k: _fmt(v) for k, v in asdict(r).items()})
+    lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
+    for r in results:
+        cells = [_fmt(v).replace("|", "/") for v in asdict(r).values()]
+        lines.append("| " + " | ".join(cells) + " |")
+    won = sum(r.verdict == "won" for r in results)
+    lines += ["", f"{won} of {len(results)} scenarios won."]
+    md_path.write_text("\n".join(lines) + "\n")
+    return csv_path, md_path
