@@ -161,6 +161,80 @@ def batch(
     raise typer.Exit(0 if all(r.verdict == "won" for r in results) else 1)
 
 
+def _weight_list(text: str, name: str) -> list[float]:
+    try:
+        values = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        values = []
+    if not values or any(v < 0 for v in values):
+        err.print(f"--{name}: a comma-separated list of non-negative numbers (got {text!r})",
+                  markup=False)
+        raise typer.Exit(EXIT_BAD_INPUT)
+    return values
+
+
+@app.command()
+def sweep(
+    scenario: Path = typer.Argument(..., help="Scenario YAML file."),
+    w1: str = typer.Option("0,1", "--w1", help="Time weights, comma-separated."),
+    w2: str = typer.Option("0,1", "--w2", help="Stealth-Pd weights, comma-separated."),
+    w3: str = typer.Option("1", "--w3", help="Fuel weights, comma-separated."),
+    output: Path = typer.Option(Path("out/sweep"), "-o", "--output", help="Output directory."),
+    jobs: int = typer.Option(1, "--jobs", min=1,
+                             help="Points solved at once; 1 warm-starts each from the last."),
+    timeout_s: float = typer.Option(None, "--timeout-s", min=1.0,
+                                    help="Per point, with --jobs > 1 or --dask."),
+    dask: str = typer.Option(None, "--dask", help="Address of a Dask scheduler."),
+):
+    """Solve a grid of objective weights; write sweep.csv, sweep.md and a Pareto-front
+    figure with the dominated plans marked."""
+    import json
+
+    from radarplan.batch import run_one
+    from radarplan.sweep import SweepPoint, grid, label, mark_dominated, run_sequential, write
+    from radarplan.world import build_world
+
+    try:
+        weights = grid(_weight_list(w1, "w1"), _weight_list(w2, "w2"), _weight_list(w3, "w3"))
+    except ValueError as exc:
+        err.print(f"sweep: {exc}", markup=False)
+        raise typer.Exit(EXIT_BAD_INPUT) from None
+    s = load_or_exit(scenario)
+    if jobs == 1 and not dask:
+        with LiveReporter(err) as live:
+            points = run_sequential(scenario, s, build_world(s), weights, output, live)
+    else:
+        def job(w, submit=None):
+            sets = ["objective.preset=null", *(f"objective.w{k + 1}={v}" for k, v in
+                                               enumerate(w))]
+            args = (scenario, output / label(w), timeout_s, sets)
+            return submit(run_one, *args) if submit else run_one(*args)
+
+        if dask:
+            from distributed import Client
+            with Client(dask, timeout=30) as client:
+                results = [f.result() for f in [job(w, client.submit) for w in weights]]
+        else:
+            from concurrent.futures import ThreadPoolExecutor
+            with ThreadPoolExecutor(max_workers=jobs) as pool:
+                results = list(pool.map(job, weights))
+        points = []
+        for w, r in zip(weights, results, strict=True):
+            path = output / label(w) / "summary.json"
+            if r.verdict != "none" and path.exists():
+                d = json.loads(path.read_text())
+                t = d["objective"]["terms"]
+                points.append(SweepPoint(w, r.verdict, t["time_s"], t["mean_stealth_pd"],
+                                         t["fuel_kg"]))
+            else:
+                points.append(SweepPoint(w, "none", message=r.message))
+    mark_dominated(points)
+    for path in write(points, output, s.name):
+        out.print(f"wrote {path}", markup=False)
+    front = sum(not p.dominated for p in points)
+    out.print(f"{front} of {len(points)} points on the front", markup=False)
+
+
 class LiveReporter:
     """One status line on stderr: stage, IPOPT iteration, objective, infeasibility."""
 

@@ -87,6 +87,7 @@ class Plan:
     candidates: list[CandidateRecord] = field(default_factory=list)
     continuation: list[str] = field(default_factory=list)
     rules: bool = True
+    warm: ocp.Result | None = None
 
     @property
     def won(self) -> bool:
@@ -99,6 +100,7 @@ class Options:
     weights: tuple[float, float, float] | None = None
     candidate_budget: int | None = None
     reporter: Reporter = field(default_factory=Reporter)
+    warm_guess: ocp.Result | None = None   # a neighbouring plan's warm start (sweeps)
 
 
 def plan(scenario: Scenario, world: World, options: Options | None = None) -> Plan:
@@ -124,14 +126,16 @@ def plan(scenario: Scenario, world: World, options: Options | None = None) -> Pl
     legs = len(scenario.route.points()) - 1
     free = Schedule([PhasePlan(FREE, leg, 600.0) for leg in range(legs)])
     warm = solve(build_problem(scenario, world, free, weights=weights, refs=refs),
-                 guesses.straight_line(scenario, free), "warm start")
+                 opts.warm_guess or guesses.straight_line(scenario, free), "warm start")
     if not warm.success:
         raise PlanningError(f"warm start (no radar rules) failed: {warm.status.value} "
                             f"({warm.message})")
     if not opts.rules:
         rep.stage("verify")
-        unruled = _finish(scenario, world, free, warm, weights, stages, [], [], rules=False)
-        return _refine(unruled, solve, rep, refs)
+        unruled = _refine(_finish(scenario, world, free, warm, weights, stages, [], [],
+                                  rules=False), solve, rep, refs)
+        unruled.warm = warm
+        return unruled
 
     rep.stage("schedule")
     t_sched = time.perf_counter()
@@ -179,6 +183,7 @@ def plan(scenario: Scenario, world: World, options: Options | None = None) -> Pl
         raise PlanningError(_diagnose(scenario, stages))
     best.candidates = records
     best.stages = stages
+    best.warm = warm
     return best
 
 

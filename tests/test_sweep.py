@@ -1,0 +1,39 @@
+"""Weight sweeps and the Pareto front."""
+
+import csv
+
+from conftest import ROOT
+from typer.testing import CliRunner
+
+from radarplan.cli import app
+from radarplan.sweep import SweepPoint, grid, mark_dominated
+
+runner = CliRunner()
+
+
+def test_dominance_by_hand():
+    a = SweepPoint((1, 0, 0), "won", 100.0, 0.10, 50.0)
+    b = SweepPoint((0, 1, 0), "won", 120.0, 0.10, 60.0)   # worse than a in time and fuel
+    c = SweepPoint((0, 0, 1), "won", 130.0, 0.05, 40.0)   # a trade-off against a
+    d = SweepPoint((1, 1, 1), "lost", 90.0, 0.01, 30.0)   # best numbers, but lost
+    mark_dominated([a, b, c, d])
+    assert (a.dominated, b.dominated, c.dominated, d.dominated) == (False, True, False, True)
+
+
+def test_grid_skips_the_all_zero_point():
+    assert grid([0, 1], [0], [0, 1]) == [(0, 0, 1), (1, 0, 0), (1, 0, 1)]
+
+
+def test_sweep_over_three_points(tmp_path):
+    out = tmp_path / "sweep"
+    result = runner.invoke(app, ["sweep", str(ROOT / "tests" / "data" / "small_crossing.yaml"),
+                                 "--w1", "0,1", "--w2", "0", "--w3", "0,1", "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    with (out / "sweep.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 3
+    assert any(r["dominated"] == "False" and r["verdict"] == "won" for r in rows)
+    assert (out / "pareto.png").read_bytes().startswith(b"\x89PNG")
+    times = {(float(r["w1"]), float(r["w3"])): float(r["time_s"]) for r in rows}
+    # Time weight only must fly no slower than fuel weight only.
+    assert times[(1.0, 0.0)] <= times[(0.0, 1.0)]
