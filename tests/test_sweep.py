@@ -37,3 +37,18 @@ def test_sweep_over_three_points(tmp_path):
     times = {(float(r["w1"]), float(r["w3"])): float(r["time_s"]) for r in rows}
     # Time weight only must fly no slower than fuel weight only.
     assert times[(1.0, 0.0)] <= times[(0.0, 1.0)]
+
+
+def test_sweep_on_a_dask_cluster(tmp_path):
+    import pytest
+    distributed = pytest.importorskip("distributed")
+    out = tmp_path / "sweep"
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                                  dashboard_address=None) as cluster:
+        result = runner.invoke(app, ["sweep", str(ROOT / "tests" / "data" / "small_crossing.yaml"),
+                                     "--w1", "1", "--w2", "0", "--w3", "0,1", "-o", str(out),
+                                     "--dask", cluster.scheduler_address])
+    assert result.exit_code == 0, result.output
+    with (out / "sweep.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert [r["verdict"] for r in rows] == ["won", "won"]
