@@ -2,7 +2,7 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 
-.PHONY: venv test demo lint clean
+.PHONY: venv test demo lint clean bench bench-quick
 
 venv: $(BIN)/radarplan
 
@@ -19,7 +19,13 @@ demo: venv
 	$(BIN)/radarplan solve scenarios/paper_scenario1.yaml -o out/paper_scenario1
 
 lint: venv
-	$(BIN)/ruff check radarplan tests examples
+	$(BIN)/ruff check radarplan tests examples benchmarks
 
 clean:
 	rm -rf $(VENV) build *.egg-info
+
+bench: venv
+	$(BIN)/python benchmarks/run.py
+
+bench-quick: venv
+	$(BIN)/python benchmarks/run.py --quick

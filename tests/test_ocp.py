@@ -236,3 +236,9 @@ def test_phase_integrals_reach_the_endpoint_functions():
                    mayer=lambda e, p: 0.0)
     r = ocp.solve(ocp.Problem([ph]))
     assert r.success and r.phases[0].tf == pytest.approx(2.0, rel=1e-8)
+
+
+@pytest.mark.parametrize("build", [ocp.Build(expand=False), ocp.Build(vectorize=False)])
+def test_build_variants_give_the_same_answer(build):
+    r = ocp.solve(brachistochrone(), build=build)
+    assert r.objective == pytest.approx(1.8016031, rel=1e-5)

@@ -18,10 +18,10 @@ from radarplan.ocp.problem import (
     ProblemDefinitionError,
 )
 from radarplan.ocp.solution import PhaseSolution
-from radarplan.ocp.solve import METHODS, Result, RoundStats, SolveStats, Status, solve
+from radarplan.ocp.solve import METHODS, Build, Result, RoundStats, SolveStats, Status, solve
 
 __all__ = [
-    "BoundaryConstraint", "Endpoints", "Guess", "Link", "METHODS", "Mesh", "Parameter",
+    "BoundaryConstraint", "Build", "Endpoints", "Guess", "Link", "METHODS", "Mesh", "Parameter",
     "PathConstraint", "Phase", "PhaseSolution", "Problem", "ProblemDefinitionError",
     "Refinement", "Result", "RoundStats", "SolveStats", "Status", "solve",
 ]

@@ -48,6 +48,14 @@ def status_from_ipopt(return_status: str, ipopt_success: bool) -> Status:
     return status
 
 
+@dataclass(frozen=True)
+class Build:
+    """How the NLP is built: SX expansion of the MX graph, node functions mapped."""
+
+    expand: bool = True
+    vectorize: bool = True
+
+
 @dataclass
 class RoundStats:
     """One NLP solve on one mesh."""
@@ -68,6 +76,10 @@ class RoundStats:
 @dataclass
 class SolveStats:
     rounds: list[RoundStats] = field(default_factory=list)
+
+    @property
+    def build_s(self) -> float:
+        return sum(r.build_s for r in self.rounds)
 
     @property
     def iterations(self) -> int:
@@ -125,7 +137,7 @@ def solve(problem: Problem, method: str = "lg", guess=None, *,
           max_wall_time_s: float | None = None, refine: Refinement | None = None,
           ipopt_options: Mapping | None = None, warm_start: bool = False,
           on_iteration: Callable[[dict], bool | None] | None = None,
-          verbose: bool = False) -> Result:
+          verbose: bool = False, build: Build | None = None) -> Result:
     """Transcribe ``problem`` with ``method`` ('lg' Gauss or 'lgr' Radau) and solve it.
 
     ``guess`` is None, a dict of phase name -> ``Guess``, or a previous ``Result`` (any
@@ -146,7 +158,7 @@ def solve(problem: Problem, method: str = "lg", guess=None, *,
     rounds = refine.max_rounds if refine else 0
     for k in range(rounds + 1):
         result = _solve_once(current, method, guess if k == 0 else result, options, stats, k,
-                             on_iteration, warm_start and k == 0)
+                             on_iteration, warm_start and k == 0, build or Build())
         if refine is None or not result.success:
             break
         errors = {ph.name: interval_errors(ph, lay.node_fn, _params(result))
@@ -257,10 +269,10 @@ class _IterationCallback(ca.Callback):
         return [1 if stop else 0]
 
 
-def _solve_once(problem, method, guess, options, stats, round_no, on_iteration, warm):
+def _solve_once(problem, method, guess, options, stats, round_no, on_iteration, warm, build):
     t_build = time.perf_counter()
-    tr = transcribe(problem, method, _initial_vector(problem, guess))
-    opts = {"expand": True, "print_time": False, "ipopt": dict(options)}
+    tr = transcribe(problem, method, _initial_vector(problem, guess), build.vectorize)
+    opts = {"expand": build.expand, "print_time": False, "ipopt": dict(options)}
     callback = None
     if on_iteration is not None:
         callback = _IterationCallback(tr.n_variables, tr.lbg, tr.ubg, on_iteration)

@@ -155,8 +155,13 @@ def _phase_scaling(lay: PhaseLayout, v0: np.ndarray, scale: np.ndarray, shift: n
     scale[lay.t0] = scale[lay.tf] = span if span > 0 else 1.0
 
 
-def transcribe(problem: Problem, method: str, guess_physical) -> Transcription:
-    """Build the NLP.  ``guess_physical(layouts)`` returns the physical initial vector."""
+def transcribe(problem: Problem, method: str, guess_physical,
+               vectorize: bool = True) -> Transcription:
+    """Build the NLP.  ``guess_physical(layouts)`` returns the physical initial vector.
+
+    ``vectorize=False`` calls the node function once per node instead of mapping it
+    (kept only so the benchmarks can measure what ``map`` buys).
+    """
     n_p = len(problem.parameters)
     layouts, offset = [], 0
     for phase in problem.phases:
@@ -194,8 +199,13 @@ def transcribe(problem: Problem, method: str, guess_physical) -> Transcription:
         x_scale = scale[lay.x][: ph.n_x]
         h = (tf - t0) / 2.0
         t_col = t0 + (tf - t0) * ca.DM((lay.tau_col + 1.0) / 2.0).T
-        rate, run, path, integrand = lay.node_fn.map(lay.n_col)(
-            xs[:, lay.col_points], us, t_col, ca.repmat(p, 1, lay.n_col))
+        args = (xs[:, lay.col_points], us, t_col, ca.repmat(p, 1, lay.n_col))
+        if vectorize:
+            rate, run, path, integrand = lay.node_fn.map(lay.n_col)(*args)
+        else:
+            per_node = [lay.node_fn(*(a[:, k] for a in args)) for k in range(lay.n_col)]
+            rate, run, path, integrand = (ca.horzcat(*col) for col in zip(*per_node,
+                                                                          strict=True))
         d_big = np.zeros((lay.n_col, lay.n_points))
         for iv in lay.intervals:
             d_big[iv["col"], iv["support"]] = iv["d"]

@@ -57,6 +57,7 @@ class StageRecord:
     name: str
     wall_s: float
     ipopt_s: float = 0.0
+    build_s: float = 0.0
     iterations: int = 0
     status: str = ""
     detail: str = ""
@@ -119,7 +120,7 @@ def plan(scenario: Scenario, world: World, options: Options | None = None) -> Pl
                       warm_start=warm, on_iteration=lambda info: rep.iteration({**info,
                                                                                 "stage": label}))
         stages.append(StageRecord(label, time.perf_counter() - t0, r.stats.ipopt_s,
-                                  r.stats.iterations, r.status.value))
+                                  r.stats.build_s, r.stats.iterations, r.status.value))
         return r
 
     rep.stage("warm start")

@@ -1,0 +1,16 @@
+"""The benchmark script keeps working (its numbers are not asserted: machines are noisy)."""
+
+import runpy
+
+from conftest import ROOT
+
+
+def test_benchmark_smoke_run():
+    bench = runpy.run_path(str(ROOT / "benchmarks" / "run.py"))
+    results = bench["main"](["--smoke"])
+    e2e = results["end_to_end"][0]
+    assert e2e["last_run"]["verdict"] == "won"
+    assert e2e["total_s"]["median"] >= e2e["ipopt_s"]["median"] > 0
+    case = results["scaling"]["by_radars"][0]
+    assert case["iterations"] > 0 and case["peak_rss_mb"] > 0
+    assert {a["variant"] for a in results["ablations"]} >= {"MX without expand"}
