@@ -165,9 +165,9 @@ def plan(scenario: Scenario, world: World, options: Options | None = None) -> Pl
             layout = build_schedule(cand, profile, crossings, arcs, game.p_low)
         outcome = _solve_candidate(scenario, world, layout, profile, t, x, u, weights, refs,
                                    solve, rep)
-        wall = time.perf_counter() - t_cand
         if outcome is None:
-            records.append(CandidateRecord(cand.label, "-", "failed", None, "none", wall))
+            records.append(CandidateRecord(cand.label, layout[0].describe(), "failed", None,
+                                           "none", time.perf_counter() - t_cand))
             continue
         schedule, result, continuation = outcome
         candidate_plan = _finish(scenario, world, schedule, result, weights, stages, [],
@@ -176,12 +176,13 @@ def plan(scenario: Scenario, world: World, options: Options | None = None) -> Pl
         records.append(CandidateRecord(cand.label, schedule.describe(),
                                        candidate_plan.result.status.value,
                                        candidate_plan.result.objective,
-                                       candidate_plan.verdict.label, wall,
+                                       candidate_plan.verdict.label,
+                                       time.perf_counter() - t_cand,
                                        candidate_plan.verdict.reasons))
         if best is None or _better(candidate_plan, best):
             best = candidate_plan
     if best is None:
-        raise PlanningError(_diagnose(scenario, stages))
+        raise PlanningError(_diagnose(stages))
     best.candidates = records
     best.stages = stages
     best.warm = warm
@@ -307,7 +308,7 @@ def _split_at(sol: ocp.PhaseSolution, mesh: ocp.Mesh, times: list[float]) -> ocp
     return ocp.Mesh(tuple(nodes), tuple(breaks))
 
 
-def _diagnose(scenario: Scenario, stages: list[StageRecord]) -> str:
+def _diagnose(stages: list[StageRecord]) -> str:
     failed = [s for s in stages if s.status and s.status not in ("converged", "acceptable",
                                                                  "won", "lost")]
     last = failed[-1] if failed else None
