@@ -96,6 +96,7 @@ class Waypoint(Strict):
     altitude_m: float | None = None
     # The phases of the leg that ends here, in order; overrides the scheduler.
     phases: list[PhaseKind] | None = None
+    arrival_max_s: Positive | None = None
 
 
 class EndPoint(Strict):
@@ -104,6 +105,7 @@ class EndPoint(Strict):
     y_km: float
     altitude_m: float | None = None
     phases: list[PhaseKind] | None = None
+    arrival_max_s: Positive | None = None
 
 
 class Route(Strict):
@@ -330,13 +332,15 @@ def _check_route(s: Scenario) -> list[tuple[Loc, str]]:
             out.append(((*loc_b, "x_km"),
                         f"{b.name!r} is at the same place as the previous route point "
                         f"{a.name!r}; consecutive route points must be distinct"))
-    for loc, point in located:
+    for k, (loc, point) in enumerate(located):
         for radar in s.radars:
             d = math.hypot(point.x_km - radar.x_km, point.y_km - radar.y_km)
             if d < ON_RADAR_SITE_KM:
+                leg = "" if k == 0 else f"leg {k} ({located[k - 1][1].name} -> {point.name}): "
                 out.append(((*loc, "x_km"),
-                            f"{point.name!r} lies on the site of radar {radar.name!r} "
-                            f"({d * 1000:.0f} m away); the aspect to it would be undefined"))
+                            f"{leg}{point.name!r} lies on the site of radar {radar.name!r} "
+                            f"({d * 1000:.0f} m away): no plan can pass it, and the aspect "
+                            f"to it is undefined"))
     return out
 
 

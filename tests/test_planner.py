@@ -200,3 +200,17 @@ def test_manual_phases_override_the_scheduler(tmp_path):
 def test_bad_manual_phases_are_input_errors(tmp_path, phases, fragment):
     result, _ = _solve(tmp_path, _scenario(tmp_path, **{"route.end.phases": phases}))
     assert result.exit_code == 2 and fragment in result.output
+
+
+def test_leg_too_fast_for_the_speed_bounds(tmp_path):
+    path = _scenario(tmp_path, **{"route.end.arrival_max_s": 200})
+    result, _ = _solve(tmp_path, path)
+    assert result.exit_code == 4
+    assert "leg 1 (A -> B)" in result.output and "speed_max_mps" in result.output
+
+
+def test_arrival_deadline_is_met(tmp_path):
+    # 60 km by 280 s needs 214 m/s on average: feasible, and the plan must honour it.
+    result, out = _solve(tmp_path, _scenario(tmp_path, **{"route.end.arrival_max_s": 280}))
+    assert result.exit_code == 0, result.output
+    assert json.loads((out / "summary.json").read_text())["flight"]["time_s"] <= 280.5

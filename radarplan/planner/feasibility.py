@@ -19,7 +19,22 @@ class InfeasibleScenario(Exception):
 
 def check(scenario: Scenario, world: World) -> None:
     _check_duration(scenario)
+    _check_arrivals(scenario)
     _check_route_points_near_radars(scenario, world)
+
+
+def _check_arrivals(scenario: Scenario) -> None:
+    pts = scenario.route.points()
+    v_max = scenario.uav.speed_max_mps
+    distance = 0.0
+    for k in range(1, len(pts)):
+        a, b = pts[k - 1], pts[k]
+        distance += math.hypot(b.x_km - a.x_km, b.y_km - a.y_km) * 1e3
+        if b.arrival_max_s is not None and distance / v_max > b.arrival_max_s:
+            raise InfeasibleScenario(
+                f"leg {k} ({a.name} -> {b.name}): reaching {b.name!r} by {b.arrival_max_s:g} s "
+                f"needs {distance / b.arrival_max_s:.0f} m/s along the straight route, above "
+                f"speed_max_mps {v_max:g}")
 
 
 def _check_duration(scenario: Scenario) -> None:

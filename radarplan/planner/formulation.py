@@ -255,7 +255,8 @@ def build_problem(scenario: Scenario, world: World, schedule: Schedule, *,
             names[i], STATE_NAMES, PLAN_CONTROLS, rates,
             state_bounds=xb, control_bounds=ub, initial=initial, final=final,
             t0=0.0 if i == 0 else (0.0, t_max),
-            tf=end_windows[i] if end_windows else (0.0, t_max), duration=duration,
+            tf=_end_window(end_windows, i, t_max, points[plan.leg + 1].arrival_max_s
+                           if last_of_leg[plan.leg] == i else None), duration=duration,
             integrals=integrands, path=path, lagrange=effort,
             mayer=_mayer(w1 if is_last else 0.0, w2 / (n_stealth * refs.p) if counts_pd else 0.0,
                          w3 / refs.fuel_kg, refs.time_s),
@@ -266,6 +267,14 @@ def build_problem(scenario: Scenario, world: World, schedule: Schedule, *,
             links.append(ocp.Link(names[i], names[j], lambda a, b, p: b.tf - a.t0,
                                   game.t_loss_s, np.inf))
     return ocp.Problem(phases, links=links)
+
+
+def _end_window(windows, i: int, t_max: float, latest: float | None) -> tuple[float, float]:
+    lo, hi = windows[i] if windows else (0.0, t_max)
+    if latest is not None:
+        hi = min(hi, latest)
+        lo = min(lo, hi)
+    return lo, hi
 
 
 def _mayer(w_time, w_pd, w_fuel, t_ref):
