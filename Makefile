@@ -26,6 +26,8 @@ clean:
 
 bench: venv
 	$(BIN)/python benchmarks/run.py
+	$(BIN)/python benchmarks/figure.py
 
 bench-quick: venv
 	$(BIN)/python benchmarks/run.py --quick
+	$(BIN)/python benchmarks/figure.py

@@ -45,20 +45,25 @@ def _spread(values: list[float]) -> dict:
             "runs": len(values)}
 
 
-def end_to_end(path: Path, repeats: int, candidates: int | None) -> dict:
+def end_to_end(path: Path, repeats: int, candidates: int | None,
+               overrides: list[str] | None = None) -> dict:
     """The whole solve command's work, in process: plan, verify, write (no figures)."""
     import tempfile
 
     from radarplan.io import summary, write_outputs
-    from radarplan.planner.pipeline import Options, plan
+    from radarplan.planner.pipeline import Options, PlanningError, plan
 
     runs = []
     for _ in range(repeats):
         t0 = time.perf_counter()
-        s = load_scenario(path)
+        s = load_scenario(path, overrides)
         world = build_world(s)
         t_model = time.perf_counter() - t0
-        p = plan(s, world, Options(candidate_budget=candidates))
+        try:
+            p = plan(s, world, Options(candidate_budget=candidates))
+        except PlanningError as exc:
+            return {"scenario": path.name, "overrides": overrides, "failed": str(exc),
+                    "wall_s": time.perf_counter() - t0}
         t_plan = time.perf_counter()
         with tempfile.TemporaryDirectory() as tmp:
             write_outputs(p, Path(tmp), summary(p, path))
@@ -83,7 +88,7 @@ def end_to_end(path: Path, repeats: int, candidates: int | None) -> dict:
     totals = [r["total_s"] for r in runs]
     ipopt = [r["ipopt_s"] for r in runs]
     return {
-        "scenario": path.name, "total_s": _spread(totals), "ipopt_s": _spread(ipopt),
+        "scenario": path.name, "overrides": overrides, "total_s": _spread(totals), "ipopt_s": _spread(ipopt),
         "overhead_total_over_ipopt": statistics.median(t / i for t, i in zip(totals, ipopt,
                                                                              strict=True)),
         "full_solve_overhead": statistics.median(
@@ -194,10 +199,14 @@ def main(argv=None) -> dict:
         results["scaling"] = scaling([2], [10])
         results["ablations"] = ablations(2, 10)[:2]
     else:
-        paths = [ROOT / "scenarios" / "paper_scenario1.yaml"]
+        results["end_to_end"] = [end_to_end(ROOT / "scenarios" / "paper_scenario1.yaml",
+                                            args.repeat, None)]
         if not args.quick:
-            paths.append(ROOT / "scenarios" / "paper_scenario2.yaml")
-        results["end_to_end"] = [end_to_end(p, args.repeat, None) for p in paths]
+            # Scenario 2 does not yet solve in reasonable time: one run, one candidate,
+            # each NLP capped at 10 minutes, so the benchmark reports where it stands.
+            results["end_to_end"].append(end_to_end(
+                ROOT / "scenarios" / "paper_scenario2.yaml", 1, 1,
+                ["solver.max_wall_time_s=600"]))
         radars = [2, 6, 12, 24] if args.quick else [2, 6, 12, 24, 48]
         nodes = [10, 20, 40] if args.quick else [10, 20, 40, 80]
         results["scaling"] = scaling(radars, nodes)

@@ -119,9 +119,18 @@ def node_function(phase: Phase, n_p: int) -> tuple[ca.Function, list[int]]:
     paths = [ca.vec(ca.SX(c.fn(x, u, t, p))) for c in phase.path]
     path = ca.vertcat(*paths) if paths else ca.SX(0, 1)
     integrand = ca.vec(ca.SX(phase.integrals(x, u, t, p))) if phase.integrals else ca.SX(0, 1)
+    # User functions often repeat a subexpression (one model feeding a cost, a path
+    # constraint and an integral); eliminating the copies shrinks every derivative.
+    rate, cost, path, integrand = ca.cse([rate, cost, path, integrand])
     fn = ca.Function(f"node_{phase.name}", [x, u, t, p], [rate, cost, path, integrand],
                      ["x", "u", "t", "p"], ["rate", "cost", "path", "integrand"])
     return fn, [q.numel() for q in paths]
+
+
+def _sparse(matrix: np.ndarray) -> ca.DM:
+    """A constant matrix with its zeros left out of the sparsity pattern: a dense DM
+    would tie every defect to every node and bloat the Jacobian and Hessian."""
+    return ca.sparsify(ca.DM(matrix))
 
 
 def _bound_rows(values, n: int, label: str) -> np.ndarray:
@@ -156,7 +165,7 @@ def _phase_scaling(lay: PhaseLayout, v0: np.ndarray, scale: np.ndarray, shift: n
 
 
 def transcribe(problem: Problem, method: str, guess_physical,
-               vectorize: bool = True) -> Transcription:
+               vectorize: bool = True, symbolic: str = "mx") -> Transcription:
     """Build the NLP.  ``guess_physical(layouts)`` returns the physical initial vector.
 
     ``vectorize=False`` calls the node function once per node instead of mapping it
@@ -185,7 +194,7 @@ def transcribe(problem: Problem, method: str, guess_physical,
         j = p_slice.start + i
         scale[j], shift[j] = _scale_from(np.array(par.lower), np.array(par.upper),
                                          np.array(abs(v0[j])))
-    z = ca.MX.sym("z", n_z)
+    z = (ca.SX if symbolic == "sx" else ca.MX).sym("z", n_z)
     phys = z * ca.DM(scale) + ca.DM(shift)
     p = phys[p_slice.start:p_slice.stop]
     cost, ends = 0, []
@@ -209,7 +218,7 @@ def transcribe(problem: Problem, method: str, guess_physical,
         d_big = np.zeros((lay.n_col, lay.n_points))
         for iv in lay.intervals:
             d_big[iv["col"], iv["support"]] = iv["d"]
-        defect = ca.mtimes(xs, ca.DM(d_big).T) - h * rate
+        defect = ca.mtimes(xs, _sparse(d_big.T)) - h * rate
         lay.defect_rows = add(defect, 0.0, 0.0, np.tile(x_scale, lay.n_col), f"{ph.name} defects")
         if lay.method == "lg":
             e_big = np.zeros((len(lay.intervals), lay.n_points))
@@ -217,7 +226,7 @@ def transcribe(problem: Problem, method: str, guess_physical,
             for k, iv in enumerate(lay.intervals):
                 e_big[k, iv["start"]], e_big[k, iv["end"]] = -1.0, 1.0
                 q_big[k, iv["col"]] = iv["w"] * iv["length"] / 2.0
-            quad = ca.mtimes(xs, ca.DM(e_big).T) - h * ca.mtimes(rate, ca.DM(q_big).T)
+            quad = ca.mtimes(xs, _sparse(e_big.T)) - h * ca.mtimes(rate, _sparse(q_big.T))
             lay.quad_rows = add(quad, 0.0, 0.0, np.tile(x_scale, len(lay.intervals)),
                                 f"{ph.name} quadrature")
         if lay.n_path:
@@ -243,7 +252,7 @@ def transcribe(problem: Problem, method: str, guess_physical,
         for c in ph.boundary:
             add(c.fn(e, p), c.lower, c.upper, 1.0, f"{ph.name} {c.name}")
     _links(problem, layouts, ends, p, scale, add)
-    nlp = {"x": z, "f": cost, "g": ca.vertcat(*cons.g) if cons.g else ca.MX(0, 1)}
+    nlp = {"x": z, "f": cost, "g": ca.vertcat(*cons.g) if cons.g else type(z)(0, 1)}
     lbg, ubg, g_scale = cons.arrays()
     return Transcription(problem=problem, method=method, nlp=nlp, lbx=(lo - shift) / scale,
                          ubx=(hi - shift) / scale, lbg=lbg, ubg=ubg, scale=scale, shift=shift,
@@ -271,7 +280,7 @@ def _between_node_bounds(lay: PhaseLayout, xs, us, scale: np.ndarray, add) -> No
             continue
         m = np.vstack(blocks)
         n = m.shape[0]
-        add(ca.mtimes(values[rows, :], ca.DM(m).T), np.tile(lo[rows], n), np.tile(hi[rows], n),
+        add(ca.mtimes(values[rows, :], _sparse(m.T)), np.tile(lo[rows], n), np.tile(hi[rows], n),
             np.tile(row_scale[rows], n), f"{ph.name} {kind} bounds between nodes")
 
 
