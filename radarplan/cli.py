@@ -10,7 +10,7 @@ from rich.table import Table
 
 from radarplan import __version__
 
-app = typer.Typer(add_completion=False, no_args_is_help=True,
+app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="Plan trajectories that win the radar game.")
 out = Console()
 err = Console(stderr=True, highlight=False, soft_wrap=True)
@@ -296,6 +296,9 @@ def solve(
         err.print(f"--objective: unknown preset {objective!r} (choose one of "
                   f"{', '.join(PRESET_NAMES)})", markup=False)
         raise typer.Exit(EXIT_BAD_INPUT)
+    if output.exists() and not output.is_dir():
+        err.print(f"{output}: exists and is not a directory", markup=False)
+        raise typer.Exit(EXIT_BAD_INPUT)
     s = load_or_exit(scenario, overrides)
     world = build_world(s)
     weights = PRESETS[objective] if objective else None
@@ -310,6 +313,9 @@ def solve(
                                                 candidate_budget=candidates, reporter=live))
     except (InfeasibleScenario, PlanningError) as exc:
         err.print(f"{scenario}: no feasible plan: {exc}", markup=False)
+        raise typer.Exit(EXIT_NO_PLAN) from None
+    except Exception as exc:  # noqa: BLE001 - one line, not a traceback, for any failure
+        err.print(f"{scenario}: solver failed: {type(exc).__name__}: {exc}", markup=False)
         raise typer.Exit(EXIT_NO_PLAN) from None
     data = summary(result, scenario)
 

@@ -214,3 +214,18 @@ def test_arrival_deadline_is_met(tmp_path):
     result, out = _solve(tmp_path, _scenario(tmp_path, **{"route.end.arrival_max_s": 280}))
     assert result.exit_code == 0, result.output
     assert json.loads((out / "summary.json").read_text())["flight"]["time_s"] <= 280.5
+
+
+def test_scenario_without_radars(tmp_path):
+    path = _scenario(tmp_path, radars=[])
+    result, out = _solve(tmp_path, path, "--no-plots")
+    assert result.exit_code == 0, result.output
+    c = _read_csv(out / "trajectory.csv")
+    assert "pd_R1" not in c and np.all(c["pd_network"].astype(float) == 0.0)
+
+
+def test_output_path_that_is_a_file(tmp_path):
+    target = tmp_path / "taken"
+    target.write_text("")
+    result = runner.invoke(app, ["solve", str(SMALL), "-o", str(target)])
+    assert result.exit_code == 2 and "not a directory" in result.output

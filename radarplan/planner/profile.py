@@ -19,7 +19,7 @@ def profile_of(world: World, t: np.ndarray, x: np.ndarray, leg_ends: list[float]
     """Network Pd, quiet-arc index and worst-aspect Pd of each radar along states ``x``."""
     pd_net, _, _, cos_az, sin_az = evaluate(world.detection_function(), x)
     n_r = len(world.radars)
-    cos_az, sin_az = np.reshape(cos_az, (n_r, -1)), np.reshape(sin_az, (n_r, -1))
+    cos_az, sin_az = np.reshape(cos_az, (n_r, t.size)), np.reshape(sin_az, (n_r, t.size))
     aspect = np.arctan2(sin_az, cos_az)
     loud = loudest_rcs_m2(world)
     peak = np.vstack([r.pd(slant_range_sq(x[0], x[1], x[2], r.x_m, r.y_m, r.h_m), loud)
