@@ -99,13 +99,8 @@ class Waypoint(Strict):
     arrival_max_s: Positive | None = None
 
 
-class EndPoint(Strict):
+class EndPoint(Waypoint):
     name: Name = "end"
-    x_km: float
-    y_km: float
-    altitude_m: float | None = None
-    phases: list[PhaseKind] | None = None
-    arrival_max_s: Positive | None = None
 
 
 class Route(Strict):

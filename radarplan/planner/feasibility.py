@@ -50,18 +50,18 @@ def _check_duration(scenario: Scenario) -> None:
             f"speed_max_mps {scenario.uav.speed_max_mps:g}, longer than max_duration_s {limit:g}")
 
 
-def quiet_exposure_radius_m(radar: Radar, world: World, p_low: float) -> float:
+def quiet_exposure_radius_m(radar: Radar, quietest_dbsm: float, p_low: float) -> float:
     """Slant range inside which this radar alone sees Pd > p_low at the quietest aspect."""
-    quietest = min(world.rcs.dbsm_at([a * 0.1 for a in range(3600)]))
-    return radar.range_for_pd(p_low, float(db_to_linear(quietest)))
+    return radar.range_for_pd(p_low, float(db_to_linear(quietest_dbsm)))
 
 
 def _check_route_points_near_radars(scenario: Scenario, world: World) -> None:
     game, uav = scenario.game, scenario.uav
     points = scenario.route.points()
+    quietest = float(min(world.rcs.dbsm_at([a * 0.1 for a in range(3600)])))
     for k, point in enumerate(points):
         for spec, radar in zip(scenario.radars, world.radars, strict=True):
-            radius = quiet_exposure_radius_m(radar, world, game.p_low)
+            radius = quiet_exposure_radius_m(radar, quietest, game.p_low)
             h = point.altitude_m if point.altitude_m is not None else uav.altitude_max_m
             dh = max(abs(h - radar.h_m), abs(uav.altitude_max_m - radar.h_m)) \
                 if point.altitude_m is None else abs(h - radar.h_m)
