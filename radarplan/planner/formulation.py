@@ -49,6 +49,9 @@ def plan_controls(u3: np.ndarray) -> np.ndarray:
     return np.vstack([u3[0], np.maximum(u3[1], 0.0), np.maximum(-u3[1], 0.0), u3[2]])
 MIN_EXPOSURE_S = 0.5
 BOUND_MARGIN = 0.01
+# A plan that rides Pd = p_low exactly at the nodes pokes above it between them, and every
+# such blip is an exposure breaking the t_loss rule: stealth phases aim 2 % lower.
+PD_MARGIN = 0.02
 
 
 @dataclass(frozen=True)
@@ -236,8 +239,8 @@ def build_problem(scenario: Scenario, world: World, schedule: Schedule, *,
             duration = (game.t_loss_s, t_max)
         path = []
         if plan.kind == STEALTH and p_low < 1.0:
-            path.append(ocp.PathConstraint(lambda x, u, t, p: detection(x)[0], -np.inf, p_low,
-                                           "stealth_pd"))
+            path.append(ocp.PathConstraint(lambda x, u, t, p: detection(x)[0], -np.inf,
+                                           p_low * (1.0 - PD_MARGIN), "stealth_pd"))
         if plan.kind == STEALTH:
             for sec in plan.sectors:
                 path.append(ocp.PathConstraint(_sector_fn(detection, sec), math.cos(sec.half_rad),

@@ -9,8 +9,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from radarplan import ocp
+from radarplan.models.numeric import evaluate
 from radarplan.ocp.mesh import interval_errors, refine_mesh
 from radarplan.planner import guess as guesses
+from radarplan.planner.corridor import quiet_rcs, sampled, stealth_path
 from radarplan.planner.formulation import (
     FREE,
     STEALTH,
@@ -18,6 +20,7 @@ from radarplan.planner.formulation import (
     Schedule,
     aircraft_controls,
     build_problem,
+    plan_controls,
     references,
 )
 from radarplan.planner.profile import profile_of
@@ -31,7 +34,14 @@ from radarplan.planner.schedule import (
     quiet_arcs,
 )
 from radarplan.scenario import Scenario
-from radarplan.verify import FlightPhase, Track, Verdict, judge, resimulate
+from radarplan.verify import (
+    FlightPhase,
+    Track,
+    Verdict,
+    exposure_intervals,
+    judge,
+    resimulate,
+)
 from radarplan.world import World
 
 PROFILE_STEP_S = 0.1
@@ -138,11 +148,12 @@ def plan(scenario: Scenario, world: World, options: Options | None = None) -> Pl
         unruled.warm = warm
         return unruled
 
+    source = _stealth_warm_start(scenario, world, warm, weights, refs, solve, rep) or warm
     rep.stage("schedule")
     t_sched = time.perf_counter()
-    leg_ends = [ph.tf for ph in warm.phases]
+    leg_ends = [ph.tf for ph in source.phases]
     t = np.arange(0.0, leg_ends[-1], PROFILE_STEP_S)
-    x, u = warm.sol(t)
+    x, u = source.sol(t)
     arcs = quiet_arcs(world.rcs)
     profile = profile_of(world, t, x, leg_ends, arcs)
     game = scenario.game
@@ -187,6 +198,36 @@ def plan(scenario: Scenario, world: World, options: Options | None = None) -> Pl
     best.stages = stages
     best.warm = warm
     return best
+
+
+def _stealth_warm_start(scenario, world, warm, weights, refs, solve, rep):
+    """A warm start that stays stealthy at the quiet aspect, when the first one does not.
+
+    Only when the no-rules path spends longer than t_exposure in quiet-aspect coverage:
+    then the shortest stealthy grid route seeds a solve with Pd <= p_low on the peak-free
+    RCS, and the schedule is planned along that instead.
+    """
+    game = scenario.game
+    quiet = world.detection_function(quiet_rcs(world))
+    t = np.arange(0.0, warm.phases[-1].tf, 1.0)
+    pd = np.atleast_1d(evaluate(quiet, warm.sol(t)[0])[0])
+    if not any(b - a > game.t_exposure_s for a, b in exposure_intervals(t, pd, game.p_low)):
+        return None
+    rep.stage("stealth warm start")
+    legs = stealth_path(scenario, world)
+    if legs is None:
+        rep.note("no stealthy grid route: scheduling on the first warm start")
+        return None
+    speed = 0.5 * (scenario.uav.speed_min_mps + scenario.uav.speed_max_mps)
+    t_g, x_g, ends = sampled(legs, scenario.route.start.altitude_m, speed)
+    u_g = plan_controls(np.vstack([np.zeros_like(t_g), np.zeros_like(t_g), np.ones_like(t_g)]))
+    starts = [0.0, *ends[:-1]]
+    schedule = Schedule([PhasePlan(STEALTH, k, e - b) for k, (b, e) in
+                         enumerate(zip(starts, ends, strict=True))])
+    result = solve(build_problem(scenario, world, schedule, weights=weights, refs=refs,
+                                 detection=quiet),
+                   guesses.split(schedule, t_g, x_g, u_g, ends, ends), "stealth warm start")
+    return result if result.success else None
 
 
 def _better(a: Plan, b: Plan) -> bool:
