@@ -215,7 +215,9 @@ def rcs_polar(tr: Trajectory, scenario: Scenario, world: World, out_dir: Path,
         seen = tr[f"azimuth_deg_{name}"]
         ax.scatter(np.radians(seen[::10]), tr[f"rcs_dbsm_{name}"][::10], s=4,
                    label=f"aspect seen by {name}")
-    ax.set_title(f"{scenario.name}: RCS pattern and the aspects each radar saw")
+    # Start the radial axis below the quietest level so the base curve is a visible ring.
+    ax.set_rlim(float(level.min()) - 10.0, float(level.max()) + 2.0)
+    ax.set_title(f"{scenario.name}: RCS pattern (dBsm) and the aspects each radar saw")
     ax.legend(loc="lower left", bbox_to_anchor=(-0.1, -0.15), fontsize=7, ncol=2)
     return _save(fig, out_dir, "rcs_polar", fmt, dpi)
 
