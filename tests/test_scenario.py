@@ -202,3 +202,14 @@ def test_loaded_yaml_round_trips_through_the_schema(scenario1_text):
     s = Scenario.model_validate(data)
     again = Scenario.model_validate(s.model_dump())
     assert again == s
+
+
+def test_readme_example_scenario_validates(tmp_path):
+    from conftest import ROOT
+    text = (ROOT / "README.md").read_text()
+    block = text.split("```yaml\n", 1)[1].split("```", 1)[0]
+    assert len(block.strip().splitlines()) <= 10
+    path = tmp_path / "readme.yaml"
+    path.write_text(block)
+    s = load_scenario(path)
+    assert [r.name for r in s.radars] == ["R1", "R2"] and s.game.t_exposure_s == 15.0
