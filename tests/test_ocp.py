@@ -242,3 +242,10 @@ def test_phase_integrals_reach_the_endpoint_functions():
 def test_build_variants_give_the_same_answer(build):
     r = ocp.solve(brachistochrone(), build=build)
     assert r.objective == pytest.approx(1.8016031, rel=1e-5)
+
+
+def test_round_stats_carry_ipopt_infeasibilities():
+    r = ocp.solve(brachistochrone())
+    last = r.stats.rounds[-1]
+    assert last.inf_pr is not None and last.inf_pr < 1e-6 and last.inf_du < 1e-6
+    assert last.n_variables > 0 and last.iterations == r.stats.iterations

@@ -71,6 +71,8 @@ class RoundStats:
     max_error: float | None = None
     n_variables: int = 0
     n_constraints: int = 0
+    inf_pr: float | None = None   # IPOPT's last primal and dual infeasibility
+    inf_du: float | None = None
 
 
 @dataclass
@@ -297,8 +299,14 @@ def _solve_once(problem, method, guess, options, stats, round_no, on_iteration, 
         round=round_no, nodes={ph.name: list(ph.mesh.nodes) for ph in problem.phases},
         status=status, iterations=int(st.get("iter_count", 0)), build_s=build_s,
         solve_s=solve_s, ipopt_s=ipopt_s, objective=result.objective,
-        n_variables=tr.n_variables, n_constraints=int(tr.lbg.size)))
+        n_variables=tr.n_variables, n_constraints=int(tr.lbg.size),
+        inf_pr=_last(st, "inf_pr"), inf_du=_last(st, "inf_du")))
     return result
+
+
+def _last(stats: dict, key: str) -> float | None:
+    values = stats.get("iterations", {}).get(key) or []
+    return float(values[-1]) if values else None
 
 
 def _extract(tr: Transcription, z, lam_g, objective, status, message) -> Result:
