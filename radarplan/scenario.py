@@ -223,6 +223,8 @@ class SolverSpec(Strict):
     max_wall_time_s: Positive = 600.0
     mesh_max_rounds: Annotated[int, Field(ge=0, le=20)] = 3
     schedule_candidates: Annotated[int, Field(ge=1, le=50)] = 3
+    # No new candidate schedule is started once planning has taken this long.
+    planning_budget_s: Positive = 1800.0
     waypoint_tolerance_m: Positive = 500.0
 
 

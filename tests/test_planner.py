@@ -229,3 +229,10 @@ def test_output_path_that_is_a_file(tmp_path):
     target.write_text("")
     result = runner.invoke(app, ["solve", str(SMALL), "-o", str(target)])
     assert result.exit_code == 2 and "not a directory" in result.output
+
+
+def test_planning_budget_stops_further_candidates(tmp_path):
+    path = _scenario(tmp_path, **{"solver.schedule_candidates": 3, "solver.planning_budget_s": 0.01})
+    result, out = _solve(tmp_path, path, "--no-plots")
+    assert result.exit_code == 0, result.output
+    assert len(json.loads((out / "summary.json").read_text())["schedule"]["candidates"]) == 1

@@ -116,6 +116,7 @@ class Options:
 
 def plan(scenario: Scenario, world: World, options: Options | None = None) -> Plan:
     """Run every stage; the returned plan carries its verdict (won or lost)."""
+    t_start = time.perf_counter()
     opts = options or Options()
     weights = opts.weights or scenario.objective.weights()
     refs = references(scenario, world)
@@ -168,6 +169,10 @@ def plan(scenario: Scenario, world: World, options: Options | None = None) -> Pl
     best: Plan | None = None
     records: list[CandidateRecord] = []
     for k, cand in enumerate(tried, start=1):
+        if k > 1 and time.perf_counter() - t_start > solver.planning_budget_s:
+            rep.note(f"planning budget {solver.planning_budget_s:g} s spent: "
+                     f"{len(tried) - k + 1} candidate(s) not tried")
+            break
         rep.stage(f"candidate {k}/{len(tried)}: {cand.label}")
         t_cand = time.perf_counter()
         if manual:
