@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import casadi as ca
 
@@ -22,10 +22,20 @@ class World:
     radars: tuple[Radar, ...]
     rcs: RcsModel
     fuel: FuelModel
+    _functions: dict = field(default_factory=dict, compare=False, repr=False)
 
     def detection_function(self, rcs: RcsModel | None = None) -> ca.Function:
-        """state -> (network Pd, per-radar Pd, per-radar RCS dBsm, cos az, sin az)."""
+        """state -> (network Pd, per-radar Pd, per-radar RCS dBsm, cos az, sin az).
+
+        Built once per RCS model and kept: planning asks for it at every stage.
+        """
         rcs = rcs or self.rcs
+        # Peaks models compare by value, so equal models (quiet_rcs) share one Function.
+        if rcs not in self._functions:
+            self._functions[rcs] = self._build_detection(rcs)
+        return self._functions[rcs]
+
+    def _build_detection(self, rcs: RcsModel) -> ca.Function:
         s = ca.SX.sym("state", N_STATE)
         pds, rcs_db, cos_list, sin_list = [], [], [], []
         for r in self.radars:

@@ -144,7 +144,7 @@ def test_infeasible_problem_reports_infeasible():
                    lagrange=lambda x, u, t, p: u[0] ** 2)
     r = ocp.solve(ocp.Problem([ph]))
     assert r.status is ocp.Status.INFEASIBLE and not r.success
-    assert r.max_violation > 1.0
+    assert r.max_violation > 1.0 and r.worst_constraint
 
 
 def test_limits_and_bad_options_are_not_success():

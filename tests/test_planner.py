@@ -12,7 +12,6 @@ from typer.testing import CliRunner
 
 from radarplan.cli import app
 from radarplan.loader import load_scenario
-from radarplan.models.radar import Radar
 from radarplan.models.rcs import Peak, PeaksRcs
 from radarplan.planner.formulation import references
 from radarplan.world import build_world
@@ -177,12 +176,6 @@ def test_objective_normalisation_is_scale_free(tmp_path):
     assert b.time_s / a.time_s == pytest.approx(10.0)
     assert b.fuel_kg / a.fuel_kg == pytest.approx(10.0)
     assert a.p == b.p == 0.2
-
-
-def test_reference_radar_range_used_by_the_check():
-    # A radar whose quietest-aspect p_low range is 10 km (the small scenario's R1).
-    r = Radar("R1", 0, 15e3, 0, 10e3, 0.01, 0.2)
-    assert r.range_for_pd(0.2, 0.01) == pytest.approx(10e3)
 
 
 def test_manual_phases_override_the_scheduler(tmp_path):

@@ -45,10 +45,6 @@ def db_to_linear(db):
     return 10.0 ** (np.asarray(db) / 10.0) if _is_numeric(db) else 10.0 ** (db / 10.0)
 
 
-def linear_to_db(x):
-    return 10.0 * np.log10(x) if _is_numeric(x) else 10.0 * ca.log10(x)
-
-
 @dataclass(frozen=True)
 class Radar:
     """One ground radar, defined by a detection reference point and Pfa (SI units)."""

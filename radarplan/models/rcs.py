@@ -39,9 +39,6 @@ class RcsModel:
     def dbsm(self, cos_az, sin_az):  # pragma: no cover - abstract
         raise NotImplementedError
 
-    def m2(self, cos_az, sin_az):
-        return 10.0 ** (self.dbsm(cos_az, sin_az) / 10.0)
-
     def function(self) -> ca.Function:
         c, s = ca.SX.sym("cos_az"), ca.SX.sym("sin_az")
         return ca.Function("rcs_dbsm", [c, s], [self.dbsm(c, s)], ["cos_az", "sin_az"],
@@ -121,12 +118,6 @@ class PeaksRcs(RcsModel):
             cos_d = cos_az * ca_ + sin_az * sa
             total = total + excess * self.peak_shape(cos_d, peak.width_deg)
         return 10.0 * ca.log10(total) if not _numeric(total) else 10.0 * np.log10(total)
-
-    def widened(self, factor: float) -> PeaksRcs:
-        """The same model with every peak ``factor`` times wider (for continuation)."""
-        wider = tuple(Peak(p.azimuth_deg, p.rcs_dbsm, p.width_deg * factor) for p in self.peaks)
-        return PeaksRcs(self.base_dbsm, wider, self.shape, self.width_meaning,
-                        tuple(self.base_cos_db), tuple(self.base_sin_db))
 
 
 class TableRcs(RcsModel):

@@ -42,15 +42,14 @@ def interval_errors(sol: PhaseSolution, node_fn, p: np.ndarray) -> np.ndarray:
     lay = sol.layout
     h = (sol.tf - sol.t0) / 2.0
     gq, gw = lg_nodes(_QUAD_POINTS)
-    grids, quad_t, quad_w, owners = [], [], [], []
-    for k, iv in enumerate(lay.intervals):
+    grids, quad_t, quad_w = [], [], []
+    for iv in lay.intervals:
         grid = np.concatenate([[-1.0], lg_nodes(iv["n"] + 2)[0], [1.0]])
         grids.append(grid)
         a, b = grid[:-1], grid[1:]
         local = (a[:, None] + (gq[None, :] + 1.0) * (b - a)[:, None] / 2.0).ravel()
         quad_t.append(_local_to_time(sol, iv, local))
         quad_w.append((gw[None, :] * (b - a)[:, None] / 2.0).ravel() * iv["length"] / 2.0 * h)
-        owners.append(np.full(local.size, k))
     t_all = np.concatenate(quad_t)
     rates = _rates(sol, node_fn, p, t_all)
     errors = np.empty(len(lay.intervals))

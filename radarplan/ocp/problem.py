@@ -62,10 +62,6 @@ class Mesh:
         if min(self.nodes) < 1:
             raise ProblemDefinitionError("every mesh interval needs at least one node")
 
-    @property
-    def total_nodes(self) -> int:
-        return int(sum(self.nodes))
-
 
 @dataclass(frozen=True)
 class PathConstraint:

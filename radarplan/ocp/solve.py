@@ -105,6 +105,7 @@ class Result:
     parameters: dict[str, float]
     max_violation: float
     stats: SolveStats
+    worst_constraint: str = ""
     errors: dict[str, np.ndarray] = field(default_factory=dict)
     mesh_converged: bool | None = None
     transcription: Transcription | None = None
@@ -283,7 +284,7 @@ def _solve_once(problem, method, guess, options, stats, round_no, on_iteration, 
         opts["ipopt"].update(warm_start_init_point="yes", warm_start_bound_push=1e-6,
                              warm_start_mult_bound_push=1e-6, mu_init=1e-4)
     solver = ca.nlpsol("ocp", "ipopt", tr.nlp, opts)
-    z0 = tr.to_scaled(_initial_vector(problem, guess)(tr.layouts, tr.p))
+    z0 = tr.to_scaled(tr.v0)
     z0 = np.clip(z0, tr.lbx, tr.ubx)
     build_s = time.perf_counter() - t_build
     t_solve = time.perf_counter()
@@ -324,8 +325,9 @@ def _extract(tr: Transcription, z, lam_g, objective, status, message) -> Result:
             t_col=t0 + (tf - t0) * (lay.tau_col + 1.0) / 2.0, u=u, costate=costate,
             layout=lay))
     params = {par.name: float(v[tr.p.start + i]) for i, par in enumerate(tr.problem.parameters)}
+    violation, worst = _max_violation(tr, z)
     return Result(status=status, message=message, objective=objective, phases=phases,
-                  parameters=params, max_violation=_max_violation(tr, z),
+                  parameters=params, max_violation=violation, worst_constraint=worst,
                   stats=SolveStats(), transcription=tr)
 
 
@@ -346,17 +348,20 @@ def _costates(lay, lam_g: np.ndarray) -> np.ndarray:
     return costate
 
 
-def _max_violation(tr: Transcription, z: np.ndarray) -> float:
-    """Largest bound or constraint violation, in physical units."""
+def _max_violation(tr: Transcription, z: np.ndarray) -> tuple[float, str]:
+    """Largest bound or constraint violation, in physical units, and what it belongs to."""
     g_fn = ca.Function("g", [tr.nlp["x"]], [tr.nlp["g"]])
     g = np.asarray(g_fn(z)).ravel() * tr.g_scale
     lbg, ubg = tr.lbg * tr.g_scale, tr.ubg * tr.g_scale
-    worst = 0.0
+    worst, label = 0.0, ""
     if g.size:
-        worst = max(worst, float(np.max(np.maximum(lbg - g, 0.0))),
-                    float(np.max(np.maximum(g - ubg, 0.0))))
+        excess = np.maximum(np.maximum(lbg - g, 0.0), np.maximum(g - ubg, 0.0))
+        k = int(np.argmax(excess))
+        if excess[k] > 0:
+            worst, label = float(excess[k]), tr.g_labels[k]
     v, lo, hi = tr.to_physical(z), tr.to_physical(tr.lbx), tr.to_physical(tr.ubx)
     with np.errstate(invalid="ignore"):
-        worst = max(worst, float(np.nanmax(np.maximum(lo - v, 0.0))),
-                    float(np.nanmax(np.maximum(v - hi, 0.0))))
-    return worst
+        bound = float(np.nanmax(np.maximum(np.maximum(lo - v, 0.0), np.maximum(v - hi, 0.0))))
+    if bound > worst:
+        worst, label = bound, "variable bounds"
+    return worst, label

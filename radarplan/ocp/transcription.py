@@ -39,7 +39,6 @@ class PhaseLayout:
     intervals: list[dict] = field(default_factory=list)
     defect_rows: slice = field(default_factory=lambda: slice(0))
     quad_rows: slice = field(default_factory=lambda: slice(0))
-    path_rows: slice = field(default_factory=lambda: slice(0))
     node_fn: ca.Function | None = None
     n_path: int = 0
     path_sizes: list[int] = field(default_factory=list)
@@ -58,6 +57,7 @@ class Transcription:
     shift: np.ndarray
     g_scale: np.ndarray
     g_labels: list[str]
+    v0: np.ndarray              # the physical initial point the scaling was taken from
     layouts: list[PhaseLayout]
     p: slice
 
@@ -236,8 +236,8 @@ def transcribe(problem: Problem, method: str, guess_physical,
             mag = np.fmax(np.where(np.isfinite(lower), abs(lower), 0.0),
                           np.where(np.isfinite(upper), abs(upper), 0.0))
             pscale = np.where(mag > 0, mag, 1.0)
-            lay.path_rows = add(path, np.tile(lower, lay.n_col), np.tile(upper, lay.n_col),
-                                np.tile(pscale, lay.n_col), f"{ph.name} path")
+            add(path, np.tile(lower, lay.n_col), np.tile(upper, lay.n_col),
+                np.tile(pscale, lay.n_col), f"{ph.name} path")
         if ph.bound_between_nodes:
             _between_node_bounds(lay, xs, us, scale, add)
         cost = cost + h * ca.mtimes(run, ca.DM(lay.quad_weights))
@@ -256,7 +256,8 @@ def transcribe(problem: Problem, method: str, guess_physical,
     lbg, ubg, g_scale = cons.arrays()
     return Transcription(problem=problem, method=method, nlp=nlp, lbx=(lo - shift) / scale,
                          ubx=(hi - shift) / scale, lbg=lbg, ubg=ubg, scale=scale, shift=shift,
-                         g_scale=g_scale, g_labels=cons.labels, layouts=layouts, p=p_slice)
+                         g_scale=g_scale, g_labels=cons.labels, v0=v0, layouts=layouts,
+                         p=p_slice)
 
 
 def _between_node_bounds(lay: PhaseLayout, xs, us, scale: np.ndarray, add) -> None:

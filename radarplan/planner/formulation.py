@@ -183,7 +183,8 @@ def build_problem(scenario: Scenario, world: World, schedule: Schedule, *,
                   interval_s: float = 60.0, regularisation: float = 1e-2,
                   end_windows: list[tuple[float, float]] | None = None) -> ocp.Problem:
     """The OCP of one schedule.  ``detection`` and ``p_low`` override the scenario's
-    (continuation solves use widened peaks or a relaxed level); ``end_windows`` bound
+    (continuation solves use a relaxed level, the stealth warm start a peak-free RCS);
+    ``end_windows`` bound
     each phase's end time (to hold a schedule's shape while its path is reshaped)."""
     game = scenario.game
     p_low = game.p_low if p_low is None else p_low
