@@ -6,9 +6,10 @@ to that radar is a *crossing*, and must happen inside an exposure.  Stretches wh
 network Pd exceeds p_low are *events*; events closer than t_loss merge, as no stealth
 period could fit between them.
 
-The proposal puts one exposure on each event holding its crossings; an event longer than
-t_exposure gets two exposures a stealth period apart, its crossings shared between them.
-Candidates around the proposal swap that sharing, drop an exposure or shift windows.
+The proposal puts one exposure on each group of crossings, at the guess's own crossing
+times, so that the guess already fits the sectors; exposures too close for a stealth
+phase between them merge or move apart.  Candidates around the proposal swap crossings
+between neighbouring exposures, drop an exposure or shift windows.
 Each stealth phase then keeps, for every radar in peak range, the aspect inside the arc
 that the crossings assigned so far leave it in.
 """
@@ -130,26 +131,68 @@ def _leg_of(time_s: float, leg_ends: list[float]) -> int:
 
 def propose(profile: Profile, crossings: list[Crossing], p_low: float, t_exposure: float,
             t_loss: float) -> list[Exposure]:
-    exposures = []
+    """One exposure per event that fits one.  A longer event whose crossings come together
+    gets two exposures sharing them; one whose crossings are spread gets one exposure per
+    group of crossings at the guess's own crossing times, so the guess fits the sectors.  Exposures closer than t_loss, where no stealth phase fits between them,
+    merge when the merged span still fits an exposure; otherwise the later one moves back.
+    """
+    exposures, taken = [], set()
     for start, end in find_events(profile, p_low, t_loss):
-        inside = tuple(i for i, c in enumerate(crossings)
-                       if c.needs_exposure and start - 1.0 <= c.time_s <= end + 1.0)
-        centre, length = 0.5 * (start + end), end - start
-        guess_len = min(0.8 * t_exposure, max(length, 0.3 * t_exposure))
-        if length <= t_exposure or len(inside) < 2:
-            exposures.append(Exposure(centre, guess_len, _leg_of(centre, profile.leg_ends), inside))
-            continue
-        offset = 0.5 * (t_loss + 0.8 * t_exposure)
-        first, second = inside[0::2], inside[1::2]
-        for c, share in ((centre - offset, first), (centre + offset, second)):
-            exposures.append(Exposure(c, 0.6 * t_exposure, _leg_of(c, profile.leg_ends), share))
-    # Crossings that need an exposure but fell outside every event still need one.
-    taken = {i for e in exposures for i in e.crossings}
-    for i, c in enumerate(crossings):
-        if c.needs_exposure and i not in taken:
-            exposures.append(Exposure(c.time_s, 0.5 * t_exposure,
-                                      _leg_of(c.time_s, profile.leg_ends), (i,)))
-    return sorted(exposures, key=lambda e: e.centre_s)
+        inside = [i for i, c in enumerate(crossings)
+                  if c.needs_exposure and start - 1.0 <= c.time_s <= end + 1.0]
+        taken.update(inside)
+        times = [crossings[i].time_s for i in inside]
+        if end - start <= t_exposure or not inside:
+            exposures.append(_exposure(start, end, tuple(inside), t_exposure, profile))
+        elif len(inside) >= 2 and max(times) - min(times) <= 0.8 * t_exposure:
+            # Crossings together in an event too long for one exposure: two exposures a
+            # stealth period apart share them (both crossings at once is rarely feasible).
+            centre, offset = 0.5 * (start + end), 0.5 * (t_loss + 0.8 * t_exposure)
+            for c, share in ((centre - offset, inside[0::2]), (centre + offset, inside[1::2])):
+                exposures.append(Exposure(c, 0.6 * t_exposure, _leg_of(c, profile.leg_ends),
+                                          tuple(share)))
+        else:
+            exposures += _grouped(crossings, inside, t_exposure, profile)
+    exposures += _grouped(crossings, [i for i, c in enumerate(crossings)
+                                      if c.needs_exposure and i not in taken], t_exposure, profile)
+    exposures.sort(key=lambda e: e.centre_s)
+    spaced: list[Exposure] = []
+    for ex in exposures:
+        if spaced:
+            prev = spaced[-1]
+            gap = (ex.centre_s - ex.length_s / 2) - (prev.centre_s + prev.length_s / 2)
+            if gap < t_loss:
+                first = prev.centre_s - prev.length_s / 2
+                last = max(ex.centre_s + ex.length_s / 2, prev.centre_s + prev.length_s / 2)
+                if last - first <= 0.9 * t_exposure:
+                    spaced[-1] = replace(prev, centre_s=0.5 * (first + last), length_s=last - first,
+                                         crossings=prev.crossings + ex.crossings)
+                    continue
+                centre = ex.centre_s + t_loss - gap
+                ex = replace(ex, centre_s=centre, leg=_leg_of(centre, profile.leg_ends))
+        spaced.append(ex)
+    return spaced
+
+
+def _grouped(crossings: list[Crossing], chosen: list[int], t_exposure: float,
+             profile: Profile) -> list[Exposure]:
+    """Crossings within 0.8 t_exposure of a group's first share that group's exposure."""
+    groups: list[list] = []  # [first time, last time, crossing indices]
+    for i in chosen:
+        t = crossings[i].time_s
+        if groups and t - groups[-1][0] <= 0.8 * t_exposure:
+            groups[-1][1] = t
+            groups[-1][2].append(i)
+        else:
+            groups.append([t, t, [i]])
+    return [_exposure(a, b, tuple(idx), t_exposure, profile) for a, b, idx in groups]
+
+
+def _exposure(first: float, last: float, crossings: tuple[int, ...], t_exposure: float,
+              profile: Profile) -> Exposure:
+    length = min(0.8 * t_exposure, max(last - first, 0.3 * t_exposure))
+    centre = 0.5 * (first + last)
+    return Exposure(centre, length, _leg_of(centre, profile.leg_ends), crossings)
 
 
 def candidates(proposal: list[Exposure], t_exposure: float, budget: int) -> list[Candidate]:
@@ -233,6 +276,7 @@ def _assign_sectors(schedule: Schedule, ends: list[float], profile: Profile,
                     crossings: list[Crossing], arcs, p_low: float) -> None:
     n_radars = profile.arc.shape[0]
     current = [_first_arc(profile.arc[r]) for r in range(n_radars)]
+    taken = {i for plan in schedule.phases if plan.kind == EXPOSURE for i in plan.crossings}
     start = float(profile.t[0])
     for plan, end in zip(schedule.phases, ends, strict=True):
         if plan.kind == EXPOSURE:
@@ -243,13 +287,15 @@ def _assign_sectors(schedule: Schedule, ends: list[float], profile: Profile,
         inside = (profile.t >= start) & (profile.t <= end)
         sectors = []
         for r in range(n_radars):
+            # A crossing here that no exposure took (far away, or dropped from this
+            # candidate) changes the arc inside the phase: no sector for it here.
+            here = [c for i, c in enumerate(crossings) if c.radar == r and i not in taken
+                    and start <= c.time_s <= end]
+            if here:
+                current[r] = here[-1].to_arc
+                continue
             if current[r] < 0 or not inside.any() or \
                     profile.peak_pd[r, inside].max() <= RELEVANT_FRACTION * p_low:
-                continue
-            free = [c for c in crossings if c.radar == r and not c.needs_exposure
-                    and start <= c.time_s <= end]
-            if free:
-                current[r] = free[-1].to_arc  # changes arc while far away: no sector here
                 continue
             centre, half = arcs[current[r]]
             sectors.append(Sector(r, centre, max(half - math.radians(0.5), 0.0)))

@@ -1,0 +1,57 @@
+"""The scheduler's proposal on hand-made profiles (times worked out by hand)."""
+
+import numpy as np
+import pytest
+
+from radarplan.planner.schedule import Crossing, Profile, propose
+
+T_EXPOSURE, T_LOSS, P_LOW = 15.0, 60.0, 0.2
+
+
+def profile(t_end: float, loud: list[tuple[float, float]]) -> Profile:
+    t = np.arange(0.0, t_end, 0.1)
+    pd = np.full_like(t, 0.05)
+    for a, b in loud:
+        pd[(t >= a) & (t <= b)] = 0.5
+    arcs = np.zeros((2, t.size), dtype=int)
+    return Profile(t, pd, arcs, np.ones((2, t.size)), [t_end])
+
+
+def crossing(radar: int, time_s: float) -> Crossing:
+    return Crossing(radar, time_s, 0, 1, True)
+
+
+def test_spread_crossings_in_a_long_event_get_an_exposure_each_at_their_time():
+    crossings = [crossing(0, 50.0), crossing(1, 250.0)]
+    ex = propose(profile(400.0, [(0.0, 300.0)]), crossings, P_LOW, T_EXPOSURE, T_LOSS)
+    assert [e.crossings for e in ex] == [(0,), (1,)]
+    assert [e.centre_s for e in ex] == pytest.approx([50.0, 250.0])
+
+
+def test_crossings_together_in_a_long_event_are_shared_by_two_exposures():
+    # Event 100-130 s (longer than 15 s), both crossings at 115 s: two exposures
+    # (t_loss + 0.8 t_exposure) / 2 = 36 s either side of the event's centre.
+    crossings = [crossing(0, 115.0), crossing(1, 115.0)]
+    ex = propose(profile(400.0, [(100.0, 130.0)]), crossings, P_LOW, T_EXPOSURE, T_LOSS)
+    assert [e.centre_s for e in ex] == pytest.approx([79.0, 151.0], abs=0.11)
+    assert sorted(i for e in ex for i in e.crossings) == [0, 1]
+
+
+def test_exposures_too_close_for_a_stealth_phase_move_apart():
+    # Short events at 100 s and 130 s, 4.5 s exposures: the gap is 30 - 4.5 = 25.5 s,
+    # too short for t_loss and too far to merge, so the second moves 34.5 s later.
+    crossings = [crossing(0, 100.0), crossing(1, 130.0)]
+    ex = propose(profile(400.0, [(99.0, 101.0), (129.0, 131.0)]), crossings, P_LOW,
+                 T_EXPOSURE, T_LOSS)
+    assert len(ex) == 2
+    gap = (ex[1].centre_s - ex[1].length_s / 2) - (ex[0].centre_s + ex[0].length_s / 2)
+    assert gap == pytest.approx(T_LOSS)
+    assert ex[0].centre_s == pytest.approx(100.0, abs=0.11)
+
+
+def test_close_exposures_merge_when_they_fit_one():
+    crossings = [crossing(0, 100.0), crossing(1, 106.0)]
+    ex = propose(profile(400.0, [(99.0, 101.0), (105.0, 107.0)]), crossings, P_LOW,
+                 T_EXPOSURE, T_LOSS)
+    assert len(ex) == 1 and ex[0].crossings == (0, 1)
+    assert ex[0].length_s <= T_EXPOSURE
