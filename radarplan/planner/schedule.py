@@ -133,8 +133,9 @@ def propose(profile: Profile, crossings: list[Crossing], p_low: float, t_exposur
             t_loss: float) -> list[Exposure]:
     """One exposure per event that fits one.  A longer event whose crossings come together
     gets two exposures sharing them; one whose crossings are spread gets one exposure per
-    group of crossings at the guess's own crossing times, so the guess fits the sectors.  Exposures closer than t_loss, where no stealth phase fits between them,
-    merge when the merged span still fits an exposure; otherwise the later one moves back.
+    group of crossings at the guess's own crossing times, so the guess fits the sectors.
+    Exposures closer than t_loss, where no stealth phase fits between them, merge when
+    the merged span still fits an exposure; otherwise the later one moves back.
     """
     exposures, taken = [], set()
     for start, end in find_events(profile, p_low, t_loss):
