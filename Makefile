@@ -2,7 +2,7 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 
-.PHONY: venv test demo lint clean bench bench-quick
+.PHONY: venv test demo lint clean bench bench-quick reproduce
 
 venv: $(BIN)/radarplan
 
@@ -31,3 +31,8 @@ bench: venv
 bench-quick: venv
 	$(BIN)/python benchmarks/run.py --quick
 	$(BIN)/python benchmarks/figure.py
+
+# Every run of docs/reproduction.md (long: Scenario 2 included), then the paper's claims.
+reproduce: venv
+	$(BIN)/python docs/reproduce.py
+	$(BIN)/pytest -q -m slow tests/test_reproduction.py

@@ -1,0 +1,133 @@
+"""Re-run the paper's scenarios and the other readings of what it leaves out.
+
+    python docs/reproduce.py            # every run (long: Scenario 2 included)
+    python docs/reproduce.py --only s1  # runs whose names start with s1 (several allowed)
+
+Each run is one ``radarplan solve`` command into out/reproduce/<run>/; its figures are
+copied to docs/reproduction/, its summary into docs/reproduction/results.json, and the
+tables between the ``results`` markers of docs/reproduction.md are rewritten from them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+OUT = ROOT / "out" / "reproduce"
+FIGURES = ROOT / "docs" / "reproduction"
+DOC = ROOT / "docs" / "reproduction.md"
+S1, S2 = "scenarios/paper_scenario1.yaml", "scenarios/paper_scenario2.yaml"
+
+
+def _both_radars(field: str, value: str, count: int) -> list[str]:
+    return [arg for i in range(count) for arg in ("--set", f"radars.{i}.{field}={value}")]
+
+
+# name, scenario, extra CLI arguments, what the run is
+RUNS: list[tuple[str, str, list[str], str]] = [
+    ("s1a", S1, [], "(a) integrated objective"),
+    ("s1b", S1, ["--objective", "min_fuel", "--no-radar-rules"], "(b) minimum fuel, rules off"),
+    ("s1c", S1, ["--objective", "min_detection", "--set", "solver.max_wall_time_s=300",
+                 "--set", "solver.planning_budget_s=900"], "(c) minimum detection"),
+    ("s1a-readingA", S1, [*_both_radars("detection.pd", "0.5", 2)],
+     "(a), detecting range read at Pd 0.5"),
+    ("s1b-readingA", S1, ["--objective", "min_fuel", "--no-radar-rules",
+                          *_both_radars("detection.pd", "0.5", 2)],
+     "(b), detecting range read at Pd 0.5"),
+    ("s1a-lorentzian", S1, ["--set", "uav.rcs.peak_shape=lorentzian"],
+     "(a), Lorentzian peaks"),
+    ("s1a-width10db", S1, ["--set", "uav.rcs.width_meaning=full_width_10db"],
+     "(a), 2 deg read as the -10 dB full width"),
+    ("s1a-pfa1e-4", S1, [*_both_radars("pfa", "1.0e-4", 2)], "(a), Pfa 1e-4"),
+    ("s1b-kgph", S1, ["--objective", "min_fuel", "--no-radar-rules", "--set",
+                      "uav.fuel.flow_unit=kg_per_h"], "(b), fuel flow read in kg/h"),
+    ("s2", S2, ["--candidates", "1", "--set", "solver.max_wall_time_s=300",
+                "--set", "solver.planning_budget_s=1200"], "integrated objective"),
+    ("s2-norules", S2, ["--objective", "min_fuel", "--no-radar-rules"],
+     "minimum fuel, rules off"),
+]
+
+EXIT_MEANING = {0: "won", 2: "bad input", 3: "lost", 4: "no plan"}
+
+
+def run(name: str, scenario: str, extra: list[str]) -> dict:
+    out = OUT / name
+    shutil.rmtree(out, ignore_errors=True)
+    cmd = [sys.executable, "-m", "radarplan.cli", "solve", scenario, "-o", str(out), "--quiet",
+           *extra]
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+    record = {"name": name, "command": "radarplan solve " + " ".join(cmd[4:]),
+              "exit": EXIT_MEANING.get(proc.returncode, f"exit {proc.returncode}"),
+              "wall_s": time.perf_counter() - t0,
+              "message": (proc.stdout + proc.stderr).strip().splitlines()[-1:]}
+    summary = out / "summary.json"
+    if summary.exists():
+        record["summary"] = json.loads(summary.read_text())
+        FIGURES.mkdir(parents=True, exist_ok=True)
+        for png in sorted(out.glob("*.png")):
+            shutil.copy(png, FIGURES / f"{name}_{png.name}")
+    return record
+
+
+def _row(rec: dict, what: str) -> str:
+    s = rec.get("summary")
+    if s is None:
+        return f"| {rec['name']} | {what} | - | - | - | - | - | - | {rec['exit']}: " \
+               f"{' '.join(rec['message'])} |"
+    f, v = s["flight"], s["verdict"]
+    mean_pd = s["objective"]["terms"]["mean_stealth_pd"]
+    return (f"| {rec['name']} | {what} | {f['time_s']:.0f} | {f['distance_km']:.1f} | "
+            f"{f['fuel_kg']:.1f} | {v['max_exposure_s']:.1f} | {v['n_exposures']} | "
+            f"{mean_pd:.3f} | {v['verdict']} |")
+
+
+def table(records: dict[str, dict]) -> str:
+    head = ("| run | what | time s | distance km | fuel kg | longest exposure s | exposures | "
+            "mean stealth Pd | verdict |\n|---|---|---|---|---|---|---|---|---|")
+    rows = [_row(records[name], what) for name, _, _, what in RUNS if name in records]
+    lines = [head, *rows]
+    a, c = records.get("s1a", {}).get("summary"), records.get("s1c", {}).get("summary")
+    if a and c:
+        def change(key):
+            return 100.0 * (a["flight"][key] - c["flight"][key]) / c["flight"][key]
+        lines += ["", "(a) against (c): time {:+.1f} %, distance {:+.1f} %, fuel {:+.1f} % "
+                  "(paper: -16.3 %, -3.9 %, -16.2 %).".format(
+                      change("time_s"), change("distance_km"), change("fuel_kg"))]
+    return "\n".join(lines)
+
+
+def rewrite_doc(text: str) -> None:
+    doc = DOC.read_text()
+    start, end = "<!-- results:start -->", "<!-- results:end -->"
+    head, _, rest = doc.partition(start)
+    _, _, tail = rest.partition(end)
+    DOC.write_text(f"{head}{start}\n{text}\n{end}{tail}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--only", nargs="*", default=[""], help="run only names starting with these")
+    args = ap.parse_args()
+    results_file = FIGURES / "results.json"
+    records = json.loads(results_file.read_text()) if results_file.exists() else {}
+    for name, scenario, extra, _ in RUNS:
+        if not any(name.startswith(prefix) for prefix in args.only):
+            continue
+        print(f"{name}: radarplan solve {scenario} {' '.join(extra)}", flush=True)
+        records[name] = run(name, scenario, extra)
+        print(f"  {records[name]['exit']} in {records[name]['wall_s']:.0f} s", flush=True)
+        FIGURES.mkdir(parents=True, exist_ok=True)
+        results_file.write_text(json.dumps(records, indent=1, default=str))
+    rewrite_doc(table(records))
+    print(table(records))
+
+
+if __name__ == "__main__":
+    main()

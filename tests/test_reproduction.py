@@ -1,0 +1,117 @@
+"""The paper's qualitative claims, on the reproduced runs (slow: `make reproduce`).
+
+Exposures, the stealth-phase Pd and the route are recomputed from each trajectory CSV
+with textbook formulas (numpy atan2, Swerling I, network Pd), not taken from the summary.
+"""
+
+import csv
+import math
+
+import numpy as np
+import pytest
+from conftest import SCENARIOS
+from typer.testing import CliRunner
+
+from radarplan.cli import app
+from radarplan.models.rcs import Peak, PeaksRcs
+
+pytestmark = pytest.mark.slow
+runner = CliRunner()
+S1 = SCENARIOS / "paper_scenario1.yaml"
+S2 = SCENARIOS / "paper_scenario2.yaml"
+PAPER_PEAKS = PeaksRcs(-20.0, (Peak(60, 13.01, 2), Peak(180, 10, 2), Peak(300, 13.01, 2)))
+S1_RADARS = [(0.0, 40e3, 35.82e3, -20.0), (0.0, -40e3, 35.82e3, -20.0)]  # x, y, R0, sigma0 dBsm
+
+
+def _read(path):
+    with path.open() as fh:
+        rows = list(csv.DictReader(fh))
+    return {k: np.array([r[k] for r in rows]) for k in rows[0]}
+
+
+def network_pd(c, radars, pfa=1e-6, pd_ref=0.2):
+    """Swerling I, radar equation with slant range, 1 - prod(1 - Pd_i)."""
+    x, y = c["x_km"].astype(float) * 1e3, c["y_km"].astype(float) * 1e3
+    h, heading = c["h_m"].astype(float), np.radians(c["heading_deg"].astype(float))
+    snr0 = math.log(pfa) / math.log(pd_ref) - 1.0
+    miss = np.ones_like(x)
+    for rx, ry, r0, s0 in radars:
+        azimuth = np.degrees(heading - np.arctan2(ry - y, rx - x)) % 360.0
+        sigma = 10 ** ((PAPER_PEAKS.dbsm_at(azimuth) - s0) / 10)
+        r2 = (x - rx) ** 2 + (y - ry) ** 2 + h**2
+        miss *= 1.0 - np.exp(math.log(pfa) / (1.0 + snr0 * (r0**2 / r2) ** 2 * sigma))
+    return 1.0 - miss
+
+
+def exposures(t, pd, level=0.2):
+    above = np.concatenate([[False], pd > level, [False]])
+    edges = np.flatnonzero(np.diff(above.astype(int)))
+    return [(t[a], t[min(b, t.size - 1)]) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+
+
+def flown(c):
+    t = c["time_s"].astype(float)
+    x, y = c["x_km"].astype(float), c["y_km"].astype(float)
+    pd = network_pd(c, S1_RADARS)
+    stealth = c["phase_kind"] == "stealth"
+    dt = np.gradient(t)
+    return {"t": t, "pd": pd, "time_s": t[-1] - t[0],
+            "distance_km": float(np.sum(np.hypot(np.diff(x), np.diff(y)))),
+            "fuel_kg": float(c["fuel_kg"].astype(float)[-1]),
+            "mean_stealth_pd": float(np.sum(pd[stealth] * dt[stealth]) / np.sum(dt[stealth]))
+            if stealth.any() else float(np.mean(pd)),
+            "longest_exposure_s": max((b - a for a, b in exposures(t, pd)), default=0.0)}
+
+
+def _run(tmp, name, scenario, *args):
+    out = tmp / name
+    result = runner.invoke(app, ["solve", str(scenario), "-o", str(out), "--quiet", "--no-plots",
+                                 *args])
+    csv_path = out / "trajectory.csv"
+    return result.exit_code, (_read(csv_path) if csv_path.exists() else None)
+
+
+@pytest.fixture(scope="module")
+def scenario1(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("s1")
+    return {"a": _run(tmp, "a", S1),
+            "b": _run(tmp, "b", S1, "--objective", "min_fuel", "--no-radar-rules"),
+            "c": _run(tmp, "c", S1, "--objective", "min_detection")}
+
+
+def test_b_min_fuel_without_the_rules_loses_with_a_long_exposure(scenario1):
+    code, c = scenario1["b"]
+    assert code == 3
+    assert flown(c)["longest_exposure_s"] > 15.0
+
+
+@pytest.mark.parametrize("run", ["a", "c"])
+def test_a_and_c_win(scenario1, run):
+    code, c = scenario1[run]
+    assert code == 0
+    f = flown(c)
+    assert f["longest_exposure_s"] <= 15.0 + 0.2
+    spans = exposures(f["t"], f["pd"])
+    assert all(b2 - a1 >= 60.0 - 0.2 for (_, a1), (b2, _) in zip(spans, spans[1:], strict=False))
+
+
+def test_c_has_the_lowest_mean_stealth_pd(scenario1):
+    mean = {k: flown(scenario1[k][1])["mean_stealth_pd"] for k in "abc"}
+    assert mean["c"] < mean["a"] and mean["c"] < mean["b"]
+
+
+def test_a_is_faster_and_burns_less_fuel_than_c(scenario1):
+    a, c = flown(scenario1["a"][1]), flown(scenario1["c"][1])
+    assert a["time_s"] < c["time_s"]
+    assert a["fuel_kg"] < c["fuel_kg"]
+
+
+@pytest.mark.xfail(reason="Scenario 2 does not solve yet (docs/reproduction.md)", strict=True)
+def test_scenario2_wins_and_visits_t1_then_t2(tmp_path):
+    code, c = _run(tmp_path, "s2", S2, "--candidates", "1",
+                   "--set", "solver.planning_budget_s=1200")
+    assert code == 0
+    x, y = c["x_km"].astype(float), c["y_km"].astype(float)
+    near_t1 = np.flatnonzero(np.hypot(x - 248, y - 272) < 0.5)
+    near_t2 = np.flatnonzero(np.hypot(x - 168, y - 320) < 0.5)
+    assert near_t1.size and near_t2.size and near_t1[0] < near_t2[0]
