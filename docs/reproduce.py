@@ -29,26 +29,27 @@ def _both_radars(field: str, value: str, count: int) -> list[str]:
     return [arg for i in range(count) for arg in ("--set", f"radars.{i}.{field}={value}")]
 
 
+# Bounds on the runs that may not converge, so that a reproduction always finishes.
+LIMITS = ["--set", "solver.max_wall_time_s=300", "--set", "solver.planning_budget_s=900"]
+
 # name, scenario, extra CLI arguments, what the run is
 RUNS: list[tuple[str, str, list[str], str]] = [
     ("s1a", S1, [], "(a) integrated objective"),
     ("s1b", S1, ["--objective", "min_fuel", "--no-radar-rules"], "(b) minimum fuel, rules off"),
-    ("s1c", S1, ["--objective", "min_detection", "--set", "solver.max_wall_time_s=300",
-                 "--set", "solver.planning_budget_s=900"], "(c) minimum detection"),
-    ("s1a-readingA", S1, [*_both_radars("detection.pd", "0.5", 2)],
+    ("s1c", S1, ["--objective", "min_detection", *LIMITS], "(c) minimum detection"),
+    ("s1a-readingA", S1, [*_both_radars("detection.pd", "0.5", 2), *LIMITS],
      "(a), detecting range read at Pd 0.5"),
     ("s1b-readingA", S1, ["--objective", "min_fuel", "--no-radar-rules",
                           *_both_radars("detection.pd", "0.5", 2)],
      "(b), detecting range read at Pd 0.5"),
-    ("s1a-lorentzian", S1, ["--set", "uav.rcs.peak_shape=lorentzian"],
+    ("s1a-lorentzian", S1, ["--set", "uav.rcs.peak_shape=lorentzian", *LIMITS],
      "(a), Lorentzian peaks"),
-    ("s1a-width10db", S1, ["--set", "uav.rcs.width_meaning=full_width_10db"],
+    ("s1a-width10db", S1, ["--set", "uav.rcs.width_meaning=full_width_10db", *LIMITS],
      "(a), 2 deg read as the -10 dB full width"),
-    ("s1a-pfa1e-4", S1, [*_both_radars("pfa", "1.0e-4", 2)], "(a), Pfa 1e-4"),
+    ("s1a-pfa1e-4", S1, [*_both_radars("pfa", "1.0e-4", 2), *LIMITS], "(a), Pfa 1e-4"),
     ("s1b-kgph", S1, ["--objective", "min_fuel", "--no-radar-rules", "--set",
                       "uav.fuel.flow_unit=kg_per_h"], "(b), fuel flow read in kg/h"),
-    ("s2", S2, ["--candidates", "1", "--set", "solver.max_wall_time_s=300",
-                "--set", "solver.planning_budget_s=1200"], "integrated objective"),
+    ("s2", S2, ["--candidates", "1", *LIMITS], "integrated objective"),
     ("s2-norules", S2, ["--objective", "min_fuel", "--no-radar-rules"],
      "minimum fuel, rules off"),
 ]
@@ -66,7 +67,8 @@ def run(name: str, scenario: str, extra: list[str]) -> dict:
     record = {"name": name, "command": "radarplan solve " + " ".join(cmd[4:]),
               "exit": EXIT_MEANING.get(proc.returncode, f"exit {proc.returncode}"),
               "wall_s": time.perf_counter() - t0,
-              "message": (proc.stdout + proc.stderr).strip().splitlines()[-1:]}
+              "message": [line for line in (proc.stdout + proc.stderr).splitlines()
+                          if any(ch.isalnum() for ch in line)][-1:]}
     summary = out / "summary.json"
     if summary.exists():
         record["summary"] = json.loads(summary.read_text())
