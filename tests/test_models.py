@@ -182,3 +182,11 @@ def test_vectorised_evaluation_matches_one_by_one():
     batch = evaluate(f, states, controls)[0]
     for k in (0, 57, 199):
         assert batch[:, k] == pytest.approx(np.asarray(f(states[:, k], controls[:, k])).ravel())
+
+
+def test_a_pd_at_or_below_pfa_is_reached_only_at_infinite_range():
+    # Swerling I: Pd = Pfa^(1/(1+SNR)) -> Pfa as SNR -> 0, so no finite range gives Pd <= Pfa;
+    # just above Pfa the range is finite and large.
+    r = Radar("r", 0, 0, 0, ref_range_m=50e3, ref_rcs_m2=1.0, ref_pd=0.5, pfa=1e-2)
+    assert r.range_for_pd(1e-2, 1.0) == math.inf
+    assert 50e3 < r.range_for_pd(0.011, 1.0) < math.inf
