@@ -223,6 +223,9 @@ class SolverSpec(Strict):
     max_wall_time_s: Positive = 600.0
     mesh_max_rounds: Annotated[int, Field(ge=0, le=20)] = 3
     schedule_candidates: Annotated[int, Field(ge=1, le=50)] = 3
+    # until_won: stop at the first candidate whose plan verifies as won; all: solve every
+    # candidate and keep the best won plan (neighbouring schedules often reach the same plan).
+    candidate_search: Literal["until_won", "all"] = "until_won"
     # No new candidate schedule is started once planning has taken this long.
     planning_budget_s: Positive = 1800.0
     waypoint_tolerance_m: Positive = 500.0

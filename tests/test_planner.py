@@ -225,7 +225,22 @@ def test_output_path_that_is_a_file(tmp_path):
 
 
 def test_planning_budget_stops_further_candidates(tmp_path):
-    path = _scenario(tmp_path, **{"solver.schedule_candidates": 3, "solver.planning_budget_s": 0.01})
+    path = _scenario(tmp_path, **{"solver.schedule_candidates": 3, "solver.planning_budget_s": 0.01,
+                                  "solver.candidate_search": "all"})
     result, out = _solve(tmp_path, path, "--no-plots")
     assert result.exit_code == 0, result.output
     assert len(json.loads((out / "summary.json").read_text())["schedule"]["candidates"]) == 1
+
+
+def test_search_stops_at_the_first_won_candidate_unless_asked_for_all(tmp_path):
+    # The small scenario's proposal wins; it has two neighbours (windows shifted either way).
+    def tried(sub, **changes):
+        path = _scenario(tmp_path, **{"solver.schedule_candidates": 3, **changes})
+        _, out = _solve(tmp_path / sub, path, "--no-plots")
+        return json.loads((out / "summary.json").read_text())["schedule"]["candidates"]
+
+    first = tried("a")
+    assert len(first) == 1 and first[0]["verdict"] == "won"
+    every = tried("b", **{"solver.candidate_search": "all"})
+    assert len(every) > 1
+    assert every[0]["objective"] == pytest.approx(first[0]["objective"], rel=1e-6)

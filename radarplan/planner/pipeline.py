@@ -197,6 +197,10 @@ def plan(scenario: Scenario, world: World, options: Options | None = None) -> Pl
                                        candidate_plan.verdict.reasons))
         if best is None or _better(candidate_plan, best):
             best = candidate_plan
+        if candidate_plan.won and solver.candidate_search == "until_won" and k < len(tried):
+            rep.note(f"candidate {k} won: {len(tried) - k} other candidate(s) not tried "
+                     "(solver.candidate_search: all tries them)")
+            break
     if best is None:
         raise PlanningError(_diagnose(stages))
     best.candidates = records
