@@ -36,7 +36,7 @@ LIMITS = ["--set", "solver.max_wall_time_s=300", "--set", "solver.planning_budge
 RUNS: list[tuple[str, str, list[str], str]] = [
     ("s1a", S1, [], "(a) integrated objective"),
     ("s1b", S1, ["--objective", "min_fuel", "--no-radar-rules"], "(b) minimum fuel, rules off"),
-    ("s1c", S1, ["--objective", "min_detection", *LIMITS], "(c) minimum detection"),
+    ("s1c", S1, ["--objective", "min_detection"], "(c) minimum detection"),
     ("s1a-readingA", S1, [*_both_radars("detection.pd", "0.5", 2), *LIMITS],
      "(a), detecting range read at Pd 0.5"),
     ("s1b-readingA", S1, ["--objective", "min_fuel", "--no-radar-rules",

@@ -20,7 +20,7 @@ from matplotlib.patches import Patch  # noqa: E402
 
 from radarplan.models.radar import db_to_linear  # noqa: E402
 from radarplan.scenario import Scenario  # noqa: E402
-from radarplan.verify import exposure_intervals  # noqa: E402
+from radarplan.verify import exposure_intervals, radar_tracks  # noqa: E402
 from radarplan.world import World  # noqa: E402
 
 FIGURES = ("plan_view", "detection", "profile", "view_3d", "rcs_polar")
@@ -141,19 +141,16 @@ def detection(tr: Trajectory, scenario: Scenario, out_dir: Path, fmt: str = "png
         ax.plot(t, tr[f"pd_{name}"], lw=0.8, label=f"Pd {name}")
     ax.plot(t, tr["pd_network"], color="black", lw=1.4, label="network Pd")
     ax.axhline(game.p_low, color="tab:green", ls="--", label=f"p_low = {game.p_low:g}")
-    windows = exposure_intervals(t, tr["pd_network"], game.p_low)
-    for a, b in windows:
+    detections = exposure_intervals(t, tr["pd_network"], game.p_low)
+    for a, b in radar_tracks(detections, game.t_loss_s):
         too_long = b - a > game.t_exposure_s
         ax.axvspan(a, b, color="red" if too_long else "orange", alpha=0.35 if too_long else 0.2)
         ax.annotate(f"{b - a:.1f} s", ((a + b) / 2, 1.02), ha="center", fontsize=7,
                     color="red" if too_long else "black", annotation_clip=False)
-    for (_, b), (c, _) in zip(windows, windows[1:], strict=False):
-        if c - b < game.t_loss_s:
-            ax.axvspan(b, c, color="purple", alpha=0.25)
     handles, _ = ax.get_legend_handles_labels()
     handles += [Patch(color="orange", alpha=0.2,
-                      label=f"exposure (limit {game.t_exposure_s:g} s; red: too long)"),
-                Patch(color="purple", alpha=0.25, label=f"stealth gap < t_loss {game.t_loss_s:g} s")]
+                      label=f"radar track: detections under t_loss {game.t_loss_s:g} s apart "
+                            f"(limit {game.t_exposure_s:g} s; red: too long)")]
     ax.set_ylim(0, 1.08)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("detection probability")

@@ -196,7 +196,9 @@ class GameSpec(Strict):
 PRESETS: dict[str, tuple[float, float, float]] = {
     "integrated": (1.0, 1.0, 1.0),
     "min_time": (1.0, 0.0, 0.0),
-    "min_detection": (0.0, 1.0, 0.0),
+    # Detection alone leaves flight time free and costless (the optimum loiters far away
+    # and IPOPT does not settle); a light time weight makes it well posed.
+    "min_detection": (0.3, 1.0, 0.0),
     "min_fuel": (0.0, 0.0, 1.0),
 }
 

@@ -65,7 +65,8 @@ class Verdict:
     max_position_drift_m: float
     waypoint_miss_m: list[float]
     control_overshoot: float
-    exposures: list[tuple[float, float]] = field(default_factory=list)
+    exposures: list[tuple[float, float]] = field(default_factory=list)   # radar tracks
+    detections: list[tuple[float, float]] = field(default_factory=list)  # Pd above p_low
     stealth_violations: list[tuple[float, float]] = field(default_factory=list)
 
     @property
@@ -82,6 +83,7 @@ class Verdict:
             "waypoint_miss_m": self.waypoint_miss_m,
             "control_overshoot": self.control_overshoot,
             "exposures": [[a, b] for a, b in self.exposures],
+            "detections": [[a, b] for a, b in self.detections],
         }
 
 
@@ -166,6 +168,18 @@ def exposure_intervals(t: np.ndarray, pd: np.ndarray, p_low: float) -> list[tupl
     return out
 
 
+def radar_tracks(detections: list[tuple[float, float]], t_loss: float) -> list[tuple[float, float]]:
+    """Detections less than t_loss apart are one track: the radar has not lost the
+    aircraft between them, so the track is held from the first to the last."""
+    tracks: list[tuple[float, float]] = []
+    for a, b in detections:
+        if tracks and a - tracks[-1][1] < t_loss:
+            tracks[-1] = (tracks[-1][0], b)
+        else:
+            tracks.append((a, b))
+    return tracks
+
+
 def judge(scenario: Scenario, track: Track, phases: Sequence[FlightPhase],
           planned_states: Callable[[np.ndarray], np.ndarray] | None = None,
           planned_controls: Callable[[np.ndarray], np.ndarray] | None = None,
@@ -173,18 +187,17 @@ def judge(scenario: Scenario, track: Track, phases: Sequence[FlightPhase],
     """The radar-game verdict on a re-simulated flight."""
     game = scenario.game
     reasons: list[str] = []
-    exposures = exposure_intervals(track.t, track.pd_network, game.p_low)
+    detections = exposure_intervals(track.t, track.pd_network, game.p_low)
+    exposures = radar_tracks(detections, game.t_loss_s)
     lengths = [b - a for a, b in exposures]
     gaps = [b[0] - a[1] for a, b in zip(exposures, exposures[1:], strict=False)]
     max_exposure = max(lengths, default=0.0)
     if max_exposure > game.t_exposure_s:
         worst = exposures[int(np.argmax(lengths))]
-        reasons.append(f"continuous exposure of {max_exposure:.1f} s from t = {worst[0]:.1f} s "
-                       f"exceeds t_exposure {game.t_exposure_s:g} s")
-    short = [g for g in gaps if g < game.t_loss_s]
-    if short:
-        reasons.append(f"{len(short)} stealth gap(s) shorter than t_loss {game.t_loss_s:g} s "
-                       f"(shortest {min(short):.1f} s)")
+        merged = sum(worst[0] <= a and b <= worst[1] for a, b in detections)
+        held = f" ({merged} detections under t_loss apart)" if merged > 1 else ""
+        reasons.append(f"radar track held {max_exposure:.1f} s from t = {worst[0]:.1f} s"
+                       f"{held}, over t_exposure {game.t_exposure_s:g} s")
     stealth = np.array([phases[i].kind == "stealth" for i in track.phase_index])
     max_pd_stealth = float(track.pd_network[stealth].max()) if stealth.any() else 0.0
     violations = exposure_intervals(track.t, np.where(stealth, track.pd_network, 0.0), game.p_low)
@@ -208,7 +221,7 @@ def judge(scenario: Scenario, track: Track, phases: Sequence[FlightPhase],
                    n_exposures=len(exposures), min_stealth_gap_s=min(gaps) if gaps else None,
                    max_pd_in_stealth=max_pd_stealth, max_position_drift_m=drift,
                    waypoint_miss_m=misses, control_overshoot=overshoot, exposures=exposures,
-                   stealth_violations=violations)
+                   detections=detections, stealth_violations=violations)
 
 
 def _waypoint_misses(scenario: Scenario, track: Track, phases) -> list[float]:

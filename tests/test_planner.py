@@ -81,9 +81,14 @@ def test_small_scenario_rules_hold_when_rederived_from_the_csv(small_run):
     assert np.max(np.abs(azimuth - c["azimuth_deg_R1"].astype(float) + 180) % 360 - 180) < 1e-3
     exposures = _intervals_above(t, pd, 0.2)
     assert exposures, "the peak sweep past the radar must show as an exposure"
-    assert max(b - a for a, b in exposures) <= 15.0 + 0.2
-    gaps = [b[0] - a[1] for a, b in zip(exposures, exposures[1:], strict=False)]
-    assert all(g >= 60.0 for g in gaps)
+    # A radar keeps its track through gaps shorter than t_loss: merge those, then time them.
+    tracks = [list(exposures[0])]
+    for a, b in exposures[1:]:
+        if a - tracks[-1][1] < 60.0:
+            tracks[-1][1] = b
+        else:
+            tracks.append([a, b])
+    assert max(b - a for a, b in tracks) <= 15.0 + 0.2
     assert math.hypot(x[0] + 30e3, y[0]) < 1.0 and math.hypot(x[-1] - 30e3, y[-1]) < 500.0
     v = c["v_mps"].astype(float)
     assert v.min() >= 165 * 0.995 and v.max() <= 232 * 1.005
