@@ -51,6 +51,8 @@ Positive = Annotated[float, AfterValidator(_positive)]
 NonNegative = Annotated[float, AfterValidator(_non_negative)]
 # Cubic polynomial coefficients, highest power first.
 Cubic = Annotated[list[float], Field(min_length=4, max_length=4)]
+# 1e-10 to 1e10 m^2: beyond any aircraft, and far inside what floats represent.
+Dbsm = Annotated[float, Field(ge=-100.0, le=100.0)]
 Name = Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.\-]+$")]
 
 
@@ -62,7 +64,7 @@ class DetectionReference(Strict):
     """A target of ``rcs_dbsm`` at slant range ``range_km`` is detected with ``pd``."""
 
     range_km: Positive
-    rcs_dbsm: float
+    rcs_dbsm: Dbsm
     pd: Probability
 
 
@@ -115,7 +117,7 @@ class Route(Strict):
 
 class PeakSpec(Strict):
     azimuth_deg: float
-    rcs_dbsm: float
+    rcs_dbsm: Dbsm
     width_deg: Annotated[float, Field(gt=0.0, lt=180.0)]
 
 
@@ -125,7 +127,7 @@ PAPER_PEAKS = ((60.0, 13.01), (180.0, 10.0), (300.0, 13.01))
 
 class PeaksRcsSpec(Strict):
     model: Literal["peaks"] = "peaks"
-    base_rcs_dbsm: float = -20.0
+    base_rcs_dbsm: Dbsm = -20.0
     base_cos_db: list[float] = []
     base_sin_db: list[float] = []
     peak_shape: Literal["gaussian", "lorentzian"] = "gaussian"

@@ -190,3 +190,4 @@ def test_a_pd_at_or_below_pfa_is_reached_only_at_infinite_range():
     r = Radar("r", 0, 0, 0, ref_range_m=50e3, ref_rcs_m2=1.0, ref_pd=0.5, pfa=1e-2)
     assert r.range_for_pd(1e-2, 1.0) == math.inf
     assert 50e3 < r.range_for_pd(0.011, 1.0) < math.inf
+    assert r.range_for_pd(1.0, 1.0) == 0.0

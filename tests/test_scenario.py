@@ -99,6 +99,9 @@ BAD_EDITS = {
                         "width_deg: -2}\n      - {azimuth_deg: 180"),
                        "uav.rcs.peaks[0].width_deg", "greater than 0"),
     "bad_preset": (("preset: integrated", "preset: fastest"), "objective.preset", "integrated"),
+    # -4000 dBsm underflows to 0 m^2 and would divide by zero in the radar equation.
+    "rcs_underflows": (("base_rcs_dbsm: -20", "base_rcs_dbsm: -4000"), "uav.rcs.base_rcs_dbsm",
+                       "greater than or equal to -100"),
     "nodes_not_int": (("nodes_per_phase: 12", "nodes_per_phase: 12.5"),
                       "solver.nodes_per_phase", "whole number"),
 }

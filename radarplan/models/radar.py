@@ -72,9 +72,12 @@ class Radar:
 
     def range_for_pd(self, pd: float, rcs_m2: float) -> float:
         """Slant range at which a target of ``rcs_m2`` is detected with probability ``pd``."""
-        if pd <= self.pfa:
+        if pd >= 1.0:
+            return 0.0  # certainty needs infinite SNR
+        needed = snr_for_pd(pd, self.pfa)
+        if needed <= 0.0:
             return float("inf")  # Pd falls to Pfa only at infinite range
-        ratio = self.snr0 / snr_for_pd(pd, self.pfa) * rcs_m2 / self.ref_rcs_m2
+        ratio = self.snr0 / needed * rcs_m2 / self.ref_rcs_m2
         return float(self.ref_range_m * ratio**0.25)
 
 
