@@ -55,3 +55,19 @@ def test_close_exposures_merge_when_they_fit_one():
                  T_EXPOSURE, T_LOSS)
     assert len(ex) == 1 and ex[0].crossings == (0, 1)
     assert ex[0].length_s <= T_EXPOSURE
+
+
+def test_heavy_tailed_peaks_still_leave_three_quiet_arcs():
+    # Lorentzian peaks of 2 deg FWHM, 30-33 dB over the base, fall off as 1/x^2: 60 deg from
+    # two peaks they still add about 0.009 m^2 to the 0.01 m^2 base, nearly 3 dB, so no
+    # azimuth is within 1 dB of the base; the arcs are where the skirts are lowest.
+    from radarplan.models.rcs import Peak, PeaksRcs
+    from radarplan.planner.schedule import quiet_arcs
+
+    rcs = PeaksRcs(-20.0, (Peak(60, 13.01, 2), Peak(180, 10, 2), Peak(300, 13.01, 2)),
+                   shape="lorentzian")
+    arcs = quiet_arcs(rcs)
+    assert len(arcs) == 3
+    for centre, half in arcs:
+        for peak in (60, 180, 300):
+            assert abs((np.degrees(centre) - peak + 180) % 360 - 180) > np.degrees(half)

@@ -64,15 +64,17 @@ class Profile:
 def quiet_arcs(rcs: RcsModel, step_deg: float = 0.05) -> list[tuple[float, float]]:
     """Azimuth arcs (centre, half width, radians) clear of every RCS peak.
 
-    For a peaks model a point is quiet where the peaks add less than 1 dB to the base
-    curve; for a table, where the RCS is within 3 dB of its median.
+    For a peaks model a point is quiet where the peaks add less than 1 dB more than they
+    add at the quietest azimuth (0 dB for narrow Gaussian peaks; Lorentzian skirts never
+    fall that low); for a table, where the RCS is within 3 dB of its median.
     """
     az = np.arange(0.0, 360.0, step_deg)
     level = rcs.dbsm_at(az)
     if isinstance(rcs, PeaksRcs):
         base = PeaksRcs(rcs.base_dbsm, (), base_cos_db=rcs.base_cos_db,
                         base_sin_db=rcs.base_sin_db).dbsm_at(az)
-        quiet = level - base < 1.0
+        excess = level - base
+        quiet = excess < excess.min() + 1.0
     else:
         quiet = level < np.median(level) + 3.0
     if quiet.all():
