@@ -89,6 +89,16 @@ class PeaksRcs(RcsModel):
                 value = value + self.base_sin_db[k] * sk
         return value
 
+    def without_peaks(self) -> PeaksRcs:
+        return PeaksRcs(self.base_dbsm, (), base_cos_db=self.base_cos_db,
+                        base_sin_db=self.base_sin_db)
+
+    def skirt_floor_db(self, step_deg: float = 0.05) -> float:
+        """The least the peaks add to the base at any azimuth: about 0 dB for narrow
+        Gaussian peaks, some dB for heavy-tailed (Lorentzian) ones."""
+        az = np.arange(0.0, 360.0, step_deg)
+        return float(np.min(self.dbsm_at(az) - self.without_peaks().dbsm_at(az)))
+
     def shape_parameter(self, width_deg: float) -> float:
         """kappa (gaussian) or rho (lorentzian) for a peak of the given width."""
         half = math.radians(width_deg) / 2.0

@@ -24,10 +24,11 @@ _SMOOTHING_PASSES = 20
 
 
 def quiet_rcs(world: World) -> RcsModel:
-    """The RCS model without its peaks (a table model is used as it is)."""
+    """The RCS model without its peaks, raised by what their skirts add everywhere (a
+    table model is used as it is)."""
     rcs = world.rcs
     if isinstance(rcs, PeaksRcs):
-        return PeaksRcs(rcs.base_dbsm, (), base_cos_db=rcs.base_cos_db,
+        return PeaksRcs(rcs.base_dbsm + rcs.skirt_floor_db(), (), base_cos_db=rcs.base_cos_db,
                         base_sin_db=rcs.base_sin_db)
     return rcs
 

@@ -71,10 +71,7 @@ def quiet_arcs(rcs: RcsModel, step_deg: float = 0.05) -> list[tuple[float, float
     az = np.arange(0.0, 360.0, step_deg)
     level = rcs.dbsm_at(az)
     if isinstance(rcs, PeaksRcs):
-        base = PeaksRcs(rcs.base_dbsm, (), base_cos_db=rcs.base_cos_db,
-                        base_sin_db=rcs.base_sin_db).dbsm_at(az)
-        excess = level - base
-        quiet = excess < excess.min() + 1.0
+        quiet = level - rcs.without_peaks().dbsm_at(az) < rcs.skirt_floor_db(step_deg) + 1.0
     else:
         quiet = level < np.median(level) + 3.0
     if quiet.all():
