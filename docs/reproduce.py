@@ -60,8 +60,10 @@ EXIT_MEANING = {0: "won", 2: "bad input", 3: "lost", 4: "no plan"}
 def run(name: str, scenario: str, extra: list[str]) -> dict:
     out = OUT / name
     shutil.rmtree(out, ignore_errors=True)
-    cmd = [sys.executable, "-m", "radarplan.cli", "solve", scenario, "-o", str(out), "--quiet",
-           *extra]
+    # Paths relative to the checkout (the command runs there), so the record holds no
+    # machine's own directories.
+    cmd = [sys.executable, "-m", "radarplan.cli", "solve", scenario, "-o",
+           str(out.relative_to(ROOT)), "--quiet", *extra]
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
     record = {"name": name, "command": "radarplan solve " + " ".join(cmd[4:]),

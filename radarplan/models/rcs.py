@@ -93,11 +93,14 @@ class PeaksRcs(RcsModel):
         return PeaksRcs(self.base_dbsm, (), base_cos_db=self.base_cos_db,
                         base_sin_db=self.base_sin_db)
 
+    def peak_excess_db(self, azimuth_deg: np.ndarray) -> np.ndarray:
+        """What the peaks add to the base curve, in dB, at each azimuth."""
+        return self.dbsm_at(azimuth_deg) - self.without_peaks().dbsm_at(azimuth_deg)
+
     def skirt_floor_db(self, step_deg: float = 0.05) -> float:
         """The least the peaks add to the base at any azimuth: about 0 dB for narrow
         Gaussian peaks, some dB for heavy-tailed (Lorentzian) ones."""
-        az = np.arange(0.0, 360.0, step_deg)
-        return float(np.min(self.dbsm_at(az) - self.without_peaks().dbsm_at(az)))
+        return float(np.min(self.peak_excess_db(np.arange(0.0, 360.0, step_deg))))
 
     def shape_parameter(self, width_deg: float) -> float:
         """kappa (gaussian) or rho (lorentzian) for a peak of the given width."""

@@ -8,6 +8,8 @@ p_low gives it a feasible start instead.  Dijkstra runs in scipy's compiled grap
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
@@ -28,8 +30,7 @@ def quiet_rcs(world: World) -> RcsModel:
     table model is used as it is)."""
     rcs = world.rcs
     if isinstance(rcs, PeaksRcs):
-        return PeaksRcs(rcs.base_dbsm + rcs.skirt_floor_db(), (), base_cos_db=rcs.base_cos_db,
-                        base_sin_db=rcs.base_sin_db)
+        return replace(rcs.without_peaks(), base_dbsm=rcs.base_dbsm + rcs.skirt_floor_db())
     return rcs
 
 

@@ -69,10 +69,11 @@ def quiet_arcs(rcs: RcsModel, step_deg: float = 0.05) -> list[tuple[float, float
     fall that low); for a table, where the RCS is within 3 dB of its median.
     """
     az = np.arange(0.0, 360.0, step_deg)
-    level = rcs.dbsm_at(az)
     if isinstance(rcs, PeaksRcs):
-        quiet = level - rcs.without_peaks().dbsm_at(az) < rcs.skirt_floor_db(step_deg) + 1.0
+        excess = rcs.peak_excess_db(az)
+        quiet = excess < excess.min() + 1.0
     else:
+        level = rcs.dbsm_at(az)
         quiet = level < np.median(level) + 3.0
     if quiet.all():
         return [(0.0, math.pi)]
