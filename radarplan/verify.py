@@ -1,9 +1,12 @@
 """Independent check of a plan: dense re-simulation and the radar-game verdict.
 
 Nothing here uses the transcription: the controls are taken as functions of time,
-clipped to the aircraft's limits (it cannot fly beyond them), and integrated from the
-start state with a tight-tolerance Runge-Kutta method, one mesh interval at a time so
-no step straddles a control discontinuity.  The radar rules are then checked on the
+clipped to the aircraft's limits (it cannot fly beyond them), and integrated with a
+tight-tolerance Runge-Kutta method, one mesh interval at a time so no step straddles a
+control discontinuity.  Each phase is flown from the plan's state at its start (as
+Dymos' simulate() does): flown open loop for an hour, the neutral speed and flight-path
+modes of the point mass carry any plan kilometres off, so drift is checked where it
+arises, at each seam between phases, against the waypoint tolerance.  The radar rules are then checked on the
 network Pd sampled densely along the re-simulated flight.
 """
 
@@ -52,6 +55,7 @@ class Track:
     fuel_kg: np.ndarray      # cumulative
     distance_m: np.ndarray   # cumulative ground distance
     phase_index: np.ndarray
+    seams_m: tuple[float, ...] = ()   # flown phase end to the plan's next phase start
 
 
 @dataclass
@@ -64,6 +68,7 @@ class Verdict:
     max_pd_in_stealth: float
     max_position_drift_m: float
     waypoint_miss_m: list[float]
+    max_seam_m: float
     control_overshoot: float
     exposures: list[tuple[float, float]] = field(default_factory=list)   # radar tracks
     detections: list[tuple[float, float]] = field(default_factory=list)  # Pd above p_low
@@ -80,6 +85,7 @@ class Verdict:
             "min_stealth_gap_s": self.min_stealth_gap_s,
             "max_pd_in_stealth": self.max_pd_in_stealth,
             "max_position_drift_m": self.max_position_drift_m,
+            "max_seam_m": self.max_seam_m,
             "waypoint_miss_m": self.waypoint_miss_m,
             "control_overshoot": self.control_overshoot,
             "exposures": [[a, b] for a, b in self.exposures],
@@ -89,8 +95,13 @@ class Verdict:
 
 def resimulate(scenario: Scenario, world: World, x0: np.ndarray,
                controls: Callable[[np.ndarray], np.ndarray], phases: Sequence[FlightPhase],
-               rate_hz: float = CHECK_RATE_HZ) -> Track:
-    """Integrate the dynamics under ``controls(t)`` -> (3, n) and sample the flight."""
+               rate_hz: float = CHECK_RATE_HZ,
+               restart: Callable[[np.ndarray], np.ndarray] | None = None) -> Track:
+    """Integrate the dynamics under ``controls(t)`` -> (3, n) and sample the flight.
+
+    With ``restart`` (the planned states at given times), every phase after the first
+    starts from the plan's state; without it the flight runs on from ``x0``.
+    """
     f = dynamics_function(G0)
     lo, hi = _control_limits(scenario)
 
@@ -105,16 +116,25 @@ def resimulate(scenario: Scenario, world: World, x0: np.ndarray,
     states = np.empty((6, times.size))
     state = np.asarray(x0, dtype=float)
     edges = sorted({*marks, *(b for p in phases for b in p.breaks)})
+    seams_at = {p.t0 for p in phases[1:]} if restart is not None else set()
+    seams = []
     for a, b in zip(edges[:-1], edges[1:], strict=True):
+        if a in seams_at:
+            planned = np.asarray(restart(np.array([a])), dtype=float)[:, 0]
+            seams.append(float(np.hypot(*(state[:2] - planned[:2]))))
+            state = planned
         if b - a <= 1e-12:
             continue
         mask = (times >= a) & (times <= b)
         rhs = _segment_rhs(f, flown, a, b)
         sol = solve_ivp(rhs, (a, b), state, method="DOP853", rtol=1e-10, atol=1e-8 * scale,
                         dense_output=True)
-        states[:, mask] = sol.sol(times[mask])
+        if mask.any():  # mesh breaks closer than one check step leave segments unsampled
+            states[:, mask] = sol.sol(times[mask])
         state = sol.y[:, -1]
-    return _track(world, times, states, flown(times), phases)
+    track = _track(world, times, states, flown(times), phases)
+    track.seams_m = tuple(seams)
+    return track
 
 
 def _segment_rhs(f, flown, a: float, b: float):
@@ -207,6 +227,11 @@ def judge(scenario: Scenario, track: Track, phases: Sequence[FlightPhase],
             name = scenario.route.points()[k + 1].name
             reasons.append(f"route point {name!r} missed by {miss:.0f} m "
                            f"(tolerance {waypoint_tolerance_m:g} m)")
+    max_seam = max(track.seams_m, default=0.0)
+    if max_seam > waypoint_tolerance_m:
+        k = int(np.argmax(track.seams_m))
+        reasons.append(f"phase {k + 1} flown ends {max_seam:.0f} m from where phase {k + 2} "
+                       f"is planned to start (tolerance {waypoint_tolerance_m:g} m)")
     reasons += _bound_problems(scenario, track)
     overshoot = 0.0
     if planned_controls is not None:
@@ -220,7 +245,8 @@ def judge(scenario: Scenario, track: Track, phases: Sequence[FlightPhase],
     return Verdict(won=not reasons, reasons=reasons, max_exposure_s=max_exposure,
                    n_exposures=len(exposures), min_stealth_gap_s=min(gaps) if gaps else None,
                    max_pd_in_stealth=max_pd_stealth, max_position_drift_m=drift,
-                   waypoint_miss_m=misses, control_overshoot=overshoot, exposures=exposures,
+                   waypoint_miss_m=misses, max_seam_m=max_seam, control_overshoot=overshoot,
+                   exposures=exposures,
                    detections=detections, stealth_violations=violations)
 
 

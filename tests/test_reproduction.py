@@ -21,6 +21,9 @@ S1 = SCENARIOS / "paper_scenario1.yaml"
 S2 = SCENARIOS / "paper_scenario2.yaml"
 PAPER_PEAKS = PeaksRcs(-20.0, (Peak(60, 13.01, 2), Peak(180, 10, 2), Peak(300, 13.01, 2)))
 S1_RADARS = [(0.0, 40e3, 35.82e3, -20.0), (0.0, -40e3, 35.82e3, -20.0)]  # x, y, R0, sigma0 dBsm
+# Table 2 as paper_scenario2.yaml reads it: detecting range at 0 dBsm (Pd 0.2).
+S2_RADARS = [(136e3, 192e3, 268e3, 0.0), (280e3, 160e3, 225e3, 0.0), (240e3, 120e3, 120e3, 0.0),
+             (120e3, 136e3, 120e3, 0.0), (264e3, 256e3, 52e3, 0.0), (184e3, 304e3, 52e3, 0.0)]
 
 
 def _read(path):
@@ -57,10 +60,10 @@ def exposures(t, pd, level=0.2, t_loss=60.0):
     return tracks
 
 
-def flown(c):
+def flown(c, radars=S1_RADARS):
     t = c["time_s"].astype(float)
     x, y = c["x_km"].astype(float), c["y_km"].astype(float)
-    pd = network_pd(c, S1_RADARS)
+    pd = network_pd(c, radars)
     stealth = c["phase_kind"] == "stealth"
     dt = np.gradient(t)
     return {"t": t, "pd": pd, "time_s": t[-1] - t[0],
@@ -128,3 +131,6 @@ def test_scenario2_wins_and_visits_t1_then_t2(tmp_path):
     near_t1 = np.flatnonzero(np.hypot(x - 248, y - 272) < 0.5)
     near_t2 = np.flatnonzero(np.hypot(x - 168, y - 320) < 0.5)
     assert near_t1.size and near_t2.size and near_t1[0] < near_t2[0]
+    f = flown(c, S2_RADARS)
+    assert f["longest_exposure_s"] <= 15.0 + 0.2
+    assert f["mean_stealth_pd"] < 0.2

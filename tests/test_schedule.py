@@ -71,3 +71,55 @@ def test_heavy_tailed_peaks_still_leave_three_quiet_arcs():
     for centre, half in arcs:
         for peak in (60, 180, 300):
             assert abs((np.degrees(centre) - peak + 180) % 360 - 180) > np.degrees(half)
+
+
+# Arcs between peaks at 60, 180 and 300 deg, each 56 deg either side of its centre (the
+# 8 deg gaps hold the peaks): arc 0 spans -56..56, arc 1 64..176.
+ARCS = [(0.0, np.radians(56.0)), (np.radians(120.0), np.radians(56.0)),
+        (np.radians(240.0), np.radians(56.0))]
+
+
+def aspect_profile(segments: list[tuple[float, float, float]], t_end: float = 600.0) -> Profile:
+    """One radar whose aspect is ``deg`` over each (start, end, deg) segment, 40 deg elsewhere."""
+    from radarplan.planner.schedule import arc_index
+
+    t = np.arange(0.0, t_end, 0.1)
+    deg = np.full_like(t, 40.0)
+    for a, b, level in segments:
+        deg[(t >= a) & (t < b)] = level
+    aspect = np.radians(deg)[None, :]
+    return Profile(t, np.full_like(t, 0.05), arc_index(aspect, ARCS), np.ones((1, t.size)),
+                   [t_end], aspect=aspect, quiet_pd=np.full_like(t, 0.05))
+
+
+def test_a_skim_over_a_peak_is_held_and_a_real_crossing_kept():
+    from radarplan.planner.schedule import find_crossings, hold_shallow_excursions
+
+    # 100-200 s at 100 deg: 44 deg into arc 1, a real visit.  300-350 s at 70 deg: 14 deg
+    # past arc 0's edge (56 deg), under the 20 deg a held skim may go.
+    prof = aspect_profile([(100.0, 200.0, 100.0), (300.0, 350.0, 70.0)])
+    crossings = find_crossings(prof, P_LOW)
+    assert [round(c.time_s) for c in crossings] == [100, 200, 300, 350]
+    held = hold_shallow_excursions(crossings, prof, ARCS)
+    assert [round(c.time_s) for c in held] == [100, 200]
+
+
+def test_nested_skims_go_shallowest_first():
+    from radarplan.planner.schedule import find_crossings, hold_shallow_excursions
+
+    # Two skims 14 and 19 deg deep: the 110-300 s stay in arc 0 between them is 24 deg
+    # short of arc 1's edge, but once either skim is held the other one's pair is all
+    # that is left, and it is shallow too.
+    prof = aspect_profile([(100.0, 110.0, 70.0), (300.0, 320.0, 75.0)])
+    crossings = find_crossings(prof, P_LOW)
+    assert len(crossings) == 4
+    assert hold_shallow_excursions(crossings, prof, ARCS) == []
+
+
+def test_an_event_made_by_peaks_alone_gets_no_exposure_but_base_coverage_does():
+    prof = profile(400.0, [(100.0, 110.0)])
+    prof.quiet_pd = np.full_like(prof.t, 0.05)
+    assert propose(prof, [], P_LOW, T_EXPOSURE, T_LOSS) == []
+    prof.quiet_pd[(prof.t >= 100.0) & (prof.t <= 110.0)] = 0.5
+    ex = propose(prof, [], P_LOW, T_EXPOSURE, T_LOSS)
+    assert len(ex) == 1 and ex[0].centre_s == pytest.approx(105.0, abs=0.11)

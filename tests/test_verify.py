@@ -1,4 +1,6 @@
-"""The radar game's track rule, on hand-made detection intervals."""
+"""The radar game's track rule and the re-simulation, on hand-made cases."""
+
+import pytest
 
 from radarplan.verify import radar_tracks
 
@@ -12,3 +14,48 @@ def test_detections_under_t_loss_apart_are_one_track():
 
 def test_a_gap_of_exactly_t_loss_breaks_the_track():
     assert radar_tracks([(0.0, 1.0), (61.0, 62.0)], t_loss=60.0) == [(0.0, 1.0), (61.0, 62.0)]
+
+
+def test_resimulation_across_mesh_breaks_closer_than_one_check_step():
+    # Level flight with n_h = 1 and no thrust excess or turn keeps speed and heading, so
+    # after 3 s at 200 m/s along x the aircraft is 600 m on.  The breaks 4 ms apart leave
+    # a segment with no 50 Hz sample in it.
+    import numpy as np
+    from conftest import SCENARIOS
+
+    from radarplan.loader import load_scenario
+    from radarplan.verify import FlightPhase, resimulate
+    from radarplan.world import build_world
+
+    scenario = load_scenario(SCENARIOS / "paper_scenario1.yaml")
+    phases = [FlightPhase("stealth", 0, 0.0, 3.0, breaks=(1.001, 1.005))]
+    level = lambda t: np.vstack([np.zeros_like(t), np.zeros_like(t), np.ones_like(t)])  # noqa: E731
+    track = resimulate(scenario, build_world(scenario), np.array([0.0, 0.0, 1000.0, 200.0, 0.0, 0.0]),
+                       level, phases)
+    assert track.t[-1] == 3.0
+    assert track.x[0, -1] == pytest.approx(600.0, abs=1e-6)
+    assert np.allclose(track.x[1], 0.0) and np.allclose(track.x[3], 200.0)
+
+
+def test_each_phase_is_flown_from_the_plans_own_start_and_the_seam_is_measured():
+    # The plan says the second phase starts 10 m to the left of where level flight along
+    # x gets by t = 1.5 s: the seam is 10 m and the second phase flies on from y = 10 m.
+    import numpy as np
+    from conftest import SCENARIOS
+
+    from radarplan.loader import load_scenario
+    from radarplan.verify import FlightPhase, resimulate
+    from radarplan.world import build_world
+
+    scenario = load_scenario(SCENARIOS / "paper_scenario1.yaml")
+    phases = [FlightPhase("stealth", 0, 0.0, 1.5), FlightPhase("exposure", 0, 1.5, 3.0)]
+    level = lambda t: np.vstack([np.zeros_like(t), np.zeros_like(t), np.ones_like(t)])  # noqa: E731
+
+    def planned(t):
+        return np.array([[200.0 * t[0]], [10.0], [1000.0], [200.0], [0.0], [0.0]])
+
+    track = resimulate(scenario, build_world(scenario), np.array([0.0, 0.0, 1000.0, 200.0, 0.0, 0.0]),
+                       level, phases, restart=planned)
+    assert track.seams_m == pytest.approx((10.0,))
+    assert track.x[0, -1] == pytest.approx(600.0, abs=1e-6)
+    assert track.x[1, -1] == pytest.approx(10.0, abs=1e-9)

@@ -234,10 +234,10 @@ def _guess_for(phase, guess, previous_end):
 class _IterationCallback(ca.Callback):
     """Forwards IPOPT's iterates to a Python function (live progress, user stop)."""
 
-    def __init__(self, n_x: int, lbg: np.ndarray, ubg: np.ndarray, fn):
+    def __init__(self, n_x: int, lbg: np.ndarray, ubg: np.ndarray, labels: list[str], fn):
         ca.Callback.__init__(self)
         self.n_x, self.n_g, self.fn, self.iteration = n_x, lbg.size, fn, 0
-        self.lbg, self.ubg = lbg, ubg
+        self.lbg, self.ubg, self.labels = lbg, ubg, labels
         self.construct("iteration_callback", {})
 
     def get_n_in(self):
@@ -265,10 +265,13 @@ class _IterationCallback(ca.Callback):
     def eval(self, arg):
         self.iteration += 1
         g = np.asarray(arg[ca.nlpsol_out().index("g")]).ravel()
-        infeasibility = float(max(np.max(self.lbg - g, initial=0.0), np.max(g - self.ubg, initial=0.0)))
+        excess = np.maximum(self.lbg - g, g - self.ubg)
+        k = int(np.argmax(excess)) if excess.size else 0
+        infeasibility = max(float(excess[k]), 0.0) if excess.size else 0.0
         stop = self.fn({"iteration": self.iteration,
                         "objective": float(arg[ca.nlpsol_out().index("f")]),
-                        "infeasibility": infeasibility})
+                        "infeasibility": infeasibility,
+                        "worst": self.labels[k] if infeasibility > 0 else ""})
         return [1 if stop else 0]
 
 
@@ -278,7 +281,7 @@ def _solve_once(problem, method, guess, options, stats, round_no, on_iteration, 
     opts = {"expand": build.expand, "print_time": False, "ipopt": dict(options)}
     callback = None
     if on_iteration is not None:
-        callback = _IterationCallback(tr.n_variables, tr.lbg, tr.ubg, on_iteration)
+        callback = _IterationCallback(tr.n_variables, tr.lbg, tr.ubg, tr.g_labels, on_iteration)
         opts["iteration_callback"] = callback
     if warm:
         opts["ipopt"].update(warm_start_init_point="yes", warm_start_bound_push=1e-6,

@@ -52,6 +52,7 @@ BOUND_MARGIN = 0.01
 # A plan that rides Pd = p_low exactly at the nodes pokes above it between them, and every
 # such blip is an exposure breaking the t_loss rule: stealth phases aim 2 % lower.
 PD_MARGIN = 0.02
+MAX_STRETCH = 2.0  # a stealth phase may last up to this many times its mesh's interval_s
 
 
 @dataclass(frozen=True)
@@ -233,11 +234,19 @@ def build_problem(scenario: Scenario, world: World, schedule: Schedule, *,
             final = {"x": pts[plan.leg + 1, 0], "y": pts[plan.leg + 1, 1]}
             if target.altitude_m is not None:
                 final["h"] = target.altitude_m
+        intervals = max(scenario.solver.intervals_per_phase,
+                        math.ceil(plan.duration_guess_s / interval_s))
+        if plan.kind == EXPOSURE:
+            intervals = scenario.solver.intervals_per_phase
         duration = (1e-3, t_max)
+        if plan.kind == STEALTH:
+            # The mesh is laid out for the guessed duration; a phase stretched far beyond
+            # it has intervals too long for its nodes (the re-simulation drifts off).
+            duration = (1e-3, max(intervals * MAX_STRETCH * interval_s, 2.0 * game.t_loss_s))
         if plan.kind == EXPOSURE:
             duration = (MIN_EXPOSURE_S, game.t_exposure_s)
         elif i in single_interior:
-            duration = (game.t_loss_s, t_max)
+            duration = (game.t_loss_s, duration[1])
         path = []
         if plan.kind == STEALTH and p_low < 1.0:
             path.append(ocp.PathConstraint(lambda x, u, t, p: detection(x)[0], -np.inf,
@@ -249,10 +258,6 @@ def build_problem(scenario: Scenario, world: World, schedule: Schedule, *,
         elif plan.kind == EXPOSURE and game.p_high < 1.0:
             path.append(ocp.PathConstraint(lambda x, u, t, p: detection(x)[0], -np.inf,
                                            game.p_high, "exposure_pd"))
-        intervals = max(scenario.solver.intervals_per_phase,
-                        math.ceil(plan.duration_guess_s / interval_s))
-        if plan.kind == EXPOSURE:
-            intervals = scenario.solver.intervals_per_phase
         is_last = i == len(schedule.phases) - 1
         counts_pd = plan.kind in (STEALTH, FREE)
         phases.append(ocp.Phase(

@@ -27,11 +27,10 @@ from radarplan.planner.profile import profile_of
 from radarplan.planner.schedule import (
     Candidate,
     build_schedule,
-    candidates,
     find_crossings,
     manual_schedule,
-    propose,
     quiet_arcs,
+    search_order,
 )
 from radarplan.scenario import Scenario
 from radarplan.verify import (
@@ -159,13 +158,13 @@ def plan(scenario: Scenario, world: World, options: Options | None = None) -> Pl
     profile = profile_of(world, t, x, leg_ends, arcs)
     game = scenario.game
     crossings = find_crossings(profile, game.p_low)
-    proposal = propose(profile, crossings, game.p_low, game.t_exposure_s, game.t_loss_s)
     manual = _manual_phases(scenario)
-    tried = [Candidate("manual (scenario phases)", ())] if manual else candidates(
-        proposal, game.t_exposure_s, opts.candidate_budget or solver.schedule_candidates)
+    tried = [Candidate("manual (scenario phases)", ())] if manual else search_order(
+        profile, crossings, arcs, game.p_low, game.t_exposure_s, game.t_loss_s,
+        opts.candidate_budget or solver.schedule_candidates)
     stages.append(StageRecord("schedule", time.perf_counter() - t_sched,
-                              detail=f"{len(crossings)} peak crossings, {len(proposal)} exposures "
-                                     f"proposed, {len(tried)} candidates"))
+                              detail=f"{len(crossings)} peak crossings, {len(tried[0].exposures)} "
+                                     f"exposures in the first of {len(tried)} candidates"))
     best: Plan | None = None
     records: list[CandidateRecord] = []
     for k, cand in enumerate(tried, start=1):
@@ -178,7 +177,7 @@ def plan(scenario: Scenario, world: World, options: Options | None = None) -> Pl
         if manual:
             layout = manual_schedule(manual, profile, crossings, arcs, game.p_low, game.t_exposure_s)
         else:
-            layout = build_schedule(cand, profile, crossings, arcs, game.p_low)
+            layout = build_schedule(cand, profile, arcs, game.p_low)
         outcome = _solve_candidate(scenario, world, layout, profile, t, x, u, weights, refs,
                                    solve, rep)
         if outcome is None:
@@ -300,7 +299,8 @@ def _finish(scenario, world, schedule, result, weights, stages, records, continu
             rules=True) -> Plan:
     t0 = time.perf_counter()
     phases = flight_phases(schedule, result)
-    track = resimulate(scenario, world, result.phases[0].x[:, 0], planned_controls(result), phases)
+    track = resimulate(scenario, world, result.phases[0].x[:, 0], planned_controls(result), phases,
+                       restart=lambda t: result.sol(t)[0])
     verdict = judge(scenario, track, phases, planned_states=lambda t: result.sol(t)[0],
                     planned_controls=planned_controls(result),
                     waypoint_tolerance_m=scenario.solver.waypoint_tolerance_m)

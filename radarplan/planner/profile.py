@@ -6,6 +6,7 @@ import numpy as np
 
 from radarplan.models.geometry import slant_range_sq
 from radarplan.models.numeric import evaluate
+from radarplan.planner.corridor import quiet_rcs
 from radarplan.planner.schedule import Profile, arc_index
 from radarplan.world import World
 
@@ -24,5 +25,6 @@ def profile_of(world: World, t: np.ndarray, x: np.ndarray, leg_ends: list[float]
     loud = loudest_rcs_m2(world)
     peak = np.vstack([r.pd(slant_range_sq(x[0], x[1], x[2], r.x_m, r.y_m, r.h_m), loud)
                       for r in world.radars]) if n_r else np.zeros((0, t.size))
+    quiet = np.atleast_1d(evaluate(world.detection_function(quiet_rcs(world)), x)[0])
     return Profile(t=t, pd=np.atleast_1d(pd_net), arc=arc_index(aspect, arcs), peak_pd=peak,
-                   leg_ends=list(leg_ends))
+                   leg_ends=list(leg_ends), aspect=aspect, quiet_pd=quiet)

@@ -9,7 +9,10 @@ period could fit between them.
 The proposal puts one exposure on each group of crossings, at the guess's own crossing
 times, so that the guess already fits the sectors; exposures too close for a stealth
 phase between them merge or move apart.  Candidates around the proposal swap crossings
-between neighbouring exposures, drop an exposure or shift windows.
+between neighbouring exposures, drop an exposure or shift windows.  A guess that skims
+along a peak flips a radar's arc back and forth; excursions shallower than
+EXCURSION_DEPTH_DEG are held instead (the radar stays in the arc it left, which bends
+the path by about that much), so the first candidate needs fewer exposures.
 Each stealth phase then keeps, for every radar in peak range, the aspect inside the arc
 that the crossings assigned so far leave it in.
 """
@@ -25,6 +28,12 @@ from radarplan.models.rcs import PeaksRcs, RcsModel
 from radarplan.planner.formulation import EXPOSURE, STEALTH, PhasePlan, Schedule, Sector
 
 RELEVANT_FRACTION = 0.5  # a radar matters in a phase once a peak would give it 0.5 p_low
+# Holding a radar in its arc through an excursion this deep turns the nose by about as
+# much for the excursion's length: far cheaper than two exposures 60 s apart.
+EXCURSION_DEPTH_DEG = 20.0
+# Every node of a phase depends on its t0 and tf; a phase of 40 minutes gave MUMPS a
+# factorisation that ran for minutes and gigabytes.  Long stealth stretches are split.
+MAX_STEALTH_PHASE_S = 600.0
 
 
 @dataclass(frozen=True)
@@ -48,6 +57,7 @@ class Exposure:
 class Candidate:
     label: str
     exposures: tuple[Exposure, ...]
+    crossings: tuple[Crossing, ...] = ()   # what the exposures' indices refer to
 
 
 @dataclass
@@ -59,6 +69,8 @@ class Profile:
     arc: np.ndarray           # (radars, samples) quiet-arc index, -1 inside a peak
     peak_pd: np.ndarray       # (radars, samples) Pd if the radar saw the loudest aspect
     leg_ends: list[float]
+    aspect: np.ndarray | None = None   # (radars, samples) radians
+    quiet_pd: np.ndarray | None = None  # network Pd with the peak-free RCS
 
 
 def quiet_arcs(rcs: RcsModel, step_deg: float = 0.05) -> list[tuple[float, float]]:
@@ -142,6 +154,8 @@ def propose(profile: Profile, crossings: list[Crossing], p_low: float, t_exposur
         inside = [i for i, c in enumerate(crossings)
                   if c.needs_exposure and start - 1.0 <= c.time_s <= end + 1.0]
         taken.update(inside)
+        if not inside and _peaks_only(profile, start, end, p_low):
+            continue  # the sectors keep every radar off the peak it touched here
         times = [crossings[i].time_s for i in inside]
         if end - start <= t_exposure or not inside:
             exposures.append(_exposure(start, end, tuple(inside), t_exposure, profile))
@@ -175,6 +189,13 @@ def propose(profile: Profile, crossings: list[Crossing], p_low: float, t_exposur
     return spaced
 
 
+def _peaks_only(profile: Profile, start: float, end: float, p_low: float) -> bool:
+    if profile.quiet_pd is None:
+        return False
+    inside = (profile.t >= start) & (profile.t <= end)
+    return bool(inside.any() and profile.quiet_pd[inside].max() <= p_low)
+
+
 def _grouped(crossings: list[Crossing], chosen: list[int], t_exposure: float,
              profile: Profile) -> list[Exposure]:
     """Crossings within 0.8 t_exposure of a group's first share that group's exposure."""
@@ -196,10 +217,12 @@ def _exposure(first: float, last: float, crossings: tuple[int, ...], t_exposure:
     return Exposure(centre, length, _leg_of(centre, profile.leg_ends), crossings)
 
 
-def candidates(proposal: list[Exposure], t_exposure: float, budget: int) -> list[Candidate]:
+def candidates(proposal: list[Exposure], crossings: list[Crossing], t_exposure: float,
+               budget: int, label: str = "proposal") -> list[Candidate]:
     """The proposal first, then its neighbours: crossings swapped between adjacent
     exposures, one exposure fewer, windows shifted."""
-    out = [Candidate("proposal", tuple(proposal))]
+    held = tuple(crossings)
+    out = [Candidate(label, tuple(proposal), held)]
     for i in range(len(proposal) - 1):
         a, b = proposal[i], proposal[i + 1]
         if a.crossings and b.crossings:
@@ -207,19 +230,64 @@ def candidates(proposal: list[Exposure], t_exposure: float, budget: int) -> list
             swapped[i], swapped[i + 1] = replace(a, crossings=b.crossings), replace(
                 b, crossings=a.crossings)
             out.append(Candidate(f"swap crossings of exposures {i + 1} and {i + 2}",
-                                 tuple(swapped)))
+                                 tuple(swapped), held))
     for i in range(len(proposal)):
         if not proposal[i].crossings:
-            out.append(Candidate(f"drop exposure {i + 1}", tuple(proposal[:i] + proposal[i + 1:])))
+            out.append(Candidate(f"drop exposure {i + 1}", tuple(proposal[:i] + proposal[i + 1:]),
+                                 held))
     for shift in (-0.3 * t_exposure, 0.3 * t_exposure):
         if proposal:
             out.append(Candidate(f"shift windows {shift:+.1f} s", tuple(
-                replace(e, centre_s=e.centre_s + shift) for e in proposal)))
+                replace(e, centre_s=e.centre_s + shift) for e in proposal), held))
     return out[:max(1, budget)]
 
 
-def build_schedule(candidate: Candidate, profile: Profile, crossings: list[Crossing],
-                   arcs: list[tuple[float, float]], p_low: float,
+def search_order(profile: Profile, crossings: list[Crossing], arcs, p_low: float,
+                 t_exposure: float, t_loss: float, budget: int) -> list[Candidate]:
+    """Candidates in the order they are tried: with shallow excursions held (when there
+    are any), then the guess's own crossings and that proposal's neighbours."""
+    held = hold_shallow_excursions(crossings, profile, arcs)
+    own = candidates(propose(profile, crossings, p_low, t_exposure, t_loss), crossings,
+                     t_exposure, budget)
+    if len(held) == len(crossings):
+        return own
+    first = candidates(propose(profile, held, p_low, t_exposure, t_loss), held, t_exposure, 1,
+                       f"proposal, {(len(crossings) - len(held)) // 2} shallow excursion(s) "
+                       "held")
+    return (first + own)[:max(1, budget)]
+
+
+def hold_shallow_excursions(crossings: list[Crossing], profile: Profile, arcs,
+                            max_depth_deg: float = EXCURSION_DEPTH_DEG) -> list[Crossing]:
+    """The crossings without each back-and-forth pair whose excursion goes less than
+    ``max_depth_deg`` beyond the arc it left, shallowest first (so nested skims go too)."""
+    if profile.aspect is None:
+        return list(crossings)
+    out = []
+    for r in sorted({c.radar for c in crossings}):
+        seq = [c for c in crossings if c.radar == r]
+        while True:
+            pairs = [(_depth(profile, r, a, b, arcs[a.from_arc]), k)
+                     for k, (a, b) in enumerate(zip(seq, seq[1:], strict=False))
+                     if a.to_arc == b.from_arc and b.to_arc == a.from_arc]
+            shallow = [p for p in pairs if p[0] <= math.radians(max_depth_deg)]
+            if not shallow:
+                break
+            k = min(shallow)[1]
+            del seq[k:k + 2]
+        out += seq
+    return sorted(out, key=lambda c: (c.time_s, c.radar))
+
+
+def _depth(profile: Profile, radar: int, a: Crossing, b: Crossing, arc) -> float:
+    inside = (profile.t >= a.time_s) & (profile.t <= b.time_s)
+    centre, half = arc
+    off = np.arccos(np.clip(np.cos(profile.aspect[radar, inside] - centre), -1.0, 1.0)) - half
+    return float(off.max()) if off.size else 0.0
+
+
+def build_schedule(candidate: Candidate, profile: Profile, arcs: list[tuple[float, float]],
+                   p_low: float,
                    min_stealth_s: float = 2.0) -> tuple[Schedule, list[float]]:
     """Phases and their end times (on the guess's clock), with each stealth phase's sectors."""
     phases, ends = [], []
@@ -232,17 +300,24 @@ def build_schedule(candidate: Candidate, profile: Profile, crossings: list[Cross
                          leg_end - min_stealth_s - half)
             if centre - half - cursor < min_stealth_s:
                 continue  # no room in this leg: the exposure is dropped
-            phases.append(PhasePlan(STEALTH, leg, centre - half - cursor))
-            ends.append(centre - half)
+            _stealth(phases, ends, leg, cursor, centre - half)
             phases.append(PhasePlan(EXPOSURE, leg, ex.length_s, crossings=ex.crossings))
             ends.append(centre + half)
             cursor = centre + half
-        phases.append(PhasePlan(STEALTH, leg, leg_end - cursor))
-        ends.append(leg_end)
+        _stealth(phases, ends, leg, cursor, leg_end)
         leg_start = leg_end
     schedule = Schedule(phases)
-    _assign_sectors(schedule, ends, profile, crossings, arcs, p_low)
+    _assign_sectors(schedule, ends, profile, list(candidate.crossings), arcs, p_low)
     return schedule, ends
+
+
+def _stealth(phases: list[PhasePlan], ends: list[float], leg: int, start: float,
+             end: float) -> None:
+    """Stealth from ``start`` to ``end`` as phases of at most MAX_STEALTH_PHASE_S."""
+    count = max(1, math.ceil((end - start) / MAX_STEALTH_PHASE_S))
+    for k in range(1, count + 1):
+        phases.append(PhasePlan(STEALTH, leg, (end - start) / count))
+        ends.append(start + (end - start) * k / count)
 
 
 def manual_schedule(leg_kinds: list[list[str]], profile: Profile, crossings: list[Crossing],
