@@ -137,7 +137,20 @@ def per_iteration(n_radars: int, nodes: int, build: ocp.Build | None = None,
     return {"radars": n_radars, "nodes": nodes, "iterations": r.stats.iterations,
             "ipopt_s": r.stats.ipopt_s, "build_s": r.stats.build_s, "wall_s": wall,
             "per_iteration_ms": 1e3 * r.stats.ipopt_s / it,
-            "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}
+            "peak_rss_mb": peak_rss_mb()}
+
+
+def peak_rss_mb() -> float:
+    """This process's peak resident memory.  VmHWM where Linux has it: ru_maxrss survives
+    exec, so a fresh child would report the parent's peak (measured: 1132 MB for every
+    case after Scenario 2 ran in the parent)."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
 def _in_fresh_process(kind: str, **kw) -> dict:
@@ -202,8 +215,8 @@ def main(argv=None) -> dict:
         results["end_to_end"] = [end_to_end(ROOT / "scenarios" / "paper_scenario1.yaml",
                                             args.repeat, None)]
         if not args.quick:
-            # Scenario 2 does not yet solve in reasonable time: one run, one candidate,
-            # each NLP capped at 10 minutes, so the benchmark reports where it stands.
+            # Scenario 2 takes about 5 minutes: one run, one candidate, each NLP capped at
+            # 10 minutes so a regression still reports where it stands.
             results["end_to_end"].append(end_to_end(
                 ROOT / "scenarios" / "paper_scenario2.yaml", 1, 1,
                 ["solver.max_wall_time_s=600"]))

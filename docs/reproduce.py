@@ -74,10 +74,85 @@ def run(name: str, scenario: str, extra: list[str]) -> dict:
     summary = out / "summary.json"
     if summary.exists():
         record["summary"] = json.loads(summary.read_text())
+        if scenario == S2 and (out / "trajectory.csv").exists():
+            record["claims"] = s2_claims(out / "trajectory.csv")
         FIGURES.mkdir(parents=True, exist_ok=True)
         for png in sorted(out.glob("*.png")):
             shutil.copy(png, FIGURES / f"{name}_{png.name}")
     return record
+
+
+# Sec. 5.2's sites (km) as paper_scenario2.yaml reads Table 2, and the claims' thresholds.
+S2_SITES = {"R1": (136, 192), "R2": (280, 160), "R3": (240, 120), "R4": (120, 136),
+            "R5": (264, 256), "R6": (184, 304), "T1": (248, 272)}
+NEAR_T1_KM = 30.0
+FRONT_ARC_DEG = 56.0   # the quiet arc around the nose, between the 300 and 60 deg peaks
+
+
+def s2_claims(csv_path: Path) -> dict:
+    """Sec. 5.2's qualitative claims measured on a flown Scenario 2 trajectory CSV."""
+    import csv
+
+    import numpy as np
+
+    with csv_path.open() as fh:
+        rows = list(csv.DictReader(fh))
+    t = np.array([float(r["time_s"]) for r in rows])
+    xy = np.array([[float(r["x_km"]), float(r["y_km"])] for r in rows])
+    heading = np.radians([float(r["heading_deg"]) for r in rows])
+
+    def passes_between(a: str, b: str) -> list[float]:
+        p, q = np.array(S2_SITES[a], float), np.array(S2_SITES[b], float)
+        d = q - p
+        side = np.sign(d[0] * (xy[:, 1] - p[1]) - d[1] * (xy[:, 0] - p[0]))
+        hits = np.flatnonzero(side[:-1] * side[1:] < 0)
+        along = [float(np.dot(xy[k] - p, d) / np.dot(d, d)) for k in hits]
+        return [round(float(t[k])) for k, s in zip(hits, along, strict=True) if 0 < s < 1]
+
+    rx, ry = S2_SITES["R5"]
+    aspect = (np.degrees(heading - np.arctan2(ry - xy[:, 1], rx - xy[:, 0])) + 180) % 360 - 180
+    near = np.hypot(*(xy - S2_SITES["T1"]).T) < NEAR_T1_KM
+    return {"between_R3_R4_s": passes_between("R3", "R4"),
+            "between_R1_R2_s": passes_between("R1", "R2"),
+            "R5_abs_aspect_near_T1_median_deg": float(np.median(np.abs(aspect[near])))
+            if near.any() else None,
+            "R5_in_front_arc_near_T1": float(np.mean(np.abs(aspect[near]) < FRONT_ARC_DEG))
+            if near.any() else None}
+
+
+def claims_text(rec: dict | None) -> str:
+    s = (rec or {}).get("summary")
+    c = (rec or {}).get("claims")
+    if not s or not c:
+        return "No Scenario 2 trajectory to check the claims on."
+    v = s["verdict"]
+    rows = [
+        ("evasive manoeuvre between R3 and R4", _yes(c["between_R3_R4_s"]),
+         _between("R3", "R4", c["between_R3_R4_s"])),
+        ("evasive manoeuvre between R1 and R2", _yes(c["between_R1_R2_s"]),
+         _between("R1", "R2", c["between_R1_R2_s"])),
+        ("nose pointed at R5 near T1", _yes((c["R5_in_front_arc_near_T1"] or 0) > 0.5),
+         f"within {NEAR_T1_KM:g} km of T1, R5's aspect is {c['R5_abs_aspect_near_T1_median_deg']:.0f}"
+         f" deg off the nose (median) and within the +-{FRONT_ARC_DEG:g} deg front arc "
+         f"{100 * (c['R5_in_front_arc_near_T1'] or 0):.0f} % of the time"),
+        ("exposures shorter than 15 s", _yes(v["max_exposure_s"] <= 15.0),
+         f"{v['n_exposures']} radar tracks, the longest {v['max_exposure_s']:.1f} s"),
+        ("low Pd in stealth phases", _yes(s["objective"]["terms"]["mean_stealth_pd"] < 0.2),
+         f"mean stealth-phase Pd {s['objective']['terms']['mean_stealth_pd']:.3f}, "
+         f"max {v['max_pd_in_stealth']:.3f} (p_low 0.2)"),
+    ]
+    return "\n".join(["| paper's claim (Sec. 5.2) | ours | measured |", "|---|---|---|",
+                      *(f"| {a} | {b} | {c} |" for a, b, c in rows)])
+
+
+def _between(a: str, b: str, times: list[float]) -> str:
+    if not times:
+        return f"never crosses the line from {a} to {b}: the route goes round both"
+    return f"crosses the line from {a} to {b} at t = {', '.join(f'{t:g}' for t in times)} s"
+
+
+def _yes(flag) -> str:
+    return "yes" if flag else "no"
 
 
 def _row(rec: dict, what: str) -> str:
@@ -107,9 +182,9 @@ def table(records: dict[str, dict]) -> str:
     return "\n".join(lines)
 
 
-def rewrite_doc(text: str) -> None:
+def rewrite_doc(text: str, marker: str = "results") -> None:
     doc = DOC.read_text()
-    start, end = "<!-- results:start -->", "<!-- results:end -->"
+    start, end = f"<!-- {marker}:start -->", f"<!-- {marker}:end -->"
     head, _, rest = doc.partition(start)
     _, _, tail = rest.partition(end)
     DOC.write_text(f"{head}{start}\n{text}\n{end}{tail}")
@@ -130,6 +205,7 @@ def main() -> None:
         FIGURES.mkdir(parents=True, exist_ok=True)
         results_file.write_text(json.dumps(records, indent=1, default=str))
     rewrite_doc(table(records))
+    rewrite_doc(claims_text(records.get("s2")), "s2claims")
     print(table(records))
 
 

@@ -142,11 +142,12 @@ def detection(tr: Trajectory, scenario: Scenario, out_dir: Path, fmt: str = "png
     ax.plot(t, tr["pd_network"], color="black", lw=1.4, label="network Pd")
     ax.axhline(game.p_low, color="tab:green", ls="--", label=f"p_low = {game.p_low:g}")
     detections = exposure_intervals(t, tr["pd_network"], game.p_low)
-    for a, b in radar_tracks(detections, game.t_loss_s):
+    for k, (a, b) in enumerate(radar_tracks(detections, game.t_loss_s)):
         too_long = b - a > game.t_exposure_s
         ax.axvspan(a, b, color="red" if too_long else "orange", alpha=0.35 if too_long else 0.2)
-        ax.annotate(f"{b - a:.1f} s", ((a + b) / 2, 1.02), ha="center", fontsize=7,
-                    color="red" if too_long else "black", annotation_clip=False)
+        # Staggered: on an hour-long mission neighbouring tracks' labels would overlap.
+        ax.annotate(f"{b - a:.1f} s", ((a + b) / 2, 1.02 + 0.05 * (k % 2)), ha="center",
+                    fontsize=7, color="red" if too_long else "black", annotation_clip=False)
     handles, _ = ax.get_legend_handles_labels()
     handles += [Patch(color="orange", alpha=0.2,
                       label=f"radar track: detections under t_loss {game.t_loss_s:g} s apart "
@@ -154,8 +155,9 @@ def detection(tr: Trajectory, scenario: Scenario, out_dir: Path, fmt: str = "png
     ax.set_ylim(0, 1.08)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("detection probability")
-    ax.set_title(f"{scenario.name}: detection over time")
-    ax.legend(handles=handles, loc="upper right", fontsize=7, ncol=2)
+    ax.set_title(f"{scenario.name}: detection over time", pad=18)
+    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.14), fontsize=7,
+              ncol=4)
     return _save(fig, out_dir, "detection", fmt, dpi)
 
 

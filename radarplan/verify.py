@@ -56,6 +56,7 @@ class Track:
     distance_m: np.ndarray   # cumulative ground distance
     phase_index: np.ndarray
     seams_m: tuple[float, ...] = ()   # flown phase end to the plan's next phase start
+    end_states: np.ndarray | None = None   # (6, phases) flown state at each phase's end
 
 
 @dataclass
@@ -116,13 +117,15 @@ def resimulate(scenario: Scenario, world: World, x0: np.ndarray,
     states = np.empty((6, times.size))
     state = np.asarray(x0, dtype=float)
     edges = sorted({*marks, *(b for p in phases for b in p.breaks)})
-    seams_at = {p.t0 for p in phases[1:]} if restart is not None else set()
-    seams = []
+    phase_starts = {p.t0 for p in phases[1:]}
+    seams, flown_end = [], {}
     for a, b in zip(edges[:-1], edges[1:], strict=True):
-        if a in seams_at:
-            planned = np.asarray(restart(np.array([a])), dtype=float)[:, 0]
-            seams.append(float(np.hypot(*(state[:2] - planned[:2]))))
-            state = planned
+        if a in phase_starts:
+            flown_end[a] = state.copy()
+            if restart is not None:
+                planned = np.asarray(restart(np.array([a])), dtype=float)[:, 0]
+                seams.append(float(np.hypot(*(state[:2] - planned[:2]))))
+                state = planned
         if b - a <= 1e-12:
             continue
         mask = (times >= a) & (times <= b)
@@ -134,6 +137,7 @@ def resimulate(scenario: Scenario, world: World, x0: np.ndarray,
         state = sol.y[:, -1]
     track = _track(world, times, states, flown(times), phases)
     track.seams_m = tuple(seams)
+    track.end_states = np.column_stack([*(flown_end[p.t0] for p in phases[1:]), state])
     return track
 
 
@@ -254,11 +258,14 @@ def _waypoint_misses(scenario: Scenario, track: Track, phases) -> list[float]:
     pts = scenario.route.points()
     misses = []
     for leg in range(len(pts) - 1):
-        t_end = max(p.tf for p in phases if p.leg == leg)
-        k = int(np.argmin(np.abs(track.t - t_end)))
+        last = max(i for i, p in enumerate(phases) if p.leg == leg)
+        if track.end_states is not None:
+            x, y = track.end_states[0, last], track.end_states[1, last]
+        else:
+            k = int(np.argmin(np.abs(track.t - phases[last].tf)))
+            x, y = track.x[0, k], track.x[1, k]
         target = pts[leg + 1]
-        misses.append(float(math.hypot(track.x[0, k] - target.x_km * 1e3,
-                                       track.x[1, k] - target.y_km * 1e3)))
+        misses.append(float(math.hypot(x - target.x_km * 1e3, y - target.y_km * 1e3)))
     return misses
 
 

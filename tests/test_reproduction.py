@@ -122,7 +122,6 @@ def test_a_is_faster_and_burns_less_fuel_than_c(scenario1):
     assert a["fuel_kg"] < c["fuel_kg"]
 
 
-@pytest.mark.xfail(reason="Scenario 2 does not solve yet (docs/reproduction.md)", strict=True)
 def test_scenario2_wins_and_visits_t1_then_t2(tmp_path):
     code, c = _run(tmp_path, "s2", S2, "--candidates", "1", "--set", "solver.max_wall_time_s=300",
                    "--set", "solver.planning_budget_s=900")
@@ -134,3 +133,25 @@ def test_scenario2_wins_and_visits_t1_then_t2(tmp_path):
     f = flown(c, S2_RADARS)
     assert f["longest_exposure_s"] <= 15.0 + 0.2
     assert f["mean_stealth_pd"] < 0.2
+
+
+def test_scenario2_middle_is_covered_at_the_quiet_aspect():
+    # docs/reproduction.md: why the plan goes round.  At -20 dBsm R1 and R2 reach
+    # 268 * 0.01**0.25 = 84.8 km and 225 * 0.01**0.25 = 71.2 km, together more than their
+    # 147.5 km separation, so no point of the segment between them is under p_low.
+    s = np.linspace(0.0, 1.0, 201)
+    c = {"x_km": 136 + s * (280 - 136), "y_km": 192 + s * (160 - 192), "h_m": np.full(s.size, 1000.0),
+         "heading_deg": np.full(s.size, 0.0)}
+    assert network_pd_flat(c, S2_RADARS, rcs_dbsm=-20.0).min() > 0.2
+
+
+def network_pd_flat(c, radars, rcs_dbsm, pfa=1e-6, pd_ref=0.2):
+    """As network_pd with the same RCS at every aspect (the base, without peaks)."""
+    x, y, h = (c[k].astype(float) * f for k, f in (("x_km", 1e3), ("y_km", 1e3), ("h_m", 1.0)))
+    snr0 = math.log(pfa) / math.log(pd_ref) - 1.0
+    miss = np.ones_like(x)
+    for rx, ry, r0, s0 in radars:
+        r2 = (x - rx) ** 2 + (y - ry) ** 2 + h**2
+        sigma = 10 ** ((rcs_dbsm - s0) / 10)
+        miss *= 1.0 - np.exp(math.log(pfa) / (1.0 + snr0 * (r0**2 / r2) ** 2 * sigma))
+    return 1.0 - miss

@@ -59,3 +59,6 @@ def test_each_phase_is_flown_from_the_plans_own_start_and_the_seam_is_measured()
     assert track.seams_m == pytest.approx((10.0,))
     assert track.x[0, -1] == pytest.approx(600.0, abs=1e-6)
     assert track.x[1, -1] == pytest.approx(10.0, abs=1e-9)
+    # The waypoint check uses the flown end of each phase, not the plan's restart.
+    assert track.end_states[1, 0] == pytest.approx(0.0, abs=1e-9)
+    assert track.end_states[0, 0] == pytest.approx(300.0, abs=1e-6)
