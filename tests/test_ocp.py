@@ -249,3 +249,28 @@ def test_round_stats_carry_ipopt_infeasibilities():
     last = r.stats.rounds[-1]
     assert last.inf_pr is not None and last.inf_pr < 1e-6 and last.inf_du < 1e-6
     assert last.n_variables > 0 and last.iterations == r.stats.iterations
+
+
+def test_reused_nlp_with_other_bounds_matches_fresh_builds():
+    # One NLP with the y >= 5 floor, built once: with the floor lifted it is the free
+    # brachistochrone (Dymos' 1.8016 s, dipping below y = 5); with the end time held in
+    # 3-4 s the minimum is tf = 3 s on the floor; with its own bounds it must match a
+    # fresh build of the floored problem.  The re-solves build nothing.
+    def floored():
+        prob = brachistochrone()
+        prob.phases[0].path = (ocp.PathConstraint(lambda x, u, t, p: x[1], lower=5.0,
+                                                  upper=np.inf, name="floor"),)
+        return prob
+
+    prob = floored()
+    first = ocp.solve(prob, bounds=ocp.Bounds(path={"floor": (-np.inf, np.inf)}))
+    assert first.success and first.objective == pytest.approx(1.8016031, rel=1e-5)
+    assert np.min(first.phases[0].x[1]) < 4.9
+    held = ocp.solve(prob, guess=first, reuse=first, bounds=ocp.Bounds(tf={"descent": (3.0, 4.0)}))
+    assert held.success and held.objective == pytest.approx(3.0, abs=1e-6)
+    assert np.min(held.phases[0].x[1]) >= 5.0 - 1e-6
+    again = ocp.solve(prob, guess=held, reuse=first)
+    assert again.success and again.objective == pytest.approx(ocp.solve(floored()).objective,
+                                                             rel=1e-6)
+    assert again.transcription is first.transcription
+    assert again.stats.build_s < 0.5 * first.stats.build_s

@@ -249,3 +249,35 @@ def test_search_stops_at_the_first_won_candidate_unless_asked_for_all(tmp_path):
     every = tried("b", **{"solver.candidate_search": "all"})
     assert len(every) > 1
     assert every[0]["objective"] == pytest.approx(first[0]["objective"], rel=1e-6)
+
+
+def test_relaxed_p_low_reuses_the_full_solves_nlp_with_the_bound_moved():
+    # The continuation's relaxed level 0.5 keeps the 2 % margin: Pd <= 0.49 on every
+    # stealth node, set on the NLP already built (nothing is built again).
+    from radarplan import ocp
+    from radarplan.ocp.bounds import scaled_bounds
+    from radarplan.planner import guess as guesses
+    from radarplan.planner.formulation import (
+        STEALTH,
+        STEALTH_PD,
+        PhasePlan,
+        Schedule,
+        build_problem,
+        stealth_pd_bound,
+    )
+
+    scenario = load_scenario(ROOT / "tests" / "data" / "small_crossing.yaml")
+    world = build_world(scenario)
+    schedule = Schedule([PhasePlan(STEALTH, 0, 300.0)])
+    problem = build_problem(scenario, world, schedule, weights=(1.0, 1.0, 1.0),
+                            refs=references(scenario, world))
+    first = ocp.solve(problem, guess=guesses.straight_line(scenario, schedule), max_iterations=2)
+    relaxed = ocp.Bounds(path={STEALTH_PD: (-np.inf, stealth_pd_bound(0.5))})
+    again = ocp.solve(problem, guess=first, reuse=first, bounds=relaxed, max_iterations=2)
+    tr = again.transcription
+    assert tr is first.transcription and again.stats.build_s < 0.5 * first.stats.build_s
+    rows = [k for k, label in enumerate(tr.g_labels) if label.endswith(f"path {STEALTH_PD}")]
+    _, _, _, ubg = scaled_bounds(tr, relaxed)
+    assert len(rows) == tr.layouts[0].n_col
+    assert np.allclose(ubg[rows] * tr.g_scale[rows], 0.49)
+    assert np.allclose(tr.ubg[rows] * tr.g_scale[rows], 0.2 * 0.98)   # its own bound kept

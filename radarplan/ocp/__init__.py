@@ -4,6 +4,7 @@ It knows nothing about radars. Describe phases (``Phase``), put them in a ``Prob
 and call ``solve``; see docs/ocp.md.
 """
 
+from radarplan.ocp.bounds import Bounds
 from radarplan.ocp.guess import Guess
 from radarplan.ocp.mesh import Refinement
 from radarplan.ocp.problem import (
@@ -21,7 +22,7 @@ from radarplan.ocp.solution import PhaseSolution
 from radarplan.ocp.solve import METHODS, Build, Result, RoundStats, SolveStats, Status, solve
 
 __all__ = [
-    "BoundaryConstraint", "Build", "Endpoints", "Guess", "Link", "METHODS", "Mesh", "Parameter",
+    "BoundaryConstraint", "Bounds", "Build", "Endpoints", "Guess", "Link", "METHODS", "Mesh", "Parameter",
     "PathConstraint", "Phase", "PhaseSolution", "Problem", "ProblemDefinitionError",
     "Refinement", "Result", "RoundStats", "SolveStats", "Status", "solve",
 ]

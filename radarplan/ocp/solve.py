@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from radarplan.ocp.bounds import Bounds, scaled_bounds
 from radarplan.ocp.guess import DefaultGuess, Guess, pick
 from radarplan.ocp.mesh import Refinement, interval_errors, refine_mesh
 from radarplan.ocp.problem import Problem, ProblemDefinitionError
@@ -140,7 +141,8 @@ def solve(problem: Problem, method: str = "lg", guess=None, *,
           max_wall_time_s: float | None = None, refine: Refinement | None = None,
           ipopt_options: Mapping | None = None, warm_start: bool = False,
           on_iteration: Callable[[dict], bool | None] | None = None,
-          verbose: bool = False, build: Build | None = None) -> Result:
+          verbose: bool = False, build: Build | None = None, bounds: Bounds | None = None,
+          reuse: Result | None = None) -> Result:
     """Transcribe ``problem`` with ``method`` ('lg' Gauss or 'lgr' Radau) and solve it.
 
     ``guess`` is None, a dict of phase name -> ``Guess``, or a previous ``Result`` (any
@@ -148,6 +150,9 @@ def solve(problem: Problem, method: str = "lg", guess=None, *,
     warm-started from the last, until the error estimate meets the tolerance or the
     rounds run out.  ``on_iteration`` receives the iteration number, objective and
     scaled constraint violation of every IPOPT iterate, and may return True to stop.
+    ``bounds`` solves with other path-constraint and end-time bounds than the problem's;
+    ``reuse``, a Result of this same ``problem`` object, re-solves its NLP without
+    building it again (its scaling and IPOPT options stay those of the first solve).
     """
     if method not in METHODS:
         raise ProblemDefinitionError(f"unknown method {method!r}; choose one of {METHODS}")
@@ -161,7 +166,8 @@ def solve(problem: Problem, method: str = "lg", guess=None, *,
     rounds = refine.max_rounds if refine else 0
     for k in range(rounds + 1):
         result = _solve_once(current, method, guess if k == 0 else result, options, stats, k,
-                             on_iteration, warm_start and k == 0, build or Build())
+                             on_iteration, warm_start and k == 0, build or Build(),
+                             bounds if k == 0 else None, reuse if k == 0 else None)
         if refine is None or not result.success:
             break
         errors = {ph.name: interval_errors(ph, lay.node_fn, _params(result))
@@ -275,29 +281,40 @@ class _IterationCallback(ca.Callback):
         return [1 if stop else 0]
 
 
-def _solve_once(problem, method, guess, options, stats, round_no, on_iteration, warm, build):
+def _solve_once(problem, method, guess, options, stats, round_no, on_iteration, warm, build,
+                bounds=None, reuse=None):
     t_build = time.perf_counter()
-    tr = transcribe(problem, method, _initial_vector(problem, guess), build.vectorize)
-    opts = {"expand": build.expand, "print_time": False, "ipopt": dict(options)}
-    callback = None
-    if on_iteration is not None:
-        callback = _IterationCallback(tr.n_variables, tr.lbg, tr.ubg, tr.g_labels, on_iteration)
-        opts["iteration_callback"] = callback
-    if warm:
-        opts["ipopt"].update(warm_start_init_point="yes", warm_start_bound_push=1e-6,
-                             warm_start_mult_bound_push=1e-6, mu_init=1e-4)
-    solver = ca.nlpsol("ocp", "ipopt", tr.nlp, opts)
-    z0 = tr.to_scaled(tr.v0)
-    z0 = np.clip(z0, tr.lbx, tr.ubx)
+    tr = reuse.transcription if reuse is not None else None
+    if tr is not None and tr.problem is problem and tr.solver is not None:
+        v0 = _initial_vector(problem, guess)(tr.layouts, tr.p)
+    else:
+        tr = transcribe(problem, method, _initial_vector(problem, guess), build.vectorize)
+        v0 = tr.v0
+        opts = {"expand": build.expand, "print_time": False, "ipopt": dict(options)}
+        if on_iteration is not None:
+            tr.callback = _IterationCallback(tr.n_variables, tr.lbg, tr.ubg, tr.g_labels,
+                                             on_iteration)
+            opts["iteration_callback"] = tr.callback
+        if warm:
+            opts["ipopt"].update(warm_start_init_point="yes", warm_start_bound_push=1e-6,
+                                 warm_start_mult_bound_push=1e-6, mu_init=1e-4)
+        tr.solver = ca.nlpsol("ocp", "ipopt", tr.nlp, opts)
+    lbx, ubx, lbg, ubg = scaled_bounds(tr, bounds)
+    if tr.callback is not None:
+        tr.callback.lbg, tr.callback.ubg, tr.callback.iteration = lbg, ubg, 0
+        tr.callback.fn = on_iteration or (lambda info: None)
+    z0 = np.clip(tr.to_scaled(v0), lbx, ubx)
     build_s = time.perf_counter() - t_build
     t_solve = time.perf_counter()
-    out = solver(x0=z0, lbx=tr.lbx, ubx=tr.ubx, lbg=tr.lbg, ubg=tr.ubg)
+    out = tr.solver(x0=z0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+    solver = tr.solver
     solve_s = time.perf_counter() - t_solve
     st = solver.stats()
     status = status_from_ipopt(st.get("return_status", "unknown"), bool(st.get("success")))
     z = np.asarray(out["x"]).ravel()
     lam_g = np.asarray(out["lam_g"]).ravel() / np.where(tr.g_scale > 0, tr.g_scale, 1.0)
-    result = _extract(tr, z, lam_g, float(out["f"]), status, st.get("return_status", "unknown"))
+    result = _extract(tr, z, lam_g, float(out["f"]), status, st.get("return_status", "unknown"),
+                      (lbx, ubx, lbg, ubg))
     ipopt_s = float(st.get("t_wall_total", solve_s)) if "t_wall_total" in st else solve_s
     stats.rounds.append(RoundStats(
         round=round_no, nodes={ph.name: list(ph.mesh.nodes) for ph in problem.phases},
@@ -313,7 +330,7 @@ def _last(stats: dict, key: str) -> float | None:
     return float(values[-1]) if values else None
 
 
-def _extract(tr: Transcription, z, lam_g, objective, status, message) -> Result:
+def _extract(tr: Transcription, z, lam_g, objective, status, message, bounds) -> Result:
     v = tr.to_physical(z)
     phases = []
     for lay in tr.layouts:
@@ -328,7 +345,7 @@ def _extract(tr: Transcription, z, lam_g, objective, status, message) -> Result:
             t_col=t0 + (tf - t0) * (lay.tau_col + 1.0) / 2.0, u=u, costate=costate,
             layout=lay))
     params = {par.name: float(v[tr.p.start + i]) for i, par in enumerate(tr.problem.parameters)}
-    violation, worst = _max_violation(tr, z)
+    violation, worst = _max_violation(tr, z, *bounds)
     return Result(status=status, message=message, objective=objective, phases=phases,
                   parameters=params, max_violation=violation, worst_constraint=worst,
                   stats=SolveStats(), transcription=tr)
@@ -351,18 +368,18 @@ def _costates(lay, lam_g: np.ndarray) -> np.ndarray:
     return costate
 
 
-def _max_violation(tr: Transcription, z: np.ndarray) -> tuple[float, str]:
+def _max_violation(tr: Transcription, z: np.ndarray, lbx, ubx, lbg, ubg) -> tuple[float, str]:
     """Largest bound or constraint violation, in physical units, and what it belongs to."""
     g_fn = ca.Function("g", [tr.nlp["x"]], [tr.nlp["g"]])
     g = np.asarray(g_fn(z)).ravel() * tr.g_scale
-    lbg, ubg = tr.lbg * tr.g_scale, tr.ubg * tr.g_scale
+    lbg, ubg = lbg * tr.g_scale, ubg * tr.g_scale
     worst, label = 0.0, ""
     if g.size:
         excess = np.maximum(np.maximum(lbg - g, 0.0), np.maximum(g - ubg, 0.0))
         k = int(np.argmax(excess))
         if excess[k] > 0:
             worst, label = float(excess[k]), tr.g_labels[k]
-    v, lo, hi = tr.to_physical(z), tr.to_physical(tr.lbx), tr.to_physical(tr.ubx)
+    v, lo, hi = tr.to_physical(z), tr.to_physical(lbx), tr.to_physical(ubx)
     with np.errstate(invalid="ignore"):
         bound = float(np.nanmax(np.maximum(np.maximum(lo - v, 0.0), np.maximum(v - hi, 0.0))))
     if bound > worst:

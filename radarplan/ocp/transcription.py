@@ -60,6 +60,8 @@ class Transcription:
     v0: np.ndarray              # the physical initial point the scaling was taken from
     layouts: list[PhaseLayout]
     p: slice
+    solver: ca.Function | None = None   # the nlpsol built on it, kept for re-solves
+    callback: object | None = None
 
     @property
     def n_variables(self) -> int:
@@ -236,8 +238,9 @@ def transcribe(problem: Problem, method: str, guess_physical,
             mag = np.fmax(np.where(np.isfinite(lower), abs(lower), 0.0),
                           np.where(np.isfinite(upper), abs(upper), 0.0))
             pscale = np.where(mag > 0, mag, 1.0)
+            names = [f"{ph.name} path {c.name}" for c, n in sizes for _ in range(n)]
             add(path, np.tile(lower, lay.n_col), np.tile(upper, lay.n_col),
-                np.tile(pscale, lay.n_col), f"{ph.name} path")
+                np.tile(pscale, lay.n_col), names * lay.n_col)
         if ph.bound_between_nodes:
             _between_node_bounds(lay, xs, us, scale, add)
         cost = cost + h * ca.mtimes(run, ca.DM(lay.quad_weights))
@@ -316,10 +319,11 @@ class _Constraints:
         n = expr.numel()
         row_scale = np.broadcast_to(np.asarray(row_scale, dtype=float), (n,))
         self.g.append(expr / ca.DM(row_scale))
-        self.lbg.append(_bound_rows(lower, n, label))
-        self.ubg.append(_bound_rows(upper, n, label))
+        what = label if isinstance(label, str) else label[0]
+        self.lbg.append(_bound_rows(lower, n, what))
+        self.ubg.append(_bound_rows(upper, n, what))
         self.scales.append(row_scale)
-        self.labels.extend([label] * n)
+        self.labels.extend([label] * n if isinstance(label, str) else label)
         self.rows += n
         return slice(self.rows - n, self.rows)
 

@@ -31,6 +31,7 @@ from radarplan.scenario import Scenario
 from radarplan.world import World
 
 STEALTH, EXPOSURE, FREE = "stealth", "exposure", "free"
+STEALTH_PD = "stealth_pd"
 # The lateral load factor is split into its positive and negative parts, so that the
 # |turn rate| of the fuel model is the exact, smooth sum (g/v cos gamma)(n_y+ + n_y-)
 # rather than a smoothed absolute value, whose kink at straight flight stalls IPOPT.
@@ -250,7 +251,7 @@ def build_problem(scenario: Scenario, world: World, schedule: Schedule, *,
         path = []
         if plan.kind == STEALTH and p_low < 1.0:
             path.append(ocp.PathConstraint(lambda x, u, t, p: detection(x)[0], -np.inf,
-                                           p_low * (1.0 - PD_MARGIN), "stealth_pd"))
+                                           stealth_pd_bound(p_low), STEALTH_PD))
         if plan.kind == STEALTH:
             for sec in plan.sectors:
                 path.append(ocp.PathConstraint(_sector_fn(detection, sec), math.cos(sec.half_rad),
@@ -276,6 +277,10 @@ def build_problem(scenario: Scenario, world: World, schedule: Schedule, *,
             links.append(ocp.Link(names[i], names[j], lambda a, b, p: b.tf - a.t0,
                                   game.t_loss_s, np.inf))
     return ocp.Problem(phases, links=links)
+
+
+def stealth_pd_bound(p_low: float) -> float:
+    return p_low * (1.0 - PD_MARGIN)
 
 
 def _end_window(windows, i: int, t_max: float, latest: float | None) -> tuple[float, float]:

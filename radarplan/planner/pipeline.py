@@ -16,12 +16,14 @@ from radarplan.planner.corridor import quiet_rcs, sampled, stealth_path
 from radarplan.planner.formulation import (
     FREE,
     STEALTH,
+    STEALTH_PD,
     PhasePlan,
     Schedule,
     aircraft_controls,
     build_problem,
     plan_controls,
     references,
+    stealth_pd_bound,
 )
 from radarplan.planner.profile import profile_of
 from radarplan.planner.schedule import (
@@ -123,12 +125,13 @@ def plan(scenario: Scenario, world: World, options: Options | None = None) -> Pl
     stages: list[StageRecord] = []
     solver = scenario.solver
 
-    def solve(problem, guess, label, warm=False):
+    def solve(problem, guess, label, warm=False, bounds=None, reuse=None):
         t0 = time.perf_counter()
         r = ocp.solve(problem, guess=guess, tolerance=solver.tolerance,
                       max_iterations=solver.max_iterations, max_wall_time_s=solver.max_wall_time_s,
                       warm_start=warm, on_iteration=lambda info: rep.iteration({**info,
-                                                                                "stage": label}))
+                                                                                "stage": label}),
+                      bounds=bounds, reuse=reuse)
         stages.append(StageRecord(label, time.perf_counter() - t0, r.stats.ipopt_s,
                                   r.stats.build_s, r.stats.iterations, r.status.value))
         return r
@@ -253,29 +256,34 @@ def _manual_phases(scenario: Scenario) -> list[list[str]] | None:
 
 def _solve_candidate(scenario, world, layout, profile, t, x, u, weights, refs, solve, rep):
     """Continuation: first the path that respects every quiet sector with the schedule's
-    timing held near the guess, then the full radar rules from there."""
+    timing held near the guess, then the full radar rules from there.  Relaxed p_low
+    levels, when needed, re-solve the full solve's NLP with other bounds (no new build)."""
     schedule, ends = layout
     guess = guesses.split(schedule, t, x, u, profile.leg_ends, ends)
     windows = [(e - 10.0, e + 10.0) for e in ends]
     windows[-1] = (0.0, np.inf)
     steps = []
+    # The quiet-sector step is a problem of its own: the same NLP with the Pd rows left
+    # unbounded took 3x the iterations on Scenario 1 (185 against 66).
     shaped = solve(build_problem(scenario, world, schedule, weights=weights, refs=refs,
                                  p_low=1.0, end_windows=windows), guess, "sectors")
     if shaped.success:
         guess = shaped
         steps.append("quiet sectors with the schedule's timing held")
-    full = solve(build_problem(scenario, world, schedule, weights=weights, refs=refs),
-                 guess, "full solve")
-    if not full.success:
+    problem = build_problem(scenario, world, schedule, weights=weights, refs=refs)
+    full = solve(problem, guess, "full solve")
+    has_pd = any(c.name == STEALTH_PD for ph in problem.phases for c in ph.path)
+    if not full.success and has_pd:
         rep.note("full solve failed; relaxing p_low and tightening again")
+        built = full
         for level in (min(0.5, 2.5 * scenario.game.p_low), 1.5 * scenario.game.p_low):
-            relaxed = solve(build_problem(scenario, world, schedule, weights=weights, refs=refs,
-                                          p_low=level), guess, f"relaxed p_low {level:.2g}")
+            relaxed = solve(problem, guess, f"relaxed p_low {level:.2g}", reuse=built,
+                            bounds=ocp.Bounds(path={STEALTH_PD: (-np.inf,
+                                                                 stealth_pd_bound(level))}))
             if relaxed.success:
                 guess = relaxed
                 steps.append(f"p_low relaxed to {level:.2g}")
-        full = solve(build_problem(scenario, world, schedule, weights=weights, refs=refs),
-                     guess, "full solve")
+        full = solve(problem, guess, "full solve", reuse=built)
     if not full.success:
         return None
     steps.append(f"p_low {scenario.game.p_low:g}")
