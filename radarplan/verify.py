@@ -6,8 +6,8 @@ tight-tolerance Runge-Kutta method, one mesh interval at a time so no step strad
 control discontinuity.  Each phase is flown from the plan's state at its start (as
 Dymos' simulate() does): flown open loop for an hour, the neutral speed and flight-path
 modes of the point mass carry any plan kilometres off, so drift is checked where it
-arises, at each seam between phases, against the waypoint tolerance.  The radar rules are then checked on the
-network Pd sampled densely along the re-simulated flight.
+arises, at each seam between phases, against the waypoint tolerance.  The radar rules
+are then checked on the network Pd sampled densely along the re-simulated flight.
 """
 
 from __future__ import annotations

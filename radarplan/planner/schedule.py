@@ -221,8 +221,8 @@ def candidates(proposal: list[Exposure], crossings: list[Crossing], t_exposure: 
                budget: int, label: str = "proposal") -> list[Candidate]:
     """The proposal first, then its neighbours: crossings swapped between adjacent
     exposures, one exposure fewer, windows shifted."""
-    held = tuple(crossings)
-    out = [Candidate(label, tuple(proposal), held)]
+    refs = tuple(crossings)
+    out = [Candidate(label, tuple(proposal), refs)]
     for i in range(len(proposal) - 1):
         a, b = proposal[i], proposal[i + 1]
         if a.crossings and b.crossings:
@@ -230,15 +230,15 @@ def candidates(proposal: list[Exposure], crossings: list[Crossing], t_exposure: 
             swapped[i], swapped[i + 1] = replace(a, crossings=b.crossings), replace(
                 b, crossings=a.crossings)
             out.append(Candidate(f"swap crossings of exposures {i + 1} and {i + 2}",
-                                 tuple(swapped), held))
+                                 tuple(swapped), refs))
     for i in range(len(proposal)):
         if not proposal[i].crossings:
             out.append(Candidate(f"drop exposure {i + 1}", tuple(proposal[:i] + proposal[i + 1:]),
-                                 held))
+                                 refs))
     for shift in (-0.3 * t_exposure, 0.3 * t_exposure):
         if proposal:
             out.append(Candidate(f"shift windows {shift:+.1f} s", tuple(
-                replace(e, centre_s=e.centre_s + shift) for e in proposal), held))
+                replace(e, centre_s=e.centre_s + shift) for e in proposal), refs))
     return out[:max(1, budget)]
 
 
