@@ -82,36 +82,35 @@ def run(name: str, scenario: str, extra: list[str]) -> dict:
     return record
 
 
-# Sec. 5.2's sites (km) as paper_scenario2.yaml reads Table 2, and the claims' thresholds.
-S2_SITES = {"R1": (136, 192), "R2": (280, 160), "R3": (240, 120), "R4": (120, 136),
-            "R5": (264, 256), "R6": (184, 304), "T1": (248, 272)}
 NEAR_T1_KM = 30.0
 FRONT_ARC_DEG = 56.0   # the quiet arc around the nose, between the 300 and 60 deg peaks
 
 
 def s2_claims(csv_path: Path) -> dict:
     """Sec. 5.2's qualitative claims measured on a flown Scenario 2 trajectory CSV."""
-    import csv
-
     import numpy as np
 
-    with csv_path.open() as fh:
-        rows = list(csv.DictReader(fh))
-    t = np.array([float(r["time_s"]) for r in rows])
-    xy = np.array([[float(r["x_km"]), float(r["y_km"])] for r in rows])
-    heading = np.radians([float(r["heading_deg"]) for r in rows])
+    from radarplan.loader import load_scenario
+    from radarplan.plot import read_trajectory
+
+    scenario = load_scenario(ROOT / S2)
+    sites = {r.name: (r.x_km, r.y_km) for r in scenario.radars}
+    sites.update({p.name: (p.x_km, p.y_km) for p in scenario.route.waypoints})
+    tr = read_trajectory(csv_path)
+    xy = np.column_stack([tr["x_km"], tr["y_km"]])
 
     def passes_between(a: str, b: str) -> list[float]:
-        p, q = np.array(S2_SITES[a], float), np.array(S2_SITES[b], float)
+        p, q = np.array(sites[a], float), np.array(sites[b], float)
         d = q - p
         side = np.sign(d[0] * (xy[:, 1] - p[1]) - d[1] * (xy[:, 0] - p[0]))
         hits = np.flatnonzero(side[:-1] * side[1:] < 0)
         along = [float(np.dot(xy[k] - p, d) / np.dot(d, d)) for k in hits]
-        return [round(float(t[k])) for k, s in zip(hits, along, strict=True) if 0 < s < 1]
+        return [round(float(tr.t[k])) for k, s in zip(hits, along, strict=True) if 0 < s < 1]
 
-    rx, ry = S2_SITES["R5"]
-    aspect = (np.degrees(heading - np.arctan2(ry - xy[:, 1], rx - xy[:, 0])) + 180) % 360 - 180
-    near = np.hypot(*(xy - S2_SITES["T1"]).T) < NEAR_T1_KM
+    rx, ry = sites["R5"]
+    bearing = np.degrees(np.arctan2(ry - xy[:, 1], rx - xy[:, 0]))
+    aspect = (tr["heading_deg"] - bearing + 180) % 360 - 180
+    near = np.hypot(*(xy - sites["T1"]).T) < NEAR_T1_KM
     return {"between_R3_R4_s": passes_between("R3", "R4"),
             "between_R1_R2_s": passes_between("R1", "R2"),
             "R5_abs_aspect_near_T1_median_deg": float(np.median(np.abs(aspect[near])))

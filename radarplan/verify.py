@@ -55,8 +55,8 @@ class Track:
     fuel_kg: np.ndarray      # cumulative
     distance_m: np.ndarray   # cumulative ground distance
     phase_index: np.ndarray
+    end_states: np.ndarray    # (6, phases) flown state at each phase's end
     seams_m: tuple[float, ...] = ()   # flown phase end to the plan's next phase start
-    end_states: np.ndarray | None = None   # (6, phases) flown state at each phase's end
 
 
 @dataclass
@@ -135,10 +135,8 @@ def resimulate(scenario: Scenario, world: World, x0: np.ndarray,
         if mask.any():  # mesh breaks closer than one check step leave segments unsampled
             states[:, mask] = sol.sol(times[mask])
         state = sol.y[:, -1]
-    track = _track(world, times, states, flown(times), phases)
-    track.seams_m = tuple(seams)
-    track.end_states = np.column_stack([*(flown_end[p.t0] for p in phases[1:]), state])
-    return track
+    ends = np.column_stack([*(flown_end[p.t0] for p in phases[1:]), state])
+    return _track(world, times, states, flown(times), phases, ends, tuple(seams))
 
 
 def _segment_rhs(f, flown, a: float, b: float):
@@ -165,7 +163,7 @@ def _control_limits(scenario: Scenario):
             np.array([u.n_x_max, u.n_y_max, u.n_h_max]))
 
 
-def _track(world: World, t, x, u, phases) -> Track:
+def _track(world: World, t, x, u, phases, end_states, seams) -> Track:
     pd_net, pd, rcs, cos_az, sin_az = evaluate(world.detection_function(), x)
     n_r = len(world.radars)
     shape = (n_r, t.size)
@@ -178,7 +176,7 @@ def _track(world: World, t, x, u, phases) -> Track:
                  rcs_dbsm=np.reshape(rcs, shape),
                  azimuth_deg=azimuth_deg(np.reshape(cos_az, shape), np.reshape(sin_az, shape)),
                  fuel_kg=fuel, distance_m=np.concatenate([[0.0], np.cumsum(step)]),
-                 phase_index=index)
+                 phase_index=index, end_states=end_states, seams_m=seams)
 
 
 def exposure_intervals(t: np.ndarray, pd: np.ndarray, p_low: float) -> list[tuple[float, float]]:
@@ -259,11 +257,7 @@ def _waypoint_misses(scenario: Scenario, track: Track, phases) -> list[float]:
     misses = []
     for leg in range(len(pts) - 1):
         last = max(i for i, p in enumerate(phases) if p.leg == leg)
-        if track.end_states is not None:
-            x, y = track.end_states[0, last], track.end_states[1, last]
-        else:
-            k = int(np.argmin(np.abs(track.t - phases[last].tf)))
-            x, y = track.x[0, k], track.x[1, k]
+        x, y = track.end_states[0, last], track.end_states[1, last]
         target = pts[leg + 1]
         misses.append(float(math.hypot(x - target.x_km * 1e3, y - target.y_km * 1e3)))
     return misses

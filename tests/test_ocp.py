@@ -273,4 +273,4 @@ def test_reused_nlp_with_other_bounds_matches_fresh_builds():
     assert again.success and again.objective == pytest.approx(ocp.solve(floored()).objective,
                                                              rel=1e-6)
     assert again.transcription is first.transcription
-    assert again.stats.build_s < 0.5 * first.stats.build_s
+    assert held.transcription.solver is first.transcription.solver is again.transcription.solver

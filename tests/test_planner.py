@@ -275,7 +275,7 @@ def test_relaxed_p_low_reuses_the_full_solves_nlp_with_the_bound_moved():
     relaxed = ocp.Bounds(path={STEALTH_PD: (-np.inf, stealth_pd_bound(0.5))})
     again = ocp.solve(problem, guess=first, reuse=first, bounds=relaxed, max_iterations=2)
     tr = again.transcription
-    assert tr is first.transcription and again.stats.build_s < 0.5 * first.stats.build_s
+    assert tr is first.transcription and tr.solver is first.transcription.solver
     rows = [k for k, label in enumerate(tr.g_labels) if label.endswith(f"path {STEALTH_PD}")]
     _, _, _, ubg = scaled_bounds(tr, relaxed)
     assert len(rows) == tr.layouts[0].n_col

@@ -32,7 +32,7 @@ def _read(path):
     return {k: np.array([r[k] for r in rows]) for k in rows[0]}
 
 
-def network_pd(c, radars, pfa=1e-6, pd_ref=0.2):
+def network_pd(c, radars, pfa=1e-6, pd_ref=0.2, rcs_dbsm_at=PAPER_PEAKS.dbsm_at):
     """Swerling I, radar equation with slant range, 1 - prod(1 - Pd_i)."""
     x, y = c["x_km"].astype(float) * 1e3, c["y_km"].astype(float) * 1e3
     h, heading = c["h_m"].astype(float), np.radians(c["heading_deg"].astype(float))
@@ -40,7 +40,7 @@ def network_pd(c, radars, pfa=1e-6, pd_ref=0.2):
     miss = np.ones_like(x)
     for rx, ry, r0, s0 in radars:
         azimuth = np.degrees(heading - np.arctan2(ry - y, rx - x)) % 360.0
-        sigma = 10 ** ((PAPER_PEAKS.dbsm_at(azimuth) - s0) / 10)
+        sigma = 10 ** ((rcs_dbsm_at(azimuth) - s0) / 10)
         r2 = (x - rx) ** 2 + (y - ry) ** 2 + h**2
         miss *= 1.0 - np.exp(math.log(pfa) / (1.0 + snr0 * (r0**2 / r2) ** 2 * sigma))
     return 1.0 - miss
@@ -142,16 +142,6 @@ def test_scenario2_middle_is_covered_at_the_quiet_aspect():
     s = np.linspace(0.0, 1.0, 201)
     c = {"x_km": 136 + s * (280 - 136), "y_km": 192 + s * (160 - 192), "h_m": np.full(s.size, 1000.0),
          "heading_deg": np.full(s.size, 0.0)}
-    assert network_pd_flat(c, S2_RADARS, rcs_dbsm=-20.0).min() > 0.2
+    flat = network_pd(c, S2_RADARS, rcs_dbsm_at=lambda az: np.full_like(az, -20.0))  # no peaks
+    assert flat.min() > 0.2
 
-
-def network_pd_flat(c, radars, rcs_dbsm, pfa=1e-6, pd_ref=0.2):
-    """As network_pd with the same RCS at every aspect (the base, without peaks)."""
-    x, y, h = (c[k].astype(float) * f for k, f in (("x_km", 1e3), ("y_km", 1e3), ("h_m", 1.0)))
-    snr0 = math.log(pfa) / math.log(pd_ref) - 1.0
-    miss = np.ones_like(x)
-    for rx, ry, r0, s0 in radars:
-        r2 = (x - rx) ** 2 + (y - ry) ** 2 + h**2
-        sigma = 10 ** ((rcs_dbsm - s0) / 10)
-        miss *= 1.0 - np.exp(math.log(pfa) / (1.0 + snr0 * (r0**2 / r2) ** 2 * sigma))
-    return 1.0 - miss

@@ -152,7 +152,8 @@ def solve(problem: Problem, method: str = "lg", guess=None, *,
     scaled constraint violation of every IPOPT iterate, and may return True to stop.
     ``bounds`` solves with other path-constraint and end-time bounds than the problem's;
     ``reuse``, a Result of this same ``problem`` object, re-solves its NLP without
-    building it again (its scaling and IPOPT options stay those of the first solve).
+    building it again (its scaling, IPOPT options and whether it has an iteration
+    callback stay those of the first solve).
     """
     if method not in METHODS:
         raise ProblemDefinitionError(f"unknown method {method!r}; choose one of {METHODS}")
@@ -307,14 +308,14 @@ def _solve_once(problem, method, guess, options, stats, round_no, on_iteration, 
     build_s = time.perf_counter() - t_build
     t_solve = time.perf_counter()
     out = tr.solver(x0=z0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
-    solver = tr.solver
     solve_s = time.perf_counter() - t_solve
-    st = solver.stats()
+    st = tr.solver.stats()
     status = status_from_ipopt(st.get("return_status", "unknown"), bool(st.get("success")))
     z = np.asarray(out["x"]).ravel()
     lam_g = np.asarray(out["lam_g"]).ravel() / np.where(tr.g_scale > 0, tr.g_scale, 1.0)
-    result = _extract(tr, z, lam_g, float(out["f"]), status, st.get("return_status", "unknown"),
-                      (lbx, ubx, lbg, ubg))
+    g = np.asarray(out["g"]).ravel()
+    result = _extract(tr, z, g, lam_g, float(out["f"]), status,
+                      st.get("return_status", "unknown"), (lbx, ubx, lbg, ubg))
     ipopt_s = float(st.get("t_wall_total", solve_s)) if "t_wall_total" in st else solve_s
     stats.rounds.append(RoundStats(
         round=round_no, nodes={ph.name: list(ph.mesh.nodes) for ph in problem.phases},
@@ -330,7 +331,7 @@ def _last(stats: dict, key: str) -> float | None:
     return float(values[-1]) if values else None
 
 
-def _extract(tr: Transcription, z, lam_g, objective, status, message, bounds) -> Result:
+def _extract(tr: Transcription, z, g, lam_g, objective, status, message, bounds) -> Result:
     v = tr.to_physical(z)
     phases = []
     for lay in tr.layouts:
@@ -345,7 +346,7 @@ def _extract(tr: Transcription, z, lam_g, objective, status, message, bounds) ->
             t_col=t0 + (tf - t0) * (lay.tau_col + 1.0) / 2.0, u=u, costate=costate,
             layout=lay))
     params = {par.name: float(v[tr.p.start + i]) for i, par in enumerate(tr.problem.parameters)}
-    violation, worst = _max_violation(tr, z, *bounds)
+    violation, worst = _max_violation(tr, z, g, *bounds)
     return Result(status=status, message=message, objective=objective, phases=phases,
                   parameters=params, max_violation=violation, worst_constraint=worst,
                   stats=SolveStats(), transcription=tr)
@@ -368,10 +369,11 @@ def _costates(lay, lam_g: np.ndarray) -> np.ndarray:
     return costate
 
 
-def _max_violation(tr: Transcription, z: np.ndarray, lbx, ubx, lbg, ubg) -> tuple[float, str]:
-    """Largest bound or constraint violation, in physical units, and what it belongs to."""
-    g_fn = ca.Function("g", [tr.nlp["x"]], [tr.nlp["g"]])
-    g = np.asarray(g_fn(z)).ravel() * tr.g_scale
+def _max_violation(tr: Transcription, z: np.ndarray, g: np.ndarray, lbx, ubx, lbg,
+                   ubg) -> tuple[float, str]:
+    """Largest bound or constraint violation, in physical units, and what it belongs to
+    (``g``: the scaled constraint values IPOPT returned at ``z``)."""
+    g = g * tr.g_scale
     lbg, ubg = lbg * tr.g_scale, ubg * tr.g_scale
     worst, label = 0.0, ""
     if g.size:

@@ -235,19 +235,18 @@ def build_problem(scenario: Scenario, world: World, schedule: Schedule, *,
             final = {"x": pts[plan.leg + 1, 0], "y": pts[plan.leg + 1, 1]}
             if target.altitude_m is not None:
                 final["h"] = target.altitude_m
-        intervals = max(scenario.solver.intervals_per_phase,
-                        math.ceil(plan.duration_guess_s / interval_s))
         if plan.kind == EXPOSURE:
             intervals = scenario.solver.intervals_per_phase
-        duration = (1e-3, t_max)
-        if plan.kind == STEALTH:
-            # The mesh is laid out for the guessed duration; a phase stretched far beyond
-            # it has intervals too long for its nodes (the re-simulation drifts off).
-            duration = (1e-3, max(intervals * MAX_STRETCH * interval_s, 2.0 * game.t_loss_s))
-        if plan.kind == EXPOSURE:
             duration = (MIN_EXPOSURE_S, game.t_exposure_s)
-        elif i in single_interior:
-            duration = (game.t_loss_s, duration[1])
+        else:
+            intervals = max(scenario.solver.intervals_per_phase,
+                            math.ceil(plan.duration_guess_s / interval_s))
+            longest = t_max
+            if plan.kind == STEALTH:
+                # The mesh is laid out for the guessed duration; a phase stretched far
+                # beyond it has intervals too long for its nodes (the re-simulation drifts).
+                longest = max(intervals * MAX_STRETCH * interval_s, 2.0 * game.t_loss_s)
+            duration = (game.t_loss_s if i in single_interior else 1e-3, longest)
         path = []
         if plan.kind == STEALTH and p_low < 1.0:
             path.append(ocp.PathConstraint(lambda x, u, t, p: detection(x)[0], -np.inf,

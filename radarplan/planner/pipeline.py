@@ -275,15 +275,14 @@ def _solve_candidate(scenario, world, layout, profile, t, x, u, weights, refs, s
     has_pd = any(c.name == STEALTH_PD for ph in problem.phases for c in ph.path)
     if not full.success and has_pd:
         rep.note("full solve failed; relaxing p_low and tightening again")
-        built = full
         for level in (min(0.5, 2.5 * scenario.game.p_low), 1.5 * scenario.game.p_low):
-            relaxed = solve(problem, guess, f"relaxed p_low {level:.2g}", reuse=built,
+            relaxed = solve(problem, guess, f"relaxed p_low {level:.2g}", reuse=full,
                             bounds=ocp.Bounds(path={STEALTH_PD: (-np.inf,
                                                                  stealth_pd_bound(level))}))
             if relaxed.success:
                 guess = relaxed
                 steps.append(f"p_low relaxed to {level:.2g}")
-        full = solve(problem, guess, "full solve", reuse=built)
+        full = solve(problem, guess, "full solve", reuse=full)
     if not full.success:
         return None
     steps.append(f"p_low {scenario.game.p_low:g}")
