@@ -29,14 +29,9 @@ sys.path.insert(0, str(ROOT))
 from radarplan import ocp  # noqa: E402
 from radarplan.loader import load_scenario  # noqa: E402
 from radarplan.planner import guess as guesses  # noqa: E402
-from radarplan.planner.formulation import (  # noqa: E402
-    STEALTH,
-    PhasePlan,
-    Schedule,
-    build_problem,
-    references,
-)
-from radarplan.scenario import Scenario  # noqa: E402
+from radarplan.planner.formulation import build_problem, references  # noqa: E402
+from radarplan.planner.types import PhasePlan, Schedule  # noqa: E402
+from radarplan.scenario import PhaseKind, Scenario  # noqa: E402
 from radarplan.world import build_world  # noqa: E402
 
 
@@ -124,8 +119,8 @@ def per_iteration(n_radars: int, nodes: int, build: ocp.Build | None = None,
     iteration count (the problem's size, not its difficulty, is being measured)."""
     s = layout_scenario(n_radars)
     world = build_world(s)
-    schedule = Schedule([PhasePlan(STEALTH, 0, 900.0)])
-    problem = build_problem(s, world, schedule, weights=(1.0, 1.0, 1.0),
+    schedule = Schedule([PhasePlan(PhaseKind.STEALTH, 0, 900.0)])
+    problem = build_problem(s, world, schedule, weights=s.objective.resolved(),
                             refs=references(s, world), interval_s=1e9)
     problem = ocp.Problem([ocp.Phase(**{**vars(problem.phases[0]),
                                         "mesh": ocp.Mesh.uniform(1, nodes)})])

@@ -136,8 +136,8 @@ def claims_text(rec: dict | None) -> str:
          f"{100 * (c['R5_in_front_arc_near_T1'] or 0):.0f} % of the time"),
         ("exposures shorter than 15 s", _yes(v["max_exposure_s"] <= 15.0),
          f"{v['n_exposures']} radar tracks, the longest {v['max_exposure_s']:.1f} s"),
-        ("low Pd in stealth phases", _yes(s["objective"]["terms"]["mean_stealth_pd"] < 0.2),
-         f"mean stealth-phase Pd {s['objective']['terms']['mean_stealth_pd']:.3f}, "
+        ("low Pd in stealth phases", _yes(s["objective"]["terms"]["stealth_pd"] < 0.2),
+         f"mean stealth-phase Pd {s['objective']['terms']['stealth_pd']:.3f}, "
          f"max {v['max_pd_in_stealth']:.3f} (p_low 0.2)"),
     ]
     return "\n".join(["| paper's claim (Sec. 5.2) | ours | measured |", "|---|---|---|",
@@ -160,7 +160,7 @@ def _row(rec: dict, what: str) -> str:
         return f"| {rec['name']} | {what} | - | - | - | - | - | - | {rec['exit']}: " \
                f"{' '.join(rec['message'])} |"
     f, v = s["flight"], s["verdict"]
-    mean_pd = s["objective"]["terms"]["mean_stealth_pd"]
+    mean_pd = s["objective"]["terms"]["stealth_pd"]
     return (f"| {rec['name']} | {what} | {f['time_s']:.0f} | {f['distance_km']:.1f} | "
             f"{f['fuel_kg']:.1f} | {v['max_exposure_s']:.1f} | {v['n_exposures']} | "
             f"{mean_pd:.3f} | {v['verdict']} |")

@@ -15,7 +15,10 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-STATUS_BY_CODE = {0: "won", 2: "bad input", 3: "lost", 4: "no plan"}
+from radarplan.exit_codes import ExitCode
+
+STATUS_BY_CODE = {ExitCode.WON: "won", ExitCode.BAD_INPUT: "bad input", ExitCode.LOST: "lost",
+                  ExitCode.NO_PLAN: "no plan"}
 COLUMNS = ("scenario", "verdict", "time_s", "distance_km", "fuel_kg", "max_exposure_s",
            "solve_wall_s", "exit_status", "message")
 
@@ -67,10 +70,10 @@ def run_one(scenario: Path, out_dir: Path, timeout_s: float | None,
                          f"stopped after {timeout_s:g} s")
     wall = time.perf_counter() - start
     status = STATUS_BY_CODE.get(proc.returncode, f"crashed (exit {proc.returncode})")
-    message = (proc.stderr.strip().splitlines() or [""])[-1] if proc.returncode not in (0, 3) \
-        else proc.stdout.strip()
+    planned = proc.returncode in (ExitCode.WON, ExitCode.LOST)
+    message = proc.stdout.strip() if planned else (proc.stderr.strip().splitlines() or [""])[-1]
     summary_path = out_dir / "summary.json"
-    if proc.returncode in (0, 3) and summary_path.exists():
+    if planned and summary_path.exists():
         s = json.loads(summary_path.read_text())
         return JobResult(str(scenario), s["verdict"]["verdict"], s["flight"]["time_s"],
                          s["flight"]["distance_km"], s["flight"]["fuel_kg"],

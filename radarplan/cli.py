@@ -9,14 +9,17 @@ from rich.console import Console
 from rich.table import Table
 
 from radarplan import __version__
+from radarplan.exit_codes import ExitCode
+from radarplan.objective import PRESETS, TERMS
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="Plan trajectories that win the radar game.")
 out = Console()
 err = Console(stderr=True, highlight=False, soft_wrap=True)
 
-EXIT_WON, EXIT_BAD_INPUT, EXIT_LOST, EXIT_NO_PLAN = 0, 2, 3, 4
-PRESET_NAMES = ("integrated", "min_time", "min_detection", "min_fuel")
+EXIT_WON, EXIT_BAD_INPUT, EXIT_LOST, EXIT_NO_PLAN = (ExitCode.WON, ExitCode.BAD_INPUT,
+                                                     ExitCode.LOST, ExitCode.NO_PLAN)
+PRESET_NAMES = tuple(PRESETS)
 
 
 def _version(value: bool):
@@ -55,8 +58,8 @@ def validate(scenario: Path = typer.Argument(..., help="Scenario YAML file.")):
     radars = Table(title="Radars: slant range (km) at which Pd = 0.5")
     for col in ("radar", "band", "x_km", "y_km", "-20 dBsm", "-10 dBsm", "0 dBsm"):
         radars.add_column(col, justify="right" if col not in ("radar", "band") else "left")
-    for spec, radar in zip(s.radars, world.radars, strict=True):
-        ranges = pd_half_ranges_km(radar)
+    for k, spec in enumerate(s.radars):
+        ranges = pd_half_ranges_km(world, k)
         radars.add_row(spec.name, spec.band, f"{spec.x_km:g}", f"{spec.y_km:g}",
                        *(f"{r:.1f}" for r in ranges))
     out.print(radars)
@@ -158,30 +161,38 @@ def batch(
     for r in results:
         out.print(f"{r.exit_status:>10}  {r.scenario}  {r.message}", markup=False)
     out.print(f"wrote {csv_path} and {md_path}", markup=False)
-    raise typer.Exit(0 if all(r.verdict == "won" for r in results) else 1)
+    raise typer.Exit(ExitCode.WON if all(r.verdict == "won" for r in results)
+                     else ExitCode.NOT_ALL_WON)
 
 
-def _weight_list(text: str, name: str) -> list[float]:
-    try:
-        values = [float(v) for v in text.split(",") if v.strip()]
-    except ValueError:
-        values = []
-    if not values or any(v < 0 for v in values):
-        err.print(f"--{name}: a comma-separated list of non-negative numbers (got {text!r})",
-                  markup=False)
-        raise typer.Exit(EXIT_BAD_INPUT)
+def _weight_grid(items: list[str]) -> dict[str, list[float]]:
+    """``--weight NAME=v1,v2`` items as term name -> values."""
+    values: dict[str, list[float]] = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        name = name.strip()
+        try:
+            numbers = [float(v) for v in text.split(",") if v.strip()]
+        except ValueError:
+            numbers = []
+        if not sep or name not in TERMS or not numbers or any(not v >= 0 for v in numbers):
+            err.print(f"--weight: give TERM=v1,v2,... with TERM one of {', '.join(TERMS)} and "
+                      f"non-negative numbers (got {item!r})", markup=False)
+            raise typer.Exit(EXIT_BAD_INPUT)
+        values[name] = numbers
     return values
 
 
 @app.command()
 def sweep(
     scenario: Path = typer.Argument(..., help="Scenario YAML file."),
-    w1: str = typer.Option("0,1", "--w1", help="Time weights, comma-separated."),
-    w2: str = typer.Option("0,1", "--w2", help="Stealth-Pd weights, comma-separated."),
-    w3: str = typer.Option("1", "--w3", help="Fuel weights, comma-separated."),
+    weight: list[str] = typer.Option(
+        None, "--weight", help="TERM=v1,v2,... weights of one objective term (repeatable; "
+        f"terms: {', '.join(TERMS)}; terms not given weigh 0). Default: time=0,1 "
+        "stealth_pd=0,1 fuel=1."),
     output: Path = typer.Option(Path("out/sweep"), "-o", "--output", help="Output directory."),
     jobs: int = typer.Option(1, "--jobs", min=1,
-                             help="Points solved at once; 1 warm-starts each from the last."),
+                             help="Points solved at once; 1 seeds each from the last."),
     timeout_s: float = typer.Option(None, "--timeout-s", min=1.0,
                                     help="Per point, with --jobs > 1 or --dask."),
     dask: str = typer.Option(None, "--dask", help="Address of a Dask scheduler."),
@@ -194,8 +205,9 @@ def sweep(
     from radarplan.sweep import SweepPoint, grid, label, mark_dominated, run_sequential, write
     from radarplan.world import build_world
 
+    values = _weight_grid(weight or ["time=0,1", "stealth_pd=0,1", "fuel=1"])
     try:
-        weights = grid(_weight_list(w1, "w1"), _weight_list(w2, "w2"), _weight_list(w3, "w3"))
+        weights = grid(values)
     except ValueError as exc:
         err.print(f"sweep: {exc}", markup=False)
         raise typer.Exit(EXIT_BAD_INPUT) from None
@@ -205,8 +217,7 @@ def sweep(
             points = run_sequential(scenario, s, build_world(s), weights, output, live)
     else:
         def job(w, submit=None):
-            sets = ["objective.preset=null", *(f"objective.w{k + 1}={v}" for k, v in
-                                               enumerate(w))]
+            sets = ["objective.preset=null", f"objective.weights={json.dumps(w)}"]
             args = (scenario, output / label(w), timeout_s, sets)
             return submit(run_one, *args) if submit else run_one(*args)
 
@@ -223,9 +234,7 @@ def sweep(
             path = output / label(w) / "summary.json"
             if r.verdict != "none" and path.exists():
                 d = json.loads(path.read_text())
-                t = d["objective"]["terms"]
-                points.append(SweepPoint(w, r.verdict, t["time_s"], t["mean_stealth_pd"],
-                                         t["fuel_kg"]))
+                points.append(SweepPoint(w, r.verdict, d["objective"]["terms"]))
             else:
                 points.append(SweepPoint(w, "none", message=r.message))
     mark_dominated(points)
@@ -287,9 +296,9 @@ def solve(
     import json
 
     from radarplan.io import summary, write_outputs
+    from radarplan.objective import complete
     from radarplan.planner.feasibility import InfeasibleScenario, check
     from radarplan.planner.pipeline import Options, PlanningError, Reporter, plan
-    from radarplan.scenario import PRESETS
     from radarplan.world import build_world
 
     if objective is not None and objective not in PRESET_NAMES:
@@ -301,7 +310,7 @@ def solve(
         raise typer.Exit(EXIT_BAD_INPUT)
     s = load_or_exit(scenario, overrides)
     world = build_world(s)
-    weights = PRESETS[objective] if objective else None
+    weights = complete(PRESETS[objective]) if objective else None
     try:
         check(s, world)
         if quiet or as_json:

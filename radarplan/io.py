@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from radarplan import __version__
+from radarplan import __version__, objective
 from radarplan.planner.pipeline import Plan
 from radarplan.verify import Track
 
@@ -52,32 +52,16 @@ def _csv_samples(t: np.ndarray, marks: list[float]) -> np.ndarray:
     return np.flatnonzero(on_clock | on_mark)
 
 
-def mean_stealth_pd(plan: Plan) -> float:
-    """Mean over stealth phases of each phase's time-averaged network Pd (Eq. 10 / P)."""
-    track, means = plan.track, []
-    for k, phase in enumerate(plan.phases):
-        if phase.kind not in ("stealth", "free"):
-            continue
-        m = track.phase_index == k
-        if m.sum() >= 2:
-            means.append(float(np.trapezoid(track.pd_network[m], track.t[m]) /
-                               (track.t[m][-1] - track.t[m][0])))
-    return float(np.mean(means)) if means else 0.0
-
-
 def summary(plan: Plan, scenario_path: Path) -> dict:
     track = plan.track
-    w1, w2, w3 = plan.weights
     names = plan.schedule.names()
     return {
         "scenario": {"name": plan.scenario.name, "file": str(scenario_path),
                      "sha256": hashlib.sha256(scenario_path.read_bytes()).hexdigest()},
         "radar_rules": plan.rules,
         "objective": {
-            "value": plan.result.objective, "weights": {"w1": w1, "w2": w2, "w3": w3},
-            "terms": {"time_s": float(track.t[-1] - track.t[0]),
-                      "mean_stealth_pd": mean_stealth_pd(plan),
-                      "fuel_kg": float(track.fuel_kg[-1])},
+            "value": plan.result.objective, "weights": dict(plan.weights),
+            "terms": objective.measure_all(track),
         },
         "flight": {"time_s": float(track.t[-1] - track.t[0]),
                    "distance_km": float(track.distance_m[-1] / 1e3),

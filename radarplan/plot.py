@@ -19,7 +19,7 @@ from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
 from radarplan.models.radar import db_to_linear  # noqa: E402
-from radarplan.scenario import Scenario  # noqa: E402
+from radarplan.scenario import PhaseKind, Scenario  # noqa: E402
 from radarplan.verify import exposure_intervals, radar_tracks  # noqa: E402
 from radarplan.world import World  # noqa: E402
 
@@ -87,16 +87,17 @@ def kind_segments(tr: Trajectory) -> list[tuple[str, slice]]:
 def plan_view(tr: Trajectory, scenario: Scenario, world: World, out_dir: Path,
               fmt: str = "png", dpi: int = 150) -> Path:
     fig, ax = plt.subplots(figsize=(8, 7))
-    for spec, radar in zip(scenario.radars, world.radars, strict=True):
+    for k, spec in enumerate(scenario.radars):
         ax.plot(spec.x_km, spec.y_km, marker="D", color="black", ms=8, zorder=5)
         ax.annotate(f"{spec.name} ({spec.band})" if spec.band else spec.name,
                     (spec.x_km, spec.y_km), textcoords="offset points", xytext=(6, 6))
-        r = radar.range_for_pd(0.5, float(db_to_linear(-10.0))) / 1e3
+        r = world.coverage_radius_m(k, 0.5, float(db_to_linear(-10.0))) / 1e3
         ax.add_patch(plt.Circle((spec.x_km, spec.y_km), r, fill=False, ls="--", color="grey"))
     x, y = tr["x_km"], tr["y_km"]
     _lines_of_sight(ax, tr, scenario, fig)
     for kind, sl in kind_segments(tr):
-        style = {"exposure": dict(color="red", lw=3.0), "stealth": dict(color="tab:blue", lw=1.2)}
+        style = {PhaseKind.EXPOSURE: dict(color="red", lw=3.0),
+                 PhaseKind.STEALTH: dict(color="tab:blue", lw=1.2)}
         ax.plot(x[sl], y[sl], **style.get(kind, dict(color="dimgrey", lw=1.2)))
     pts = scenario.route.points()
     for k, p in enumerate(pts):
@@ -189,8 +190,8 @@ def view_3d(tr: Trajectory, scenario: Scenario, out_dir: Path, fmt: str = "png",
     ax = fig.add_subplot(projection="3d")
     for kind, sl in kind_segments(tr):
         ax.plot(tr["x_km"][sl], tr["y_km"][sl], tr["h_m"][sl],
-                color="red" if kind == "exposure" else "tab:blue",
-                lw=2.5 if kind == "exposure" else 1.0)
+                color="red" if kind == PhaseKind.EXPOSURE else "tab:blue",
+                lw=2.5 if kind == PhaseKind.EXPOSURE else 1.0)
     for spec in scenario.radars:
         ax.scatter([spec.x_km], [spec.y_km], [spec.altitude_m], marker="D", color="black")
         ax.text(spec.x_km, spec.y_km, spec.altitude_m, f" {spec.name}")

@@ -9,12 +9,15 @@ problem can name the exact field it concerns.
 
 from __future__ import annotations
 
+import difflib
+import enum
 import math
 from typing import Annotated, Literal
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Discriminator, Field, PrivateAttr, Tag
 
-from radarplan.models.fuel import PAPER_K1, PAPER_K2, PAPER_K3
+from radarplan.defaults import PAPER_K1, PAPER_K2, PAPER_K3, PAPER_PEAK_WIDTH_DEG, PAPER_PEAKS
+from radarplan.objective import PRESETS, TERMS, complete
 
 # Horizontal distances below these count as "the same place".
 SAME_POINT_KM = 1e-3
@@ -88,7 +91,16 @@ class StartPoint(Strict):
     heading_deg: float | None = None
 
 
-PhaseKind = Literal["stealth", "exposure"]
+class PhaseKind(enum.StrEnum):
+    """Kinds of phase of a plan; ``free`` carries no radar rule (no-rules solves)."""
+
+    STEALTH = "stealth"
+    EXPOSURE = "exposure"
+    FREE = "free"
+
+
+# What a scenario's manual ``phases:`` may name.
+ManualPhaseKind = Literal["stealth", "exposure"]
 
 
 class Waypoint(Strict):
@@ -97,7 +109,7 @@ class Waypoint(Strict):
     y_km: float
     altitude_m: float | None = None
     # The phases of the leg that ends here, in order; overrides the scheduler.
-    phases: list[PhaseKind] | None = None
+    phases: list[ManualPhaseKind] | None = None
     arrival_max_s: Positive | None = None
 
 
@@ -114,15 +126,28 @@ class Route(Strict):
     def points(self) -> list[StartPoint | Waypoint | EndPoint]:
         return [self.start, *self.waypoints, self.end]
 
+    def points_m(self) -> list[tuple[float, float]]:
+        """Horizontal positions of the route points, in metres."""
+        return [(p.x_km * 1e3, p.y_km * 1e3) for p in self.points()]
+
+    def leg_lengths_m(self) -> list[float]:
+        pts = self.points_m()
+        return [math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in zip(pts, pts[1:], strict=False)]
+
+    def length_m(self) -> float:
+        """The straight route's length through every point."""
+        return sum(self.leg_lengths_m())
+
+    def leg_headings_rad(self) -> list[float]:
+        """Direction of each straight leg, counter-clockwise from east."""
+        pts = self.points_m()
+        return [math.atan2(b[1] - a[1], b[0] - a[0]) for a, b in zip(pts, pts[1:], strict=False)]
+
 
 class PeakSpec(Strict):
     azimuth_deg: float
     rcs_dbsm: Dbsm
     width_deg: Annotated[float, Field(gt=0.0, lt=180.0)]
-
-
-# The paper's three peaks (Sec. 3.2.3): azimuth from the nose (deg), maximum (dBsm).
-PAPER_PEAKS = ((60.0, 13.01), (180.0, 10.0), (300.0, 13.01))
 
 
 class PeaksRcsSpec(Strict):
@@ -133,7 +158,8 @@ class PeaksRcsSpec(Strict):
     peak_shape: Literal["gaussian", "lorentzian"] = "gaussian"
     width_meaning: Literal["fwhm", "full_width_10db", "sigma"] = "fwhm"
     peaks: list[PeakSpec] = Field(default_factory=lambda: [
-        PeakSpec(azimuth_deg=a, rcs_dbsm=r, width_deg=2.0) for a, r in PAPER_PEAKS])
+        PeakSpec(azimuth_deg=a, rcs_dbsm=r, width_deg=PAPER_PEAK_WIDTH_DEG)
+        for a, r in PAPER_PEAKS])
 
 
 class TableRcsSpec(Strict):
@@ -195,28 +221,16 @@ class GameSpec(Strict):
         return self.t_search_s + self.t_resp_s
 
 
-PRESETS: dict[str, tuple[float, float, float]] = {
-    "integrated": (1.0, 1.0, 1.0),
-    "min_time": (1.0, 0.0, 0.0),
-    # Detection alone leaves flight time free and costless (the optimum loiters far away
-    # and IPOPT does not settle); a light time weight makes it well posed.
-    "min_detection": (0.3, 1.0, 0.0),
-    "min_fuel": (0.0, 0.0, 1.0),
-}
-
-
 class ObjectiveSpec(Strict):
-    """A preset, or explicit weights on the normalised time, detection and fuel terms."""
+    """A preset, or weights on named, normalised objective terms (see radarplan.objective)."""
 
-    preset: Literal["integrated", "min_time", "min_detection", "min_fuel"] | None = None
-    w1: NonNegative | None = None
-    w2: NonNegative | None = None
-    w3: NonNegative | None = None
+    preset: Literal[tuple(PRESETS)] | None = None  # type: ignore[valid-type]
+    weights: dict[str, NonNegative] | None = None
 
-    def weights(self) -> tuple[float, float, float]:
-        if self.w1 is None and self.w2 is None and self.w3 is None:
-            return PRESETS[self.preset or "integrated"]
-        return (self.w1 or 0.0, self.w2 or 0.0, self.w3 or 0.0)
+    def resolved(self) -> dict[str, float]:
+        """Every registered term's weight (0 for terms the weights leave out)."""
+        return complete(PRESETS[self.preset or "integrated"] if self.weights is None
+                        else self.weights)
 
 
 class SolverSpec(Strict):
@@ -372,15 +386,21 @@ def _check_manual_phases(s: Scenario) -> list[tuple[Loc, str]]:
 
 
 def _check_objective(o: ObjectiveSpec) -> list[tuple[Loc, str]]:
-    given = [w for w in ("w1", "w2", "w3") if getattr(o, w) is not None]
-    if given and o.preset is not None:
-        return [(("objective", "preset"), "give either a preset or weights w1, w2, w3, not both")]
-    if given and len(given) < 3:
-        missing = [w for w in ("w1", "w2", "w3") if w not in given]
-        return [(("objective",), f"weights need all of w1, w2, w3 (missing {', '.join(missing)})")]
-    if given and sum(getattr(o, w) for w in given) <= 0.0:
-        return [(("objective", "w1"), "at least one weight must be positive")]
-    return []
+    if o.weights is None:
+        return []
+    if o.preset is not None:
+        return [(("objective", "preset"), "give either a preset or weights, not both")]
+    out: list[tuple[Loc, str]] = []
+    for name in o.weights:
+        if name not in TERMS:
+            hint = difflib.get_close_matches(name, list(TERMS), n=1)
+            out.append((("objective", "weights", name),
+                        f"unknown objective term {name!r}" +
+                        (f" (did you mean {hint[0]!r}?)" if hint else
+                         f" (terms: {', '.join(TERMS)})")))
+    if not out and sum(o.weights.values()) <= 0.0:
+        out.append((("objective", "weights"), "at least one weight must be positive"))
+    return out
 
 
 def _check_peaks(rcs: PeaksRcsSpec) -> list[tuple[Loc, str]]:

@@ -1,80 +1,90 @@
-"""Pareto studies over objective weights: solve a grid, mark the dominated plans."""
+"""Pareto studies over objective weights: solve a grid, mark the dominated plans.
+
+Weights and measured terms are addressed by the names of ``radarplan.objective``.
+"""
 
 from __future__ import annotations
 
 import csv
 import itertools
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from radarplan.objective import TERMS
 from radarplan.scenario import Scenario
 from radarplan.world import World
 
-TERMS = ("time_s", "mean_stealth_pd", "fuel_kg")
+KEYS = tuple(t.key for t in TERMS.values())
+# The two terms on the Pareto figure's axes; the third colours the points.
+AXES = ("time_s", "fuel_kg", "stealth_pd")
 
 
 @dataclass
 class SweepPoint:
-    weights: tuple[float, float, float]
+    weights: dict[str, float]
     verdict: str
-    time_s: float | None = None
-    mean_stealth_pd: float | None = None
-    fuel_kg: float | None = None
+    terms: dict[str, float] = field(default_factory=dict)   # Term.key -> measured value
     dominated: bool = False
     message: str = ""
 
-    def terms(self) -> np.ndarray | None:
-        if self.time_s is None:
-            return None
-        return np.array([self.time_s, self.mean_stealth_pd, self.fuel_kg])
+    def vector(self) -> np.ndarray | None:
+        return np.array([self.terms[k] for k in KEYS]) if self.terms else None
 
 
-def grid(w1: list[float], w2: list[float], w3: list[float]) -> list[tuple[float, float, float]]:
-    points = [p for p in itertools.product(w1, w2, w3) if sum(p) > 0]
+def grid(values: dict[str, list[float]]) -> list[dict[str, float]]:
+    """Every combination of the given weights (term name -> values); terms left out
+    weigh 0."""
+    unknown = [n for n in values if n not in TERMS]
+    if unknown:
+        raise ValueError(f"unknown objective term {unknown[0]!r} (terms: {', '.join(TERMS)})")
+    names = list(values)
+    points = [dict(zip(names, combo, strict=True))
+              for combo in itertools.product(*(values[n] for n in names))]
+    points = [{n: p.get(n, 0.0) for n in TERMS} for p in points if sum(p.values()) > 0]
     if not points:
         raise ValueError("the weight grid has no point with a positive weight")
     return points
 
 
 def mark_dominated(points: list[SweepPoint]) -> None:
-    """A won plan is dominated when another won plan is no worse in all three terms and
-    better in one; lost or failed plans are out of the comparison (and dominated)."""
-    won = [p for p in points if p.verdict == "won" and p.terms() is not None]
+    """A won plan is dominated when another won plan is no worse in every term and better
+    in one; lost or failed plans are out of the comparison (and dominated)."""
+    won = [p for p in points if p.verdict == "won" and p.terms]
     for p in points:
         if p not in won:
             p.dominated = True
             continue
-        a = p.terms()
-        p.dominated = any(np.all(q.terms() <= a) and np.any(q.terms() < a)
+        a = p.vector()
+        p.dominated = any(np.all(q.vector() <= a) and np.any(q.vector() < a)
                           for q in won if q is not p)
 
 
 def run_sequential(scenario_path: Path, scenario: Scenario, world: World,
-                   weights: list[tuple[float, float, float]], out_dir: Path,
+                   weights: list[dict[str, float]], out_dir: Path,
                    reporter=None) -> list[SweepPoint]:
-    """Solve the grid in order, each warm start from the previous point's."""
-    from radarplan.io import mean_stealth_pd, summary, write_outputs
+    """Solve the grid in order, each seeded with the previous point's no-rules solve."""
+    from radarplan import objective
+    from radarplan.io import summary, write_outputs
     from radarplan.planner.pipeline import Options, PlanningError, Reporter, plan
 
-    points, warm = [], None
+    points, seed = [], None
     for w in weights:
         try:
-            p = plan(scenario, world, Options(weights=w, warm_guess=warm,
+            p = plan(scenario, world, Options(weights=w, seed=seed,
                                               reporter=reporter or Reporter()))
         except PlanningError as exc:
             points.append(SweepPoint(w, "none", message=str(exc)))
             continue
-        warm = p.warm
+        seed = p.no_rules
         write_outputs(p, out_dir / label(w), summary(p, scenario_path))
-        points.append(SweepPoint(w, p.verdict.label, float(p.track.t[-1]), mean_stealth_pd(p),
-                                 float(p.track.fuel_kg[-1])))
+        points.append(SweepPoint(w, p.verdict.label, objective.measure_all(p.track)))
     return points
 
 
-def label(w: tuple[float, float, float]) -> str:
-    return "w_" + "_".join(f"{x:g}" for x in w)
+def label(w: dict[str, float]) -> str:
+    return "w_" + "_".join(f"{name}{value:g}" for name, value in w.items())
 
 
 def write(points: list[SweepPoint], out_dir: Path, scenario_name: str) -> list[Path]:
@@ -83,40 +93,44 @@ def write(points: list[SweepPoint], out_dir: Path, scenario_name: str) -> list[P
     import matplotlib.pyplot as plt
 
     out_dir.mkdir(parents=True, exist_ok=True)
+    names = list(TERMS)
     csv_path = out_dir / "sweep.csv"
     with csv_path.open("w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["w1", "w2", "w3", "verdict", *TERMS, "dominated", "message"])
+        w.writerow([*(f"w_{n}" for n in names), "verdict", *KEYS, "dominated", "message"])
         for p in points:
-            w.writerow([*p.weights, p.verdict, *(("" if v is None else f"{v:.6g}") for v in
-                                                 (p.time_s, p.mean_stealth_pd, p.fuel_kg)),
+            w.writerow([*(p.weights.get(n, 0.0) for n in names), p.verdict,
+                        *(f"{p.terms[k]:.6g}" if p.terms else "" for k in KEYS),
                         p.dominated, p.message])
-    md = ["| w1 | w2 | w3 | verdict | time (s) | mean stealth Pd | fuel (kg) | on the front |",
-          "|---|---|---|---|---|---|---|---|"]
+    md = ["| " + " | ".join([*(f"w {n}" for n in names), "verdict", *KEYS, "on the front"])
+          + " |", "|" + "---|" * (len(names) + len(KEYS) + 2)]
     for p in points:
-        vals = ["-" if v is None else f"{v:.4g}" for v in (p.time_s, p.mean_stealth_pd, p.fuel_kg)]
-        md.append(f"| {p.weights[0]:g} | {p.weights[1]:g} | {p.weights[2]:g} | {p.verdict} | "
-                  + " | ".join(vals) + f" | {'no' if p.dominated else 'yes'} |")
+        vals = [f"{p.terms[k]:.4g}" if p.terms else "-" for k in KEYS]
+        md.append("| " + " | ".join([*(f"{p.weights.get(n, 0.0):g}" for n in names), p.verdict,
+                                      *vals, "no" if p.dominated else "yes"]) + " |")
     md_path = out_dir / "sweep.md"
     md_path.write_text("\n".join(md) + "\n")
     fig, ax = plt.subplots(figsize=(7, 5))
-    solved = [p for p in points if p.terms() is not None]
+    solved = [p for p in points if p.terms]
+    x_key, y_key, c_key = AXES
     if solved:
-        pd = [p.mean_stealth_pd for p in solved]
+        colour = [p.terms[c_key] for p in solved]
         front = [p for p in solved if not p.dominated]
         rest = [p for p in solved if p.dominated]
-        sc = ax.scatter([p.time_s for p in front], [p.fuel_kg for p in front],
-                        c=[p.mean_stealth_pd for p in front], cmap="viridis", s=60,
-                        vmin=min(pd), vmax=max(pd) + 1e-12, label="non-dominated", zorder=3)
-        ax.scatter([p.time_s for p in rest], [p.fuel_kg for p in rest], facecolors="none",
-                   edgecolors="grey", s=60, label="dominated or lost")
+        sc = ax.scatter([p.terms[x_key] for p in front], [p.terms[y_key] for p in front],
+                        c=[p.terms[c_key] for p in front], cmap="viridis", s=60,
+                        vmin=min(colour), vmax=max(colour) + 1e-12, label="non-dominated",
+                        zorder=3)
+        ax.scatter([p.terms[x_key] for p in rest], [p.terms[y_key] for p in rest],
+                   facecolors="none", edgecolors="grey", s=60, label="dominated or lost")
         for p in solved:
-            ax.annotate("/".join(f"{x:g}" for x in p.weights), (p.time_s, p.fuel_kg),
-                        fontsize=7, textcoords="offset points", xytext=(4, 4))
+            ax.annotate("/".join(f"{p.weights.get(n, 0.0):g}" for n in names),
+                        (p.terms[x_key], p.terms[y_key]), fontsize=7,
+                        textcoords="offset points", xytext=(4, 4))
         fig.colorbar(sc, ax=ax, label="mean stealth-phase Pd")
     ax.set_xlabel("flight time (s)")
     ax.set_ylabel("fuel (kg)")
-    ax.set_title(f"{scenario_name}: Pareto front over weights w1/w2/w3")
+    ax.set_title(f"{scenario_name}: Pareto front over weights " + "/".join(names))
     ax.legend(fontsize=8)
     png = out_dir / "pareto.png"
     fig.savefig(png, dpi=130, bbox_inches="tight")

@@ -22,7 +22,7 @@ from scipy.integrate import solve_ivp
 from radarplan.models.aircraft import G0, dynamics_function
 from radarplan.models.geometry import azimuth_deg
 from radarplan.models.numeric import evaluate
-from radarplan.scenario import Scenario
+from radarplan.scenario import PhaseKind, Scenario
 from radarplan.world import World
 
 CHECK_RATE_HZ = 50.0
@@ -34,7 +34,7 @@ BOUND_SLACK = 0.005
 
 @dataclass(frozen=True)
 class FlightPhase:
-    kind: str          # stealth, exposure or free
+    kind: PhaseKind
     leg: int
     t0: float
     tf: float
@@ -57,6 +57,7 @@ class Track:
     phase_index: np.ndarray
     end_states: np.ndarray    # (6, phases) flown state at each phase's end
     seams_m: tuple[float, ...] = ()   # flown phase end to the plan's next phase start
+    kinds: tuple[PhaseKind, ...] = ()  # of each phase, as phase_index counts them
 
 
 @dataclass
@@ -164,42 +165,52 @@ def _control_limits(scenario: Scenario):
 
 
 def _track(world: World, t, x, u, phases, end_states, seams) -> Track:
-    pd_net, pd, rcs, cos_az, sin_az = evaluate(world.detection_function(), x)
-    n_r = len(world.radars)
-    shape = (n_r, t.size)
+    seen = world.detect(x)
     fuel_rate = evaluate(world.fuel.function(), x, u)[0]
     fuel = np.concatenate([[0.0], np.cumsum(0.5 * (fuel_rate[1:] + fuel_rate[:-1]) * np.diff(t))])
     step = np.hypot(np.diff(x[0]), np.diff(x[1]))
     starts = np.array([p.t0 for p in phases])
     index = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(phases) - 1)
-    return Track(t=t, x=x, u=u, pd_network=np.atleast_1d(pd_net), pd=np.reshape(pd, shape),
-                 rcs_dbsm=np.reshape(rcs, shape),
-                 azimuth_deg=azimuth_deg(np.reshape(cos_az, shape), np.reshape(sin_az, shape)),
+    return Track(t=t, x=x, u=u, pd_network=seen.pd_network, pd=seen.pd, rcs_dbsm=seen.rcs_dbsm,
+                 azimuth_deg=azimuth_deg(seen.cos_az, seen.sin_az),
                  fuel_kg=fuel, distance_m=np.concatenate([[0.0], np.cumsum(step)]),
-                 phase_index=index, end_states=end_states, seams_m=seams)
+                 phase_index=index, end_states=end_states, seams_m=seams,
+                 kinds=tuple(p.kind for p in phases))
 
 
-def exposure_intervals(t: np.ndarray, pd: np.ndarray, p_low: float) -> list[tuple[float, float]]:
-    """Maximal intervals with Pd above p_low, each widened to the neighbouring samples
-    (the crossing lies somewhere between them, so this errs on the long side)."""
-    above = pd > p_low
+def above_intervals(t: np.ndarray, values: np.ndarray, level: float,
+                    pad_start: bool = True) -> list[tuple[float, float]]:
+    """Maximal intervals with ``values`` above ``level``, each ending on the first sample
+    below it and, with ``pad_start``, starting on the last sample below it (the crossing
+    lies somewhere between, so the verdict errs on the long side)."""
+    above = values > level
     edges = np.flatnonzero(np.diff(np.concatenate([[0], above.astype(int), [0]])))
     out = []
     for a, b in zip(edges[::2], edges[1::2], strict=True):
-        out.append((float(t[max(a - 1, 0)]), float(t[min(b, t.size - 1)])))
+        out.append((float(t[max(a - 1, 0) if pad_start else a]), float(t[min(b, t.size - 1)])))
     return out
+
+
+def merge_close(intervals: list[tuple[float, float]], gap: float) -> list[tuple[float, float]]:
+    """Sorted intervals whose gap is under ``gap`` joined into one."""
+    merged: list[tuple[float, float]] = []
+    for a, b in intervals:
+        if merged and a - merged[-1][1] < gap:
+            merged[-1] = (merged[-1][0], b)
+        else:
+            merged.append((a, b))
+    return merged
+
+
+def exposure_intervals(t: np.ndarray, pd: np.ndarray, p_low: float) -> list[tuple[float, float]]:
+    """Detections: maximal intervals with network Pd above p_low, erring long."""
+    return above_intervals(t, pd, p_low)
 
 
 def radar_tracks(detections: list[tuple[float, float]], t_loss: float) -> list[tuple[float, float]]:
     """Detections less than t_loss apart are one track: the radar has not lost the
     aircraft between them, so the track is held from the first to the last."""
-    tracks: list[tuple[float, float]] = []
-    for a, b in detections:
-        if tracks and a - tracks[-1][1] < t_loss:
-            tracks[-1] = (tracks[-1][0], b)
-        else:
-            tracks.append((a, b))
-    return tracks
+    return merge_close(detections, t_loss)
 
 
 def judge(scenario: Scenario, track: Track, phases: Sequence[FlightPhase],
@@ -220,7 +231,7 @@ def judge(scenario: Scenario, track: Track, phases: Sequence[FlightPhase],
         held = f" ({merged} detections under t_loss apart)" if merged > 1 else ""
         reasons.append(f"radar track held {max_exposure:.1f} s from t = {worst[0]:.1f} s"
                        f"{held}, over t_exposure {game.t_exposure_s:g} s")
-    stealth = np.array([phases[i].kind == "stealth" for i in track.phase_index])
+    stealth = np.array([phases[i].kind == PhaseKind.STEALTH for i in track.phase_index])
     max_pd_stealth = float(track.pd_network[stealth].max()) if stealth.any() else 0.0
     violations = exposure_intervals(track.t, np.where(stealth, track.pd_network, 0.0), game.p_low)
     misses = _waypoint_misses(scenario, track, phases)
@@ -253,13 +264,12 @@ def judge(scenario: Scenario, track: Track, phases: Sequence[FlightPhase],
 
 
 def _waypoint_misses(scenario: Scenario, track: Track, phases) -> list[float]:
-    pts = scenario.route.points()
+    targets = scenario.route.points_m()[1:]
     misses = []
-    for leg in range(len(pts) - 1):
+    for leg, (tx, ty) in enumerate(targets):
         last = max(i for i, p in enumerate(phases) if p.leg == leg)
-        x, y = track.end_states[0, last], track.end_states[1, last]
-        target = pts[leg + 1]
-        misses.append(float(math.hypot(x - target.x_km * 1e3, y - target.y_km * 1e3)))
+        misses.append(float(math.hypot(track.end_states[0, last] - tx,
+                                       track.end_states[1, last] - ty)))
     return misses
 
 

@@ -1,18 +1,37 @@
-"""Build the physics models of a validated scenario, in SI units."""
+"""The physics of one validated scenario, in SI units, behind one API.
+
+Everything that asks what the radars see at a state goes through ``World``: the NLP's
+symbolic detection Function, numeric detection along sampled states, the worst-aspect
+detection the scheduler needs, and the coverage radii the feasibility proofs and the
+figures draw.  A new radar effect (horizon, terrain) changes this module only.
+"""
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import casadi as ca
+import numpy as np
 
 from radarplan.models.aircraft import N_STATE
 from radarplan.models.fuel import FuelModel
 from radarplan.models.geometry import relative_aspect, slant_range_sq
+from radarplan.models.numeric import evaluate
 from radarplan.models.radar import Radar, db_to_linear, network_pd
 from radarplan.models.rcs import Peak, PeaksRcs, RcsModel, TableRcs
 from radarplan.scenario import PeaksRcsSpec, Scenario
+
+
+class Detection(NamedTuple):
+    """What the radar network sees: network Pd, and per radar its Pd, the RCS it sees
+    (dBsm) and the cosine and sine of its azimuth from the nose."""
+
+    pd_network: object
+    pd: object
+    rcs_dbsm: object
+    cos_az: object
+    sin_az: object
 
 
 @dataclass(frozen=True)
@@ -25,15 +44,37 @@ class World:
     _functions: dict = field(default_factory=dict, compare=False, repr=False)
 
     def detection_function(self, rcs: RcsModel | None = None) -> ca.Function:
-        """state -> (network Pd, per-radar Pd, per-radar RCS dBsm, cos az, sin az).
-
-        Built once per RCS model and kept: planning asks for it at every stage.
-        """
+        """state -> the five ``Detection`` outputs, built once per RCS model and kept
+        (planning asks for it at every stage)."""
         rcs = rcs or self.rcs
         # Peaks models compare by value, so equal models (quiet_rcs) share one Function.
         if rcs not in self._functions:
             self._functions[rcs] = self._build_detection(rcs)
         return self._functions[rcs]
+
+    def detect(self, x, rcs: RcsModel | None = None) -> Detection:
+        """Detection at states ``x``: a CasADi column, or a (6, n) numpy array (then the
+        per-radar outputs are (radars, n) arrays and the network Pd an (n,) array)."""
+        fn = self.detection_function(rcs)
+        if isinstance(x, (ca.SX, ca.MX)):
+            return Detection(*fn(x))
+        x = np.asarray(x, dtype=float)
+        n = 1 if x.ndim == 1 else x.shape[1]
+        net, *rest = evaluate(fn, x)
+        shape = (len(self.radars), n)
+        return Detection(np.atleast_1d(net), *(np.reshape(r, shape) for r in rest))
+
+    def pd_at_rcs(self, x: np.ndarray, rcs_m2: float) -> np.ndarray:
+        """(radars, n) Pd of each radar if it saw an RCS of ``rcs_m2`` at states ``x``."""
+        x = np.atleast_2d(np.asarray(x, dtype=float))
+        if not self.radars:
+            return np.zeros((0, x.shape[1]))
+        return np.vstack([r.pd(slant_range_sq(x[0], x[1], x[2], r.x_m, r.y_m, r.h_m), rcs_m2)
+                          for r in self.radars])
+
+    def coverage_radius_m(self, radar: int, pd: float, rcs_m2: float) -> float:
+        """Slant range inside which radar ``radar`` alone sees Pd above ``pd``."""
+        return self.radars[radar].range_for_pd(pd, rcs_m2)
 
     def _build_detection(self, rcs: RcsModel) -> ca.Function:
         s = ca.SX.sym("state", N_STATE)
@@ -46,13 +87,11 @@ class World:
             rcs_db.append(db)
             cos_list.append(c)
             sin_list.append(sn)
-        pd_col = ca.vertcat(*pds) if pds else ca.SX(0, 1)
+        pd_col = _col(pds)
         net = network_pd(pd_col) if pds else ca.SX(0.0)
-        return ca.Function(
-            "detection", [s],
-            [net, pd_col, _col(rcs_db), _col(cos_list), _col(sin_list)],
-            ["state"], ["pd_network", "pd", "rcs_dbsm", "cos_az", "sin_az"])
-
+        return ca.Function("detection", [s], [net, pd_col, _col(rcs_db), _col(cos_list),
+                                              _col(sin_list)],
+                           ["state"], list(Detection._fields))
 
 
 def _col(items):
@@ -84,12 +123,15 @@ def build_rcs(scenario: Scenario) -> RcsModel:
 
 def leg_lengths_km(scenario: Scenario) -> list[tuple[str, str, float]]:
     pts = scenario.route.points()
-    return [(a.name, b.name, math.hypot(b.x_km - a.x_km, b.y_km - a.y_km))
-            for a, b in zip(pts, pts[1:], strict=False)]
+    return [(a.name, b.name, length / 1e3) for a, b, length in
+            zip(pts, pts[1:], scenario.route.leg_lengths_m(), strict=False)]
 
 
-def pd_half_ranges_km(radar: Radar, rcs_dbsm_list=(-20.0, -10.0, 0.0), pd: float = 0.5):
-    return [radar.range_for_pd(pd, float(db_to_linear(v))) / 1e3 for v in rcs_dbsm_list]
+def pd_half_ranges_km(world: World, radar: int, rcs_dbsm_list=(-20.0, -10.0, 0.0),
+                      pd: float = 0.5) -> list[float]:
+    return [world.coverage_radius_m(radar, pd, float(db_to_linear(v))) / 1e3
+            for v in rcs_dbsm_list]
 
 
-__all__ = ["World", "build_world", "build_rcs", "leg_lengths_km", "pd_half_ranges_km"]
+__all__ = ["Detection", "World", "build_world", "build_rcs", "leg_lengths_km",
+           "pd_half_ranges_km"]

@@ -47,6 +47,6 @@ def test_blocked_leg_is_planned_round_the_radar(tmp_path):
                                       "--no-plots"])
     assert result.exit_code == 0, result.output
     summary = json.loads((out / "summary.json").read_text())
-    assert "stealth warm start" in [s["name"] for s in summary["solver"]["stages"]]
+    assert "stealth-route solve" in [s["name"] for s in summary["solver"]["stages"]]
     assert summary["flight"]["distance_km"] > 126.0  # no shortcut through the coverage
     assert summary["verdict"]["max_exposure_s"] <= 15.0

@@ -211,14 +211,17 @@ def test_iteration_callback_reports_and_can_stop():
     (lambda: ocp.Phase("p", ["x", "x"], [], lambda x, u, t, p: x), "unique"),
     (lambda: ocp.Mesh((3, 3), (0.0, 0.7, 0.5)), "increase strictly"),
     (lambda: ocp.Mesh((3,), (0.0, 0.5, 1.0)), "need 2 breaks"),
-    (lambda: ocp.solve(ocp.Problem([ocp.Phase("p", ["x", "y"], ["u"], lambda x, u, t, p: u)])),
+    (lambda: ocp.solve(ocp.Problem([ocp.Phase("p", ["x", "y"], ["u"], lambda x, u, t, p: u,
+                                              tf=1.0)])),
      "returned 1 values for 2 states"),
+    # A free end time left out would be (0, inf): IPOPT shrinks it below zero.
+    (lambda: ocp.Phase("p", ["x"], ["u"], lambda x, u, t, p: u), "give tf"),
     (lambda: ocp.solve(brachistochrone(), "chebyshev"), "unknown method"),
     (lambda: ocp.solve(brachistochrone(), guess={"descent": ocp.Guess(
         t=[0, 1], x=np.zeros((2, 2)))}), "shape"),
     (lambda: ocp.Problem([]), "at least one phase"),
     (lambda: ocp.Phase("p", ["x"], ["u"], lambda x, u, t, p: u, state_bounds={"x": (0, 1)},
-                       initial={"x": 2.0}).bounds_vector({"x": 2.0}, ["x"],
+                       initial={"x": 2.0}, tf=1.0).bounds_vector({"x": 2.0}, ["x"],
                                                          (np.array([0.0]), np.array([1.0]))),
      "no feasible value"),
 ])
@@ -274,3 +277,68 @@ def test_reused_nlp_with_other_bounds_matches_fresh_builds():
                                                              rel=1e-6)
     assert again.transcription is first.transcription
     assert held.transcription.solver is first.transcription.solver is again.transcription.solver
+
+
+def test_bounds_hold_in_every_refinement_round():
+    # The fastest descent takes 1.8016 s (Dymos); with the end time bounded to [3, 4] s the
+    # optimum is tf = 3 s in the first round and in every refined one.
+    r = ocp.solve(brachistochrone(ocp.Mesh.uniform(2, 4)), bounds=ocp.Bounds(
+        tf={"descent": (3.0, 4.0)}), refine=ocp.Refinement(tolerance=1e-9, max_rounds=2))
+    assert len(r.stats.rounds) > 1
+    assert r.success and r.objective == pytest.approx(3.0, abs=1e-6)
+
+
+def test_bounds_naming_an_unknown_phase_is_a_definition_error():
+    with pytest.raises(ocp.ProblemDefinitionError, match="no phase named 'nowhere'"):
+        ocp.solve(brachistochrone(), bounds=ocp.Bounds(tf={"nowhere": (1.0, 2.0)}))
+    with pytest.raises(ocp.ProblemDefinitionError, match="no path constraint named 'floor'"):
+        ocp.solve(brachistochrone(), bounds=ocp.Bounds(path={"floor": (0.0, 1.0)}))
+
+
+def test_default_guess_continues_the_start_time_within_finite_bounds():
+    from radarplan.ocp.guess import DefaultGuess
+    phase = ocp.Phase("b", ["x"], [], lambda x, u, t, p: x, t0=(0.0, 10.0), tf=(0.0, 20.0))
+    assert DefaultGuess(phase, (2.5, {"x": 1.0})).t0 == 2.5
+    assert DefaultGuess(phase, (12.0, {"x": 1.0})).t0 == 10.0   # clipped to the bound
+    assert DefaultGuess(phase, None).t0 == 5.0                   # no previous phase: middle
+
+
+def test_sol_refuses_phases_with_other_control_names():
+    a = ocp.Phase("a", ["x"], ["u"], lambda x, u, t, p: u, initial={"x": 0.0}, t0=0.0, tf=1.0,
+                  control_bounds={"u": (-1, 1)}, lagrange=lambda x, u, t, p: u[0] ** 2)
+    b = ocp.Phase("b", ["x"], ["w"], lambda x, u, t, p: u, final={"x": 1.0}, t0=1.0, tf=2.0,
+                  control_bounds={"w": (-2, 2)}, lagrange=lambda x, u, t, p: u[0] ** 2)
+    r = ocp.solve(ocp.Problem([a, b]))
+    assert r.success
+    with pytest.raises(ocp.ProblemDefinitionError, match="phase 'b' has other"):
+        r.sol([0.5, 1.5])
+    # Each phase still answers for itself: x' = u with u constant 0.5 on [0, 2].
+    assert r.phase("b").state([1.5])[0, 0] == pytest.approx(0.75, abs=1e-6)
+
+
+def test_round_stats_read_the_solvers_own_clock():
+    r = ocp.solve(brachistochrone())
+    st = r.stats.rounds[0]
+    assert 0.0 < st.eval_s <= st.ipopt_s <= st.solve_s
+
+
+def test_collocation_registry_and_mesh_halving():
+    gauss, radau = ocp.METHODS["lg"], ocp.METHODS["lgr"]
+    assert isinstance(gauss, ocp.Gauss) and isinstance(radau, ocp.Radau)
+    support, colloc, _, w = gauss.scheme(2)
+    # Two-point Gauss: +-1/sqrt(3), weights 1; the support adds the interval start.
+    assert support == pytest.approx([-1.0, -1 / math.sqrt(3), 1 / math.sqrt(3)])
+    assert list(colloc) == [1, 2] and w == pytest.approx([1.0, 1.0])
+    support, colloc, _, w = radau.scheme(2)
+    # Two-point Radau: -1 and 1/3, weights 1/2 and 3/2; the support adds +1.
+    assert support == pytest.approx([-1.0, 1 / 3, 1.0]) and w == pytest.approx([0.5, 1.5])
+    assert gauss.points_added(4) == 5 and radau.points_added(4) == 4
+    mesh = ocp.Mesh((3, 5), (0.0, 0.4, 1.0)).halved_where([0.7])
+    assert mesh == ocp.Mesh((3, 5, 5), (0.0, 0.4, 0.7, 1.0))
+
+
+def test_refine_problem_says_when_nothing_changes():
+    r = ocp.solve(lq(12))
+    assert ocp.refine_problem(r.problem, r, ocp.Refinement(tolerance=1e-3)) is None
+    finer = ocp.refine_problem(r.problem, r, ocp.Refinement(tolerance=1e-3), {"lq": [0.25]})
+    assert finer.phases[0].mesh.breaks == (0.0, 0.5, 1.0)

@@ -14,6 +14,8 @@ from radarplan.cli import app
 from radarplan.loader import load_scenario
 from radarplan.models.rcs import Peak, PeaksRcs
 from radarplan.planner.formulation import references
+from radarplan.planner.types import PhasePlan, Schedule
+from radarplan.scenario import PhaseKind
 from radarplan.world import build_world
 
 runner = CliRunner()
@@ -258,18 +260,15 @@ def test_relaxed_p_low_reuses_the_full_solves_nlp_with_the_bound_moved():
     from radarplan.ocp.bounds import scaled_bounds
     from radarplan.planner import guess as guesses
     from radarplan.planner.formulation import (
-        STEALTH,
         STEALTH_PD,
-        PhasePlan,
-        Schedule,
         build_problem,
         stealth_pd_bound,
     )
 
     scenario = load_scenario(ROOT / "tests" / "data" / "small_crossing.yaml")
     world = build_world(scenario)
-    schedule = Schedule([PhasePlan(STEALTH, 0, 300.0)])
-    problem = build_problem(scenario, world, schedule, weights=(1.0, 1.0, 1.0),
+    schedule = Schedule([PhasePlan(PhaseKind.STEALTH, 0, 300.0)])
+    problem = build_problem(scenario, world, schedule, weights=scenario.objective.resolved(),
                             refs=references(scenario, world))
     first = ocp.solve(problem, guess=guesses.straight_line(scenario, schedule), max_iterations=2)
     relaxed = ocp.Bounds(path={STEALTH_PD: (-np.inf, stealth_pd_bound(0.5))})

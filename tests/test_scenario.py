@@ -32,7 +32,7 @@ def test_scenario2_ranges_follow_table2():
     ref = [r.range_for_pd(0.2, 1.0) / 1e3 for r in world.radars]
     assert ref == pytest.approx([268, 225, 120, 120, 52, 52])
     # The Pd = 0.5 range scales with the fourth root of RCS: -10 dB is x 10**-0.25.
-    half = pd_half_ranges_km(world.radars[0])
+    half = pd_half_ranges_km(world, 0)
     assert half[1] / half[2] == pytest.approx(10 ** -0.25)
 
 
@@ -90,7 +90,7 @@ BAD_EDITS = {
     "duplicate_yaml_key": (("  t_loss_s: 60", "  t_loss_s: 60\n  t_loss_s: 70"),
                            "game.t_loss_s", "key given twice"),
     "nan_value": (("t_loss_s: 60", "t_loss_s: .nan"), "game.t_loss_s", "finite"),
-    "preset_and_weights": (("preset: integrated", "preset: integrated\n  w1: 1"),
+    "preset_and_weights": (("preset: integrated", "preset: integrated\n  weights: {time: 1}"),
                            "objective.preset", "not both"),
     "unknown_rcs_model": (("model: peaks", "model: sphere"), "uav.rcs", "peaks"),
     "start_speed_out_of_bounds": (("altitude_m: 1000   #", "speed_mps: 300\n    altitude_m: 1000   #"),

@@ -74,6 +74,6 @@ def test_mutations_validate_or_fail_cleanly(mutations):
                 assert "\n" not in text and LINE.match(text), text
             return
     world = build_world(scenario)
-    for radar in world.radars:
-        assert all(r > 0 for r in pd_half_ranges_km(radar))
+    for k in range(len(world.radars)):
+        assert all(r > 0 for r in pd_half_ranges_km(world, k))
     assert all(length > 0 for _, _, length in leg_lengths_km(scenario))

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from radarplan.planner.schedule import Crossing, Profile, propose
+from radarplan.planner.profile import Profile
+from radarplan.planner.schedule import Crossing, propose
 
 T_EXPOSURE, T_LOSS, P_LOW = 15.0, 60.0, 0.2
 
@@ -62,7 +63,7 @@ def test_heavy_tailed_peaks_still_leave_three_quiet_arcs():
     # two peaks they still add about 0.009 m^2 to the 0.01 m^2 base, nearly 3 dB, so no
     # azimuth is within 1 dB of the base; the arcs are where the skirts are lowest.
     from radarplan.models.rcs import Peak, PeaksRcs
-    from radarplan.planner.schedule import quiet_arcs
+    from radarplan.planner.profile import quiet_arcs
 
     rcs = PeaksRcs(-20.0, (Peak(60, 13.01, 2), Peak(180, 10, 2), Peak(300, 13.01, 2)),
                    shape="lorentzian")
@@ -81,7 +82,7 @@ ARCS = [(0.0, np.radians(56.0)), (np.radians(120.0), np.radians(56.0)),
 
 def aspect_profile(segments: list[tuple[float, float, float]], t_end: float = 600.0) -> Profile:
     """One radar whose aspect is ``deg`` over each (start, end, deg) segment, 40 deg elsewhere."""
-    from radarplan.planner.schedule import arc_index
+    from radarplan.planner.profile import arc_index
 
     t = np.arange(0.0, t_end, 0.1)
     deg = np.full_like(t, 40.0)

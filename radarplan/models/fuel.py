@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
+from radarplan.defaults import PAPER_K1, PAPER_K2, PAPER_K3
 from radarplan.models.aircraft import G0, dynamics, heading_rate
 
 FLOW_UNITS_TO_KG_PER_S = {
@@ -22,10 +23,6 @@ FLOW_UNITS_TO_KG_PER_S = {
     "kg_per_h": 1.0 / 3600.0,
     "kg_per_s": 1.0,
 }
-
-PAPER_K1 = (2.073e-14, -2.772e-10, 1.325e-6, 2.682e-2)
-PAPER_K2 = (-2.002e-12, 2.142e-8, -1.406e-4, -3.411)
-PAPER_K3 = (4.853e-11, -1.296e-7, -1.593e-3, 344.045)
 
 
 def smooth_abs(r, eps: float):

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import casadi as ca
 import numpy as np
@@ -133,12 +133,28 @@ class PeaksRcs(RcsModel):
         return 10.0 * ca.log10(total) if not _numeric(total) else 10.0 * np.log10(total)
 
 
+def quiet_rcs(rcs: RcsModel) -> RcsModel:
+    """The model without its peaks, raised by what their skirts add everywhere (a table
+    is used as it is)."""
+    if isinstance(rcs, PeaksRcs):
+        return replace(rcs.without_peaks(), base_dbsm=rcs.base_dbsm + rcs.skirt_floor_db())
+    return rcs
+
+
+def loudest_rcs_m2(rcs: RcsModel, step_deg: float = 0.05) -> float:
+    return float(10.0 ** (np.max(rcs.dbsm_at(np.arange(0.0, 360.0, step_deg))) / 10.0))
+
+
+def quietest_rcs_dbsm(rcs: RcsModel, step_deg: float = 0.1) -> float:
+    return float(np.min(rcs.dbsm_at(np.arange(0.0, 360.0, step_deg))))
+
+
 class TableRcs(RcsModel):
     """Periodic cubic-spline interpolation of a measured table in dB.
 
     The table runs from 0 to 360 deg with equal end values.  CasADi's interpolating
-    B-spline is built over three copies of the period, so inside the middle copy it is a
-    periodic spline to within the spline's geometric decay of end effects.
+    B-spline is built over four copies of the period, so inside the copies that atan2
+    reaches it is a periodic spline to within the spline's geometric decay of end effects.
     """
 
     def __init__(self, azimuth_deg: Sequence[float], rcs_dbsm: Sequence[float]):

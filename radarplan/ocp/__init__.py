@@ -5,8 +5,9 @@ and call ``solve``; see docs/ocp.md.
 """
 
 from radarplan.ocp.bounds import Bounds
+from radarplan.ocp.collocation import METHODS, Collocation, Gauss, Radau
 from radarplan.ocp.guess import Guess
-from radarplan.ocp.mesh import Refinement
+from radarplan.ocp.mesh import Refinement, refine_mesh, refine_problem
 from radarplan.ocp.problem import (
     BoundaryConstraint,
     Endpoints,
@@ -19,10 +20,11 @@ from radarplan.ocp.problem import (
     ProblemDefinitionError,
 )
 from radarplan.ocp.solution import PhaseSolution
-from radarplan.ocp.solve import METHODS, Build, Result, RoundStats, SolveStats, Status, solve
+from radarplan.ocp.solve import Build, Result, RoundStats, SolveStats, Status, solve
 
 __all__ = [
-    "BoundaryConstraint", "Bounds", "Build", "Endpoints", "Guess", "Link", "METHODS", "Mesh", "Parameter",
-    "PathConstraint", "Phase", "PhaseSolution", "Problem", "ProblemDefinitionError",
-    "Refinement", "Result", "RoundStats", "SolveStats", "Status", "solve",
+    "BoundaryConstraint", "Bounds", "Build", "Collocation", "Endpoints", "Gauss", "Guess", "Link",
+    "METHODS", "Mesh", "Parameter", "PathConstraint", "Phase", "PhaseSolution", "Problem",
+    "ProblemDefinitionError", "Radau", "Refinement", "Result", "RoundStats", "SolveStats",
+    "Status", "refine_mesh", "refine_problem", "solve",
 ]

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from radarplan.ocp.problem import ProblemDefinitionError
 from radarplan.ocp.transcription import Transcription
 
 
@@ -36,10 +37,13 @@ def scaled_bounds(tr: Transcription, bounds: Bounds | None):
     for name, (lo, hi) in bounds.path.items():
         rows = np.flatnonzero(np.char.endswith(labels, f" path {name}"))
         if rows.size == 0:
-            raise KeyError(f"no path constraint named {name!r}")
+            raise ProblemDefinitionError(f"Bounds: no path constraint named {name!r}")
         lbg[rows], ubg[rows] = lo / tr.g_scale[rows], hi / tr.g_scale[rows]
     by_name = {lay.phase.name: lay for lay in tr.layouts}
     for name, (lo, hi) in bounds.tf.items():
+        if name not in by_name:
+            raise ProblemDefinitionError(f"Bounds: no phase named {name!r} "
+                                         f"(phases: {', '.join(by_name)})")
         j = by_name[name].tf
         lbx[j], ubx[j] = (lo - tr.shift[j]) / tr.scale[j], (hi - tr.shift[j]) / tr.scale[j]
     return lbx, ubx, lbg, ubg

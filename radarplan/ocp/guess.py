@@ -89,7 +89,9 @@ class DefaultGuess:
         self.phase = phase
         t0lo, t0hi = as_interval(phase.t0, "t0")
         prev_t, prev_x = previous_end if previous_end else (0.0, {})
-        self.t0 = pick(t0lo, t0hi, prev_t)
+        # A free start time continues from the previous phase's end, inside the bounds.
+        self.t0 = float(np.clip(prev_t, t0lo, t0hi)) if previous_end and t0lo < t0hi else \
+            pick(t0lo, t0hi, prev_t)
         tflo, tfhi = as_interval(phase.tf, "tf")
         dlo, dhi = as_interval(phase.duration, "duration")
         if tflo == tfhi:
@@ -115,6 +117,3 @@ class DefaultGuess:
         s = (np.asarray(t_query) - self.t0) / (self.tf - self.t0)
         x = self.x0[:, None] + (self.xf - self.x0)[:, None] * s[None, :]
         return x, np.repeat(self.u[:, None], np.size(t_query), axis=1)
-
-    def end(self) -> tuple[float, dict[str, float]]:
-        return self.tf, dict(zip(self.phase.states, self.xf, strict=True))

@@ -9,13 +9,15 @@ place of the integration matrix):
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from radarplan.ocp.nodes import lg_nodes
-from radarplan.ocp.problem import Mesh
+from radarplan.ocp.problem import Mesh, Problem
 from radarplan.ocp.solution import PhaseSolution
 
 _QUAD_POINTS = 8
@@ -44,12 +46,12 @@ def interval_errors(sol: PhaseSolution, node_fn, p: np.ndarray) -> np.ndarray:
     gq, gw = lg_nodes(_QUAD_POINTS)
     grids, quad_t, quad_w = [], [], []
     for iv in lay.intervals:
-        grid = np.concatenate([[-1.0], lg_nodes(iv["n"] + 2)[0], [1.0]])
+        grid = np.concatenate([[-1.0], lg_nodes(iv.n + 2)[0], [1.0]])
         grids.append(grid)
         a, b = grid[:-1], grid[1:]
         local = (a[:, None] + (gq[None, :] + 1.0) * (b - a)[:, None] / 2.0).ravel()
         quad_t.append(_local_to_time(sol, iv, local))
-        quad_w.append((gw[None, :] * (b - a)[:, None] / 2.0).ravel() * iv["length"] / 2.0 * h)
+        quad_w.append((gw[None, :] * (b - a)[:, None] / 2.0).ravel() * iv.length / 2.0 * h)
     t_all = np.concatenate(quad_t)
     rates = _rates(sol, node_fn, p, t_all)
     errors = np.empty(len(lay.intervals))
@@ -68,8 +70,8 @@ def interval_errors(sol: PhaseSolution, node_fn, p: np.ndarray) -> np.ndarray:
     return errors
 
 
-def _local_to_time(sol: PhaseSolution, iv: dict, local: np.ndarray) -> np.ndarray:
-    tau = iv["tau0"] + (local + 1.0) * iv["length"] / 2.0
+def _local_to_time(sol: PhaseSolution, iv, local: np.ndarray) -> np.ndarray:
+    tau = iv.to_phase_tau(local)
     return sol.t0 + (tau + 1.0) * (sol.tf - sol.t0) / 2.0
 
 
@@ -100,3 +102,22 @@ def refine_mesh(mesh: Mesh, errors: np.ndarray, rule: Refinement) -> Mesh:
             breaks.extend(cuts.tolist())
     breaks[-1] = 1.0
     return Mesh(tuple(nodes), tuple(breaks))
+
+
+def refine_problem(problem: Problem, result, rule: Refinement,
+                   halve: Mapping[str, Sequence[float]] | None = None) -> Problem | None:
+    """The problem on the meshes ``rule`` asks for after ``result`` (intervals whose
+    error estimate exceeds the tolerance get more nodes or are split), with the intervals
+    holding the times in ``halve`` (phase name -> times) cut in two as well; None when
+    no mesh changes."""
+    errors = result.interval_errors()
+    phases, changed = [], False
+    for ph, sol in zip(problem.phases, result.phases, strict=True):
+        mesh = refine_mesh(ph.mesh, errors[ph.name], rule)
+        times = (halve or {}).get(ph.name, ())
+        if times:
+            span = sol.tf - sol.t0
+            mesh = mesh.halved_where([(t - sol.t0) / span for t in times] if span > 0 else [])
+        changed |= mesh != ph.mesh
+        phases.append(dataclasses.replace(ph, mesh=mesh))
+    return dataclasses.replace(problem, phases=tuple(phases)) if changed else None

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from functools import lru_cache
-
 import numpy as np
 from numpy.polynomial import legendre as leg
 
@@ -65,25 +63,3 @@ def interpolation_matrix(points: np.ndarray, query: np.ndarray) -> np.ndarray:
     rows = np.any(exact, axis=1)
     m[rows] = exact[rows].astype(float)
     return m
-
-
-@lru_cache(maxsize=256)
-def interval_scheme(method: str, n: int):
-    """Support points, collocation indices, D rows and quadrature weights of one interval.
-
-    ``method`` is ``"lg"`` (Gauss: state on -1 and the n LG points, end state by
-    quadrature) or ``"lgr"`` (Radau: state on the n LGR points and +1, no quadrature
-    constraint since +1 is a support point).
-    """
-    if method == "lg":
-        tau, w = lg_nodes(n)
-        support = np.concatenate([[-1.0], tau])
-        collocation = np.arange(1, n + 1)
-    elif method == "lgr":
-        tau, w = lgr_nodes(n)
-        support = np.concatenate([tau, [1.0]])
-        collocation = np.arange(0, n)
-    else:
-        raise ValueError(f"unknown collocation method {method!r} (use 'lg' or 'lgr')")
-    d = differentiation_matrix(support)[collocation]
-    return support, collocation, d, w

@@ -62,6 +62,20 @@ class Mesh:
         if min(self.nodes) < 1:
             raise ProblemDefinitionError("every mesh interval needs at least one node")
 
+    def halved_where(self, fractions) -> Mesh:
+        """The mesh with every interval that holds one of ``fractions`` (of the phase,
+        0 to 1) cut in two halves of the same degree."""
+        nodes, breaks = [], [0.0]
+        for k, n in enumerate(self.nodes):
+            a, b = self.breaks[k], self.breaks[k + 1]
+            if any(a <= f <= b for f in fractions):
+                nodes += [n, n]
+                breaks += [0.5 * (a + b), b]
+            else:
+                nodes.append(n)
+                breaks.append(b)
+        return Mesh(tuple(nodes), tuple(breaks))
+
 
 @dataclass(frozen=True)
 class PathConstraint:
@@ -97,7 +111,9 @@ class Phase:
     initial: Mapping[str, Bound] = field(default_factory=dict)
     final: Mapping[str, Bound] = field(default_factory=dict)
     t0: Bound = 0.0
-    tf: Bound = (0.0, INF)
+    # Required: a phase whose end time is left free on (0, inf) lets IPOPT shrink it to
+    # nothing (bound relaxation lets tf go slightly negative) or grow it without end.
+    tf: Bound | None = None
     duration: Bound = (0.0, INF)
     lagrange: Callable | None = None
     integrals: Callable | None = None
@@ -125,6 +141,9 @@ class Phase:
                     raise ProblemDefinitionError(
                         f"phase {self.name!r}: {label} names unknown variable {key!r}")
                 as_interval(value, f"phase {self.name!r}: {label}[{key!r}]")
+        if self.tf is None:
+            raise ProblemDefinitionError(f"phase {self.name!r}: give tf, a number or a "
+                                         "(lower, upper) pair")
         for label in ("t0", "tf", "duration"):
             as_interval(getattr(self, label), f"phase {self.name!r}: {label}")
         if not isinstance(self.mesh, Mesh):

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from radarplan.ocp.nodes import interpolation_matrix, interval_scheme
+from radarplan.ocp.nodes import interpolation_matrix
 from radarplan.ocp.transcription import PhaseLayout
 
 
@@ -30,7 +30,7 @@ class PhaseSolution:
         t = np.atleast_1d(np.asarray(t, dtype=float))
         span = self.tf - self.t0
         tau = 2.0 * (t - self.t0) / span - 1.0 if span > 0 else np.zeros_like(t)
-        starts = np.array([iv["tau0"] for iv in self.layout.intervals])
+        starts = np.array([iv.tau0 for iv in self.layout.intervals])
         k = np.clip(np.searchsorted(starts, tau, side="right") - 1, 0, len(starts) - 1)
         return tau, k
 
@@ -42,24 +42,25 @@ class PhaseSolution:
             iv = self.layout.intervals[i]
             nodes, vals = values_of_interval(i)
             mask = k == i
-            local = 2.0 * (tau[mask] - iv["tau0"]) / iv["length"] - 1.0
-            out[:, mask] = vals @ interpolation_matrix(nodes, local).T
+            out[:, mask] = vals @ interpolation_matrix(nodes, iv.to_local(tau[mask])).T
         return out
 
     def _state_nodes(self, i):
         iv = self.layout.intervals[i]
-        support, _, _, _ = interval_scheme(self.layout.method, iv["n"])
-        idx = list(iv["support"])
-        local = list(support)
-        if self.layout.method == "lg":
-            idx.append(iv["end"])
-            local.append(1.0)
-        return np.asarray(local), self.x[:, idx]
+        return iv.state_local, self.x[:, iv.state_points]
 
     def _control_nodes(self, i):
         iv = self.layout.intervals[i]
-        support, colloc, _, _ = interval_scheme(self.layout.method, iv["n"])
-        return support[colloc], self.u[:, iv["col"]]
+        return iv.control_local, self.u[:, iv.col]
+
+    @property
+    def mesh(self):
+        return self.layout.phase.mesh
+
+    @property
+    def break_times(self) -> tuple[float, ...]:
+        """Times of the mesh breaks inside the phase (where the controls may jump)."""
+        return tuple(float(self.t0 + (self.tf - self.t0) * b) for b in self.mesh.breaks[1:-1])
 
     def state(self, t) -> np.ndarray:
         """States at times ``t`` from the collocation polynomials, (n_x, len(t))."""

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import enum
 import time
 from collections.abc import Callable, Mapping
@@ -12,13 +11,12 @@ import casadi as ca
 import numpy as np
 
 from radarplan.ocp.bounds import Bounds, scaled_bounds
+from radarplan.ocp.collocation import METHODS
 from radarplan.ocp.guess import DefaultGuess, Guess, pick
-from radarplan.ocp.mesh import Refinement, interval_errors, refine_mesh
+from radarplan.ocp.mesh import Refinement, interval_errors, refine_problem
 from radarplan.ocp.problem import Problem, ProblemDefinitionError
 from radarplan.ocp.solution import PhaseSolution
 from radarplan.ocp.transcription import Transcription, transcribe
-
-METHODS = ("lg", "lgr")
 
 
 class Status(enum.Enum):
@@ -67,13 +65,15 @@ class RoundStats:
     iterations: int
     build_s: float
     solve_s: float
-    ipopt_s: float
+    ipopt_s: float                # the solver's own clock (CasADi's t_wall_total)
     objective: float
     max_error: float | None = None
     n_variables: int = 0
     n_constraints: int = 0
     inf_pr: float | None = None   # IPOPT's last primal and dual infeasibility
     inf_du: float | None = None
+    estimate_s: float = 0.0       # the mesh error estimate after the solve
+    eval_s: float = 0.0           # of ipopt_s, spent evaluating the NLP's functions
 
 
 @dataclass
@@ -90,7 +90,7 @@ class SolveStats:
 
     @property
     def wall_s(self) -> float:
-        return sum(r.build_s + r.solve_s for r in self.rounds)
+        return sum(r.build_s + r.solve_s + r.estimate_s for r in self.rounds)
 
     @property
     def ipopt_s(self) -> float:
@@ -121,10 +121,29 @@ class Result:
                 return ph
         raise KeyError(name)
 
+    @property
+    def problem(self) -> Problem:
+        """The problem this result solves (its meshes included)."""
+        return self.transcription.problem
+
+    def interval_errors(self) -> dict[str, np.ndarray]:
+        """Phase name -> relative error estimate of each mesh interval (see ocp.mesh)."""
+        if not self.errors:
+            p = np.array(list(self.parameters.values()), dtype=float)
+            self.errors = {ph.name: interval_errors(ph, lay.node_fn, p) for ph, lay in
+                           zip(self.phases, self.transcription.layouts, strict=True)}
+        return self.errors
+
     def sol(self, t) -> tuple[np.ndarray, np.ndarray]:
-        """States and controls at times ``t`` (phases must share state and control names)."""
+        """States and controls at times ``t`` (phases must share state and control names;
+        otherwise ask each phase, ``result.phase(name).state(t)``)."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         first = self.phases[0]
+        for ph in self.phases[1:]:
+            if ph.states != first.states or ph.controls != first.controls:
+                raise ProblemDefinitionError(
+                    f"sol(): phase {ph.name!r} has other state or control names than "
+                    f"{first.name!r}; sample each phase with result.phase(name)")
         x = np.empty((len(first.states), t.size))
         u = np.empty((len(first.controls), t.size))
         owner = np.searchsorted([ph.t0 for ph in self.phases[1:]], t, side="right")
@@ -156,38 +175,37 @@ def solve(problem: Problem, method: str = "lg", guess=None, *,
     callback stay those of the first solve).
     """
     if method not in METHODS:
-        raise ProblemDefinitionError(f"unknown method {method!r}; choose one of {METHODS}")
+        raise ProblemDefinitionError(f"unknown method {method!r}; choose one of "
+                                     f"{tuple(METHODS)}")
     options = dict(tol=tolerance, max_iter=max_iterations, print_level=5 if verbose else 0,
                    sb="yes", mu_strategy="adaptive")
-    if max_wall_time_s is not None:
-        options["max_wall_time"] = float(max_wall_time_s)
     options.update(ipopt_options or {})
+    deadline = None if max_wall_time_s is None else time.perf_counter() + max_wall_time_s
     stats = SolveStats()
     current, result = problem, None
     rounds = refine.max_rounds if refine else 0
     for k in range(rounds + 1):
-        result = _solve_once(current, method, guess if k == 0 else result, options, stats, k,
-                             on_iteration, warm_start and k == 0, build or Build(),
-                             bounds if k == 0 else None, reuse if k == 0 else None)
+        if deadline is not None:
+            # One budget for the whole refined run, not one per round.
+            options["max_wall_time"] = max(deadline - time.perf_counter(), 1e-3)
+        run = _Run(METHODS[method], options, on_iteration, warm_start and k == 0,
+                   build or Build(), bounds)
+        result = _solve_once(current, guess if k == 0 else result, run, stats, k,
+                             reuse if k == 0 else None)
         if refine is None or not result.success:
             break
-        errors = {ph.name: interval_errors(ph, lay.node_fn, _params(result))
-                  for ph, lay in zip(result.phases, result.transcription.layouts, strict=True)}
-        result.errors = errors
-        worst = max(float(e.max()) for e in errors.values())
+        t_est = time.perf_counter()
+        worst = max(float(e.max()) for e in result.interval_errors().values())
         stats.rounds[-1].max_error = worst
         result.mesh_converged = worst <= refine.tolerance
-        if result.mesh_converged or k == rounds:
+        finer = None if result.mesh_converged or k == rounds else \
+            refine_problem(current, result, refine)
+        stats.rounds[-1].estimate_s = time.perf_counter() - t_est
+        if finer is None or (deadline is not None and time.perf_counter() >= deadline):
             break
-        current = dataclasses.replace(current, phases=tuple(
-            dataclasses.replace(ph, mesh=refine_mesh(ph.mesh, errors[ph.name], refine))
-            for ph in current.phases))
+        current = finer
     result.stats = stats
     return result
-
-
-def _params(result: Result) -> np.ndarray:
-    return np.array(list(result.parameters.values()), dtype=float)
 
 
 def _initial_vector(problem: Problem, guess):
@@ -282,25 +300,38 @@ class _IterationCallback(ca.Callback):
         return [1 if stop else 0]
 
 
-def _solve_once(problem, method, guess, options, stats, round_no, on_iteration, warm, build,
-                bounds=None, reuse=None):
+@dataclass(frozen=True)
+class _Run:
+    """How every round of one ``solve`` call is transcribed and solved."""
+
+    scheme: object
+    options: dict
+    on_iteration: Callable | None
+    warm: bool
+    build: Build
+    bounds: Bounds | None
+
+
+def _solve_once(problem, guess, run: _Run, stats, round_no, reuse=None):
+    on_iteration, build = run.on_iteration, run.build
     t_build = time.perf_counter()
     tr = reuse.transcription if reuse is not None else None
     if tr is not None and tr.problem is problem and tr.solver is not None:
         v0 = _initial_vector(problem, guess)(tr.layouts, tr.p)
     else:
-        tr = transcribe(problem, method, _initial_vector(problem, guess), build.vectorize)
+        tr = transcribe(problem, run.scheme, _initial_vector(problem, guess), build.vectorize)
         v0 = tr.v0
-        opts = {"expand": build.expand, "print_time": False, "ipopt": dict(options)}
+        opts = {"expand": build.expand, "print_time": False, "record_time": True,
+                "ipopt": dict(run.options)}
         if on_iteration is not None:
             tr.callback = _IterationCallback(tr.n_variables, tr.lbg, tr.ubg, tr.g_labels,
                                              on_iteration)
             opts["iteration_callback"] = tr.callback
-        if warm:
+        if run.warm:
             opts["ipopt"].update(warm_start_init_point="yes", warm_start_bound_push=1e-6,
                                  warm_start_mult_bound_push=1e-6, mu_init=1e-4)
         tr.solver = ca.nlpsol("ocp", "ipopt", tr.nlp, opts)
-    lbx, ubx, lbg, ubg = scaled_bounds(tr, bounds)
+    lbx, ubx, lbg, ubg = scaled_bounds(tr, run.bounds)
     if tr.callback is not None:
         tr.callback.lbg, tr.callback.ubg, tr.callback.iteration = lbg, ubg, 0
         tr.callback.fn = on_iteration or (lambda info: None)
@@ -316,11 +347,12 @@ def _solve_once(problem, method, guess, options, stats, round_no, on_iteration, 
     g = np.asarray(out["g"]).ravel()
     result = _extract(tr, z, g, lam_g, float(out["f"]), status,
                       st.get("return_status", "unknown"), (lbx, ubx, lbg, ubg))
-    ipopt_s = float(st.get("t_wall_total", solve_s)) if "t_wall_total" in st else solve_s
+    ipopt_s = float(st.get("t_wall_total", solve_s))
+    eval_s = sum(float(v) for k, v in st.items() if k.startswith("t_wall_nlp_"))
     stats.rounds.append(RoundStats(
         round=round_no, nodes={ph.name: list(ph.mesh.nodes) for ph in problem.phases},
         status=status, iterations=int(st.get("iter_count", 0)), build_s=build_s,
-        solve_s=solve_s, ipopt_s=ipopt_s, objective=result.objective,
+        solve_s=solve_s, ipopt_s=ipopt_s, eval_s=eval_s, objective=result.objective,
         n_variables=tr.n_variables, n_constraints=int(tr.lbg.size),
         inf_pr=_last(st, "inf_pr"), inf_du=_last(st, "inf_du")))
     return result
@@ -362,10 +394,10 @@ def _costates(lay, lam_g: np.ndarray) -> np.ndarray:
     n_x = lay.phase.n_x
     lam_d = lam_g[lay.defect_rows].reshape(lay.n_col, n_x).T
     costate = -lam_d / lay.quad_weights[None, :]
-    if lay.method == "lg":
+    if lay.collocation.end_by_quadrature:
         lam_f = lam_g[lay.quad_rows].reshape(len(lay.intervals), n_x).T
         for k, iv in enumerate(lay.intervals):
-            costate[:, iv["col"]] -= lam_f[:, k:k + 1]
+            costate[:, iv.col] -= lam_f[:, k:k + 1]
     return costate
 
 

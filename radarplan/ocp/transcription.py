@@ -6,7 +6,8 @@ taken from the bounds (or, where a bound is infinite, from the initial guess), s
 IPOPT sees variables of order one; each dynamics defect is divided by its state's scale.
 
 Node-wise functions are one SX Function per phase, mapped over all collocation
-nodes at once; the NLP is built in MX and expanded to SX by ``nlpsol``.
+nodes at once; the NLP is built in MX and expanded to SX by ``nlpsol``.  Where the
+state and collocation points lie is the collocation scheme's (``collocation.py``).
 """
 
 from __future__ import annotations
@@ -16,8 +17,33 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from radarplan.ocp.nodes import interpolation_matrix, interval_scheme
+from radarplan.ocp.collocation import Collocation
+from radarplan.ocp.nodes import interpolation_matrix
 from radarplan.ocp.problem import Endpoints, Phase, Problem, ProblemDefinitionError, as_interval
+
+
+@dataclass(frozen=True)
+class Interval:
+    """One mesh interval of a phase: its nodes, and where its values sit in the phase."""
+
+    n: int                  # collocation nodes
+    tau0: float             # start, in phase tau on [-1, 1]
+    length: float           # in phase tau
+    support: np.ndarray     # state-point indices of the support points
+    start: int              # state-point index of the interval's first point
+    end: int                # state-point index of its last (the next interval's first)
+    col: slice              # collocation-node indices
+    d: np.ndarray           # differentiation rows, per unit of phase tau
+    w: np.ndarray           # quadrature weights on the local [-1, 1]
+    state_local: np.ndarray  # local points the state polynomial interpolates, end included
+    state_points: np.ndarray  # their state-point indices
+    control_local: np.ndarray  # local points of the collocation nodes
+
+    def to_phase_tau(self, local):
+        return self.tau0 + (np.asarray(local) + 1.0) * self.length / 2.0
+
+    def to_local(self, tau):
+        return 2.0 * (np.asarray(tau) - self.tau0) / self.length - 1.0
 
 
 @dataclass
@@ -25,7 +51,7 @@ class PhaseLayout:
     """Where one phase's variables and constraints sit in the NLP, and its mesh geometry."""
 
     phase: Phase
-    method: str
+    collocation: Collocation
     t0: int
     tf: int
     x: slice
@@ -36,12 +62,16 @@ class PhaseLayout:
     tau_col: np.ndarray             # phase tau of every collocation node
     col_points: np.ndarray          # state-point index of every collocation node
     quad_weights: np.ndarray        # phase-tau quadrature weight of every collocation node
-    intervals: list[dict] = field(default_factory=list)
+    intervals: list[Interval] = field(default_factory=list)
     defect_rows: slice = field(default_factory=lambda: slice(0))
     quad_rows: slice = field(default_factory=lambda: slice(0))
     node_fn: ca.Function | None = None
     n_path: int = 0
     path_sizes: list[int] = field(default_factory=list)
+
+    @property
+    def method(self) -> str:
+        return self.collocation.name
 
 
 @dataclass
@@ -74,32 +104,35 @@ class Transcription:
         return (np.asarray(v).ravel() - self.shift) / self.scale
 
 
-def layout_phase(phase: Phase, method: str, offset: int) -> PhaseLayout:
+def layout_phase(phase: Phase, scheme: Collocation, offset: int) -> PhaseLayout:
     """Index maps and node geometry of one phase whose block starts at ``offset``."""
     breaks = 2.0 * np.asarray(phase.mesh.breaks) - 1.0
     tau_points, tau_col, col_points, quad_w, intervals = [], [], [], [], []
     start = 0
     for k, n in enumerate(phase.mesh.nodes):
-        support, colloc, d, w = interval_scheme(method, n)
+        support, colloc, d, w = scheme.scheme(n)
         length = breaks[k + 1] - breaks[k]
         local_to_phase = breaks[k] + (support + 1.0) * length / 2.0
         support_idx = start + np.arange(n + 1)
-        end = start + n + 1 if method == "lg" else start + n
-        n_new = n + 1 if method == "lg" else n
+        n_new = scheme.points_added(n)
+        end = start + n_new
         tau_points.extend(local_to_phase[:n_new])
         tau_col.extend(local_to_phase[colloc])
         col_points.extend(support_idx[colloc])
         quad_w.extend(w * length / 2.0)
-        intervals.append(dict(support=support_idx, start=start, end=end, length=length,
-                              d=d * (2.0 / length), w=w, n=n,
-                              col=slice(len(tau_col) - n, len(tau_col)),
-                              tau0=breaks[k], tau1=breaks[k + 1]))
+        state_local, state_points = support, support_idx
+        if scheme.end_by_quadrature:
+            state_local, state_points = np.append(support, 1.0), np.append(support_idx, end)
+        intervals.append(Interval(
+            n=n, tau0=float(breaks[k]), length=float(length), support=support_idx, start=start,
+            end=end, col=slice(len(tau_col) - n, len(tau_col)), d=d * (2.0 / length), w=w,
+            state_local=state_local, state_points=state_points, control_local=support[colloc]))
         start = end
     tau_points.append(1.0)
     n_points, n_col = start + 1, len(tau_col)
     x0 = offset + 2
     return PhaseLayout(
-        phase=phase, method=method, t0=offset, tf=offset + 1,
+        phase=phase, collocation=scheme, t0=offset, tf=offset + 1,
         x=slice(x0, x0 + phase.n_x * n_points),
         u=slice(x0 + phase.n_x * n_points, x0 + phase.n_x * n_points + phase.n_u * n_col),
         n_points=n_points, n_col=n_col, tau_points=np.asarray(tau_points),
@@ -166,8 +199,8 @@ def _phase_scaling(lay: PhaseLayout, v0: np.ndarray, scale: np.ndarray, shift: n
     scale[lay.t0] = scale[lay.tf] = span if span > 0 else 1.0
 
 
-def transcribe(problem: Problem, method: str, guess_physical,
-               vectorize: bool = True, symbolic: str = "mx") -> Transcription:
+def transcribe(problem: Problem, scheme: Collocation, guess_physical,
+               vectorize: bool = True) -> Transcription:
     """Build the NLP.  ``guess_physical(layouts)`` returns the physical initial vector.
 
     ``vectorize=False`` calls the node function once per node instead of mapping it
@@ -176,7 +209,7 @@ def transcribe(problem: Problem, method: str, guess_physical,
     n_p = len(problem.parameters)
     layouts, offset = [], 0
     for phase in problem.phases:
-        lay = layout_phase(phase, method, offset)
+        lay = layout_phase(phase, scheme, offset)
         lay.node_fn, lay.path_sizes = node_function(phase, n_p)
         lay.n_path = sum(lay.path_sizes)
         layouts.append(lay)
@@ -196,7 +229,7 @@ def transcribe(problem: Problem, method: str, guess_physical,
         j = p_slice.start + i
         scale[j], shift[j] = _scale_from(np.array(par.lower), np.array(par.upper),
                                          np.array(abs(v0[j])))
-    z = (ca.SX if symbolic == "sx" else ca.MX).sym("z", n_z)
+    z = ca.MX.sym("z", n_z)
     phys = z * ca.DM(scale) + ca.DM(shift)
     p = phys[p_slice.start:p_slice.stop]
     cost, ends = 0, []
@@ -219,15 +252,15 @@ def transcribe(problem: Problem, method: str, guess_physical,
                                                                           strict=True))
         d_big = np.zeros((lay.n_col, lay.n_points))
         for iv in lay.intervals:
-            d_big[iv["col"], iv["support"]] = iv["d"]
+            d_big[iv.col, iv.support] = iv.d
         defect = ca.mtimes(xs, _sparse(d_big.T)) - h * rate
         lay.defect_rows = add(defect, 0.0, 0.0, np.tile(x_scale, lay.n_col), f"{ph.name} defects")
-        if lay.method == "lg":
+        if scheme.end_by_quadrature:
             e_big = np.zeros((len(lay.intervals), lay.n_points))
             q_big = np.zeros((len(lay.intervals), lay.n_col))
             for k, iv in enumerate(lay.intervals):
-                e_big[k, iv["start"]], e_big[k, iv["end"]] = -1.0, 1.0
-                q_big[k, iv["col"]] = iv["w"] * iv["length"] / 2.0
+                e_big[k, iv.start], e_big[k, iv.end] = -1.0, 1.0
+                q_big[k, iv.col] = iv.w * iv.length / 2.0
             quad = ca.mtimes(xs, _sparse(e_big.T)) - h * ca.mtimes(rate, _sparse(q_big.T))
             lay.quad_rows = add(quad, 0.0, 0.0, np.tile(x_scale, len(lay.intervals)),
                                 f"{ph.name} quadrature")
@@ -257,7 +290,7 @@ def transcribe(problem: Problem, method: str, guess_physical,
     _links(problem, layouts, ends, p, scale, add)
     nlp = {"x": z, "f": cost, "g": ca.vertcat(*cons.g) if cons.g else type(z)(0, 1)}
     lbg, ubg, g_scale = cons.arrays()
-    return Transcription(problem=problem, method=method, nlp=nlp, lbx=(lo - shift) / scale,
+    return Transcription(problem=problem, method=scheme.name, nlp=nlp, lbx=(lo - shift) / scale,
                          ubx=(hi - shift) / scale, lbg=lbg, ubg=ubg, scale=scale, shift=shift,
                          g_scale=g_scale, g_labels=cons.labels, v0=v0, layouts=layouts,
                          p=p_slice)
@@ -288,18 +321,15 @@ def _between_node_bounds(lay: PhaseLayout, xs, us, scale: np.ndarray, add) -> No
             np.tile(row_scale[rows], n), f"{ph.name} {kind} bounds between nodes")
 
 
-def _check_matrix(lay: PhaseLayout, iv: dict, kind: str) -> np.ndarray | None:
+def _check_matrix(lay: PhaseLayout, iv: Interval, kind: str) -> np.ndarray | None:
     """Rows evaluating one interval's polynomial at its check points, over all nodes."""
-    support, colloc, _, _ = interval_scheme(lay.method, iv["n"])
     if kind == "control":
-        nodes, columns, width = support[colloc], iv["col"], lay.n_col
+        nodes, columns, width = iv.control_local, np.arange(lay.n_col)[iv.col], lay.n_col
         if nodes.size < 2:
             return None
         checks = np.concatenate([[-1.0], 0.5 * (nodes[1:] + nodes[:-1]), [1.0]])
     else:
-        nodes, columns, width = support, list(iv["support"]), lay.n_points
-        if lay.method == "lg":
-            nodes, columns = np.append(support, 1.0), columns + [iv["end"]]
+        nodes, columns, width = iv.state_local, iv.state_points, lay.n_points
         checks = 0.5 * (nodes[1:] + nodes[:-1])
     checks = checks[~np.isin(checks, nodes)]
     m = np.zeros((checks.size, width))

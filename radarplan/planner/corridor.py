@@ -8,15 +8,12 @@ p_low gives it a feasible start instead.  Dijkstra runs in scipy's compiled grap
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from radarplan.models.aircraft import N_STATE
-from radarplan.models.numeric import evaluate
-from radarplan.models.rcs import PeaksRcs, RcsModel
+from radarplan.models.rcs import quiet_rcs
 from radarplan.scenario import Scenario
 from radarplan.world import World
 
@@ -25,20 +22,11 @@ _MOVES = ((1, 0), (0, 1), (1, 1), (1, -1), (2, 1), (1, 2), (2, -1), (1, -2))
 _SMOOTHING_PASSES = 20
 
 
-def quiet_rcs(world: World) -> RcsModel:
-    """The RCS model without its peaks, raised by what their skirts add everywhere (a
-    table model is used as it is)."""
-    rcs = world.rcs
-    if isinstance(rcs, PeaksRcs):
-        return replace(rcs.without_peaks(), base_dbsm=rcs.base_dbsm + rcs.skirt_floor_db())
-    return rcs
-
-
 def stealth_path(scenario: Scenario, world: World, cell_m: float = 2000.0,
                  margin_m: float = 150e3) -> list[np.ndarray] | None:
     """Per leg, the (2, n) polyline of the shortest route through cells where the quiet
     network Pd is at most p_low; None when some leg has no such route."""
-    pts = np.array([[p.x_km * 1e3, p.y_km * 1e3] for p in scenario.route.points()])
+    pts = np.array(scenario.route.points_m())
     xs = np.arange(pts[:, 0].min() - margin_m, pts[:, 0].max() + margin_m + cell_m, cell_m)
     ys = np.arange(pts[:, 1].min() - margin_m, pts[:, 1].max() + margin_m + cell_m, cell_m)
     gx, gy = np.meshgrid(xs, ys, indexing="ij")
@@ -46,8 +34,7 @@ def stealth_path(scenario: Scenario, world: World, cell_m: float = 2000.0,
     state[0], state[1] = gx.ravel(), gy.ravel()
     state[2] = scenario.route.start.altitude_m
     state[3] = scenario.uav.speed_min_mps
-    pd = evaluate(world.detection_function(quiet_rcs(world)), state)[0]
-    free = np.atleast_1d(pd) <= scenario.game.p_low
+    free = world.detect(state, quiet_rcs(world.rcs)).pd_network <= scenario.game.p_low
     graph = _grid_graph(free.reshape(gx.shape), cell_m)
     ny = ys.size
     legs = []

@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import math
 
-from radarplan.models.radar import Radar, db_to_linear
+from radarplan.models.radar import db_to_linear
+from radarplan.models.rcs import quietest_rcs_dbsm
 from radarplan.scenario import Scenario
 from radarplan.world import World
 
@@ -27,9 +28,9 @@ def _check_arrivals(scenario: Scenario) -> None:
     pts = scenario.route.points()
     v_max = scenario.uav.speed_max_mps
     distance = 0.0
-    for k in range(1, len(pts)):
+    for k, length in enumerate(scenario.route.leg_lengths_m(), start=1):
         a, b = pts[k - 1], pts[k]
-        distance += math.hypot(b.x_km - a.x_km, b.y_km - a.y_km) * 1e3
+        distance += length
         if b.arrival_max_s is not None and distance / v_max > b.arrival_max_s:
             raise InfeasibleScenario(
                 f"leg {k} ({a.name} -> {b.name}): reaching {b.name!r} by {b.arrival_max_s:g} s "
@@ -41,8 +42,7 @@ def _check_duration(scenario: Scenario) -> None:
     limit = scenario.route.max_duration_s
     if limit is None:
         return
-    pts = scenario.route.points()
-    length = sum(math.hypot(b.x_km - a.x_km, b.y_km - a.y_km) for a, b in zip(pts, pts[1:], strict=False))
+    length = scenario.route.length_m() / 1e3
     fastest = length * 1e3 / scenario.uav.speed_max_mps
     if fastest > limit:
         raise InfeasibleScenario(
@@ -50,18 +50,14 @@ def _check_duration(scenario: Scenario) -> None:
             f"speed_max_mps {scenario.uav.speed_max_mps:g}, longer than max_duration_s {limit:g}")
 
 
-def quiet_exposure_radius_m(radar: Radar, quietest_dbsm: float, p_low: float) -> float:
-    """Slant range inside which this radar alone sees Pd > p_low at the quietest aspect."""
-    return radar.range_for_pd(p_low, float(db_to_linear(quietest_dbsm)))
-
-
 def _check_route_points_near_radars(scenario: Scenario, world: World) -> None:
     game, uav = scenario.game, scenario.uav
     points = scenario.route.points()
-    quietest = float(min(world.rcs.dbsm_at([a * 0.1 for a in range(3600)])))
+    quietest = float(db_to_linear(quietest_rcs_dbsm(world.rcs)))
     for k, point in enumerate(points):
-        for spec, radar in zip(scenario.radars, world.radars, strict=True):
-            radius = quiet_exposure_radius_m(radar, quietest, game.p_low)
+        for r, (spec, radar) in enumerate(zip(scenario.radars, world.radars, strict=True)):
+            # Inside this slant range the radar alone sees even the quietest aspect.
+            radius = world.coverage_radius_m(r, game.p_low, quietest)
             h = point.altitude_m if point.altitude_m is not None else uav.altitude_max_m
             dh = max(abs(h - radar.h_m), abs(uav.altitude_max_m - radar.h_m)) \
                 if point.altitude_m is None else abs(h - radar.h_m)

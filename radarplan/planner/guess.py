@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from radarplan import ocp
-from radarplan.planner.formulation import Schedule, plan_controls, route_points_m
+from radarplan.planner.formulation import plan_controls
+from radarplan.planner.types import Schedule
 from radarplan.scenario import Scenario
 
 
@@ -15,9 +14,9 @@ def straight_line(scenario: Scenario, schedule: Schedule) -> dict[str, ocp.Guess
     """Each leg flown straight at the middle speed (or the given start speed), level."""
     u = scenario.uav
     speed = scenario.route.start.speed_mps or 0.5 * (u.speed_min_mps + u.speed_max_mps)
-    pts = route_points_m(scenario)
+    pts = np.array(scenario.route.points_m())
     points = scenario.route.points()
-    headings = np.unwrap([math.atan2(b[1] - a[1], b[0] - a[0]) for a, b in zip(pts, pts[1:], strict=False)])
+    headings = np.unwrap(scenario.route.leg_headings_rad())
     altitudes = [p.altitude_m for p in points]
     h = scenario.route.start.altitude_m
     leg_h = []
@@ -28,7 +27,7 @@ def straight_line(scenario: Scenario, schedule: Schedule) -> dict[str, ocp.Guess
     t_leg_start, samples = 0.0, {}
     for leg in range(len(pts) - 1):
         a, b = pts[leg], pts[leg + 1]
-        duration = float(np.hypot(*(b - a))) / speed
+        duration = scenario.route.leg_lengths_m()[leg] / speed
         t = np.linspace(t_leg_start, t_leg_start + duration, 50)
         s = (t - t_leg_start) / duration
         samples[leg] = (t, np.vstack([a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1]),

@@ -1,30 +1,67 @@
-"""Dense detection profile of a trajectory, as the scheduler needs it."""
+"""A guess trajectory sampled densely, as the scheduler sees it, and the RCS's quiet arcs."""
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
+
 import numpy as np
 
-from radarplan.models.geometry import slant_range_sq
-from radarplan.models.numeric import evaluate
-from radarplan.planner.corridor import quiet_rcs
-from radarplan.planner.schedule import Profile, arc_index
+from radarplan.models.rcs import PeaksRcs, RcsModel, loudest_rcs_m2, quiet_rcs
 from radarplan.world import World
 
 
-def loudest_rcs_m2(world: World) -> float:
-    return float(10.0 ** (np.max(world.rcs.dbsm_at(np.arange(0.0, 360.0, 0.05))) / 10.0))
+@dataclass
+class Profile:
+    t: np.ndarray
+    pd: np.ndarray            # network Pd with the full RCS model
+    arc: np.ndarray           # (radars, samples) quiet-arc index, -1 inside a peak
+    peak_pd: np.ndarray       # (radars, samples) Pd if the radar saw the loudest aspect
+    leg_ends: list[float]
+    aspect: np.ndarray | None = None   # (radars, samples) radians
+    quiet_pd: np.ndarray | None = None  # network Pd with the peak-free RCS
+
+
+def quiet_arcs(rcs: RcsModel, step_deg: float = 0.05) -> list[tuple[float, float]]:
+    """Azimuth arcs (centre, half width, radians) clear of every RCS peak.
+
+    For a peaks model a point is quiet where the peaks add less than 1 dB more than they
+    add at the quietest azimuth (0 dB for narrow Gaussian peaks; Lorentzian skirts never
+    fall that low); for a table, where the RCS is within 3 dB of its median.
+    """
+    az = np.arange(0.0, 360.0, step_deg)
+    if isinstance(rcs, PeaksRcs):
+        excess = rcs.peak_excess_db(az)
+        quiet = excess < excess.min() + 1.0
+    else:
+        level = rcs.dbsm_at(az)
+        quiet = level < np.median(level) + 3.0
+    if quiet.all():
+        return [(0.0, math.pi)]
+    first_loud = int(np.flatnonzero(~quiet)[0])
+    q = np.roll(quiet, -first_loud)  # starts on a loud sample, so no arc wraps
+    arcs = []
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], q.astype(int), [0]])))
+    for a, b in zip(edges[::2], edges[1::2], strict=True):
+        lo = az[(a + first_loud) % az.size]
+        width = (b - a - 1) * step_deg
+        arcs.append((math.radians(lo + width / 2), math.radians(width / 2)))
+    return arcs
+
+
+def arc_index(aspect_rad: np.ndarray, arcs: list[tuple[float, float]]) -> np.ndarray:
+    idx = np.full(aspect_rad.shape, -1)
+    for k, (c, h) in enumerate(arcs):
+        idx[np.cos(aspect_rad - c) >= math.cos(h)] = k
+    return idx
 
 
 def profile_of(world: World, t: np.ndarray, x: np.ndarray, leg_ends: list[float],
                arcs) -> Profile:
     """Network Pd, quiet-arc index and worst-aspect Pd of each radar along states ``x``."""
-    pd_net, _, _, cos_az, sin_az = evaluate(world.detection_function(), x)
-    n_r = len(world.radars)
-    cos_az, sin_az = np.reshape(cos_az, (n_r, t.size)), np.reshape(sin_az, (n_r, t.size))
-    aspect = np.arctan2(sin_az, cos_az)
-    loud = loudest_rcs_m2(world)
-    peak = np.vstack([r.pd(slant_range_sq(x[0], x[1], x[2], r.x_m, r.y_m, r.h_m), loud)
-                      for r in world.radars]) if n_r else np.zeros((0, t.size))
-    quiet = np.atleast_1d(evaluate(world.detection_function(quiet_rcs(world)), x)[0])
-    return Profile(t=t, pd=np.atleast_1d(pd_net), arc=arc_index(aspect, arcs), peak_pd=peak,
-                   leg_ends=list(leg_ends), aspect=aspect, quiet_pd=quiet)
+    seen = world.detect(x)
+    aspect = np.arctan2(seen.sin_az, seen.cos_az)
+    return Profile(t=t, pd=seen.pd_network, arc=arc_index(aspect, arcs),
+                   peak_pd=world.pd_at_rcs(x, loudest_rcs_m2(world.rcs)),
+                   leg_ends=list(leg_ends), aspect=aspect,
+                   quiet_pd=world.detect(x, quiet_rcs(world.rcs)).pd_network)

@@ -24,8 +24,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from radarplan.models.rcs import PeaksRcs, RcsModel
-from radarplan.planner.formulation import EXPOSURE, STEALTH, PhasePlan, Schedule, Sector
+from radarplan.planner.profile import Profile
+from radarplan.planner.types import PhasePlan, Schedule, Sector
+from radarplan.scenario import PhaseKind
+from radarplan.verify import above_intervals, merge_close
 
 RELEVANT_FRACTION = 0.5  # a radar matters in a phase once a peak would give it 0.5 p_low
 # Holding a radar in its arc through an excursion this deep turns the nose by about as
@@ -60,53 +62,6 @@ class Candidate:
     crossings: tuple[Crossing, ...] = ()   # what the exposures' indices refer to
 
 
-@dataclass
-class Profile:
-    """A guess trajectory sampled densely, as the scheduler sees it."""
-
-    t: np.ndarray
-    pd: np.ndarray            # network Pd with the full RCS model
-    arc: np.ndarray           # (radars, samples) quiet-arc index, -1 inside a peak
-    peak_pd: np.ndarray       # (radars, samples) Pd if the radar saw the loudest aspect
-    leg_ends: list[float]
-    aspect: np.ndarray | None = None   # (radars, samples) radians
-    quiet_pd: np.ndarray | None = None  # network Pd with the peak-free RCS
-
-
-def quiet_arcs(rcs: RcsModel, step_deg: float = 0.05) -> list[tuple[float, float]]:
-    """Azimuth arcs (centre, half width, radians) clear of every RCS peak.
-
-    For a peaks model a point is quiet where the peaks add less than 1 dB more than they
-    add at the quietest azimuth (0 dB for narrow Gaussian peaks; Lorentzian skirts never
-    fall that low); for a table, where the RCS is within 3 dB of its median.
-    """
-    az = np.arange(0.0, 360.0, step_deg)
-    if isinstance(rcs, PeaksRcs):
-        excess = rcs.peak_excess_db(az)
-        quiet = excess < excess.min() + 1.0
-    else:
-        level = rcs.dbsm_at(az)
-        quiet = level < np.median(level) + 3.0
-    if quiet.all():
-        return [(0.0, math.pi)]
-    first_loud = int(np.flatnonzero(~quiet)[0])
-    q = np.roll(quiet, -first_loud)  # starts on a loud sample, so no arc wraps
-    arcs = []
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], q.astype(int), [0]])))
-    for a, b in zip(edges[::2], edges[1::2], strict=True):
-        lo = az[(a + first_loud) % az.size]
-        width = (b - a - 1) * step_deg
-        arcs.append((math.radians(lo + width / 2), math.radians(width / 2)))
-    return arcs
-
-
-def arc_index(aspect_rad: np.ndarray, arcs: list[tuple[float, float]]) -> np.ndarray:
-    idx = np.full(aspect_rad.shape, -1)
-    for k, (c, h) in enumerate(arcs):
-        idx[np.cos(aspect_rad - c) >= math.cos(h)] = k
-    return idx
-
-
 def find_crossings(profile: Profile, p_low: float) -> list[Crossing]:
     out = []
     for r in range(profile.arc.shape[0]):
@@ -124,17 +79,8 @@ def find_crossings(profile: Profile, p_low: float) -> list[Crossing]:
 
 
 def find_events(profile: Profile, p_low: float, t_loss: float) -> list[tuple[float, float]]:
-    above = profile.pd > p_low
-    events: list[list[float]] = []
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], above.astype(int), [0]])))
-    t = profile.t
-    for a, b in zip(edges[::2], edges[1::2], strict=True):
-        start, end = t[a], t[min(b, t.size - 1)]
-        if events and start - events[-1][1] < t_loss:
-            events[-1][1] = end
-        else:
-            events.append([start, end])
-    return [(float(a), float(b)) for a, b in events]
+    """Stretches with network Pd above p_low, merged when closer than t_loss."""
+    return merge_close(above_intervals(profile.t, profile.pd, p_low, pad_start=False), t_loss)
 
 
 def _leg_of(time_s: float, leg_ends: list[float]) -> int:
@@ -301,7 +247,7 @@ def build_schedule(candidate: Candidate, profile: Profile, arcs: list[tuple[floa
             if centre - half - cursor < min_stealth_s:
                 continue  # no room in this leg: the exposure is dropped
             _stealth(phases, ends, leg, cursor, centre - half)
-            phases.append(PhasePlan(EXPOSURE, leg, ex.length_s, crossings=ex.crossings))
+            phases.append(PhasePlan(PhaseKind.EXPOSURE, leg, ex.length_s, crossings=ex.crossings))
             ends.append(centre + half)
             cursor = centre + half
         _stealth(phases, ends, leg, cursor, leg_end)
@@ -316,7 +262,7 @@ def _stealth(phases: list[PhasePlan], ends: list[float], leg: int, start: float,
     """Stealth from ``start`` to ``end`` as phases of at most MAX_STEALTH_PHASE_S."""
     count = max(1, math.ceil((end - start) / MAX_STEALTH_PHASE_S))
     for k in range(1, count + 1):
-        phases.append(PhasePlan(STEALTH, leg, (end - start) / count))
+        phases.append(PhasePlan(PhaseKind.STEALTH, leg, (end - start) / count))
         ends.append(start + (end - start) * k / count)
 
 
@@ -326,14 +272,14 @@ def manual_schedule(leg_kinds: list[list[str]], profile: Profile, crossings: lis
     phases, ends, leg_start = [], [], 0.0
     exposure_times = []
     for leg, (kinds, leg_end) in enumerate(zip(leg_kinds, profile.leg_ends, strict=True)):
-        n_exp = kinds.count(EXPOSURE)
+        n_exp = kinds.count(PhaseKind.EXPOSURE)
         exp_len = min(0.6 * t_exposure, 0.5 * (leg_end - leg_start) / max(n_exp, 1))
         stealth_len = (leg_end - leg_start - n_exp * exp_len) / max(len(kinds) - n_exp, 1)
         cursor = leg_start
         for kind in kinds:
-            length = exp_len if kind == EXPOSURE else stealth_len
-            phases.append(PhasePlan(kind, leg, length))
-            if kind == EXPOSURE:
+            length = exp_len if kind == PhaseKind.EXPOSURE else stealth_len
+            phases.append(PhasePlan(PhaseKind(kind), leg, length))
+            if kind == PhaseKind.EXPOSURE:
                 exposure_times.append((len(phases) - 1, cursor + length / 2))
             cursor += length
             ends.append(cursor)
@@ -352,10 +298,11 @@ def _assign_sectors(schedule: Schedule, ends: list[float], profile: Profile,
                     crossings: list[Crossing], arcs, p_low: float) -> None:
     n_radars = profile.arc.shape[0]
     current = [_first_arc(profile.arc[r]) for r in range(n_radars)]
-    taken = {i for plan in schedule.phases if plan.kind == EXPOSURE for i in plan.crossings}
+    taken = {i for plan in schedule.phases if plan.kind == PhaseKind.EXPOSURE
+             for i in plan.crossings}
     start = float(profile.t[0])
     for plan, end in zip(schedule.phases, ends, strict=True):
-        if plan.kind == EXPOSURE:
+        if plan.kind == PhaseKind.EXPOSURE:
             for i in plan.crossings:
                 current[crossings[i].radar] = crossings[i].to_arc
             start = end

@@ -1,0 +1,52 @@
+"""A candidate schedule solved by continuation, from its reshaped guess to the full rules.
+
+First the path that respects every quiet sector with the schedule's timing held near the
+guess (Pd left free), then the full radar rules from there.  If the full solve fails,
+relaxed p_low levels re-solve the full solve's NLP with other bounds (no new build), and
+the full rules are tried again from the last relaxed plan that converged.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from radarplan import ocp
+from radarplan.planner.formulation import STEALTH_PD, stealth_pd_bound
+
+WINDOW_S = 10.0  # the sectors step holds each phase's end within this of the schedule's
+
+
+def continue_to_full_rules(build: Callable[..., ocp.Problem], solve, guess, ends: list[float],
+                           p_low: float, note: Callable[[str], None]):
+    """(full solve result, steps taken), or (the failed result, steps) when it fails.
+
+    ``build(**overrides)`` makes the candidate's problem (``p_low`` and ``end_windows``
+    overridable); ``solve(problem, guess, label, **kw)`` solves one step.
+    """
+    windows = [(e - WINDOW_S, e + WINDOW_S) for e in ends]
+    windows[-1] = (0.0, np.inf)
+    steps = []
+    # The quiet-sector step is a problem of its own: the same NLP with the Pd rows left
+    # unbounded took 3x the iterations on Scenario 1 (185 against 66).
+    shaped = solve(build(p_low=1.0, end_windows=windows), guess, "sectors")
+    if shaped.success:
+        guess = shaped
+        steps.append("quiet sectors with the schedule's timing held")
+    problem = build()
+    full = solve(problem, guess, "full solve")
+    has_pd = any(c.name == STEALTH_PD for ph in problem.phases for c in ph.path)
+    if not full.success and has_pd:
+        note("full solve failed; relaxing p_low and tightening again")
+        for level in (min(0.5, 2.5 * p_low), 1.5 * p_low):
+            relaxed = solve(problem, guess, f"relaxed p_low {level:.2g}", reuse=full,
+                            bounds=ocp.Bounds(path={STEALTH_PD: (-np.inf,
+                                                                 stealth_pd_bound(level))}))
+            if relaxed.success:
+                guess = relaxed
+                steps.append(f"p_low relaxed to {level:.2g}")
+        full = solve(problem, guess, "full solve", reuse=full)
+    if full.success:
+        steps.append(f"p_low {p_low:g}")
+    return full, steps

@@ -1,0 +1,277 @@
+"""One planning run: the scenario, its world and objective, and the stages as methods.
+
+Names of the starts: the *no-rules solve* flies the route with no radar rule; the
+*stealth-route solve* flies the shortest stealthy grid route with Pd <= p_low at the
+quiet aspect, when the no-rules path sits in coverage too long; IPOPT's own warm start
+(``warm_start_init_point``) is used only to re-solve on a refined mesh.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from radarplan import ocp
+from radarplan.models.rcs import quiet_rcs
+from radarplan.planner import guess as guesses
+from radarplan.planner.continuation import continue_to_full_rules
+from radarplan.planner.corridor import sampled, stealth_path
+from radarplan.planner.formulation import (
+    aircraft_controls,
+    build_problem,
+    plan_controls,
+    references,
+)
+from radarplan.planner.profile import Profile, profile_of, quiet_arcs
+from radarplan.planner.schedule import (
+    Candidate,
+    build_schedule,
+    find_crossings,
+    manual_schedule,
+    search_order,
+)
+from radarplan.planner.types import PhasePlan, Schedule
+from radarplan.scenario import PhaseKind, Scenario
+from radarplan.verify import FlightPhase, Track, Verdict, exposure_intervals, judge, resimulate
+from radarplan.world import World
+
+PROFILE_STEP_S = 0.1
+DYNAMICS_TOLERANCE = 1e-4  # relative error estimate an interval must meet when refining
+
+
+class PlanningError(Exception):
+    """No plan could be produced (the solver failed or the scenario is infeasible)."""
+
+
+class Reporter:
+    """Receives progress; the CLI shows it live, tests ignore it."""
+
+    def stage(self, name: str) -> None: ...
+
+    def iteration(self, info: dict) -> None: ...
+
+    def note(self, text: str) -> None: ...
+
+
+@dataclass
+class StageRecord:
+    name: str
+    wall_s: float
+    ipopt_s: float = 0.0
+    build_s: float = 0.0
+    iterations: int = 0
+    status: str = ""
+    detail: str = ""
+
+
+@dataclass
+class CandidateRecord:
+    label: str
+    schedule: str
+    status: str
+    objective: float | None
+    verdict: str
+    wall_s: float
+    reasons: list[str] = field(default_factory=list)
+
+
+@dataclass
+class Plan:
+    scenario: Scenario
+    world: World
+    schedule: Schedule
+    result: ocp.Result
+    verdict: Verdict
+    track: Track
+    phases: list[FlightPhase]
+    weights: dict[str, float]
+    stages: list[StageRecord] = field(default_factory=list)
+    candidates: list[CandidateRecord] = field(default_factory=list)
+    continuation: list[str] = field(default_factory=list)
+    rules: bool = True
+    no_rules: ocp.Result | None = None   # the no-rules solve this plan started from
+
+    @property
+    def won(self) -> bool:
+        return self.verdict.won
+
+
+class PlannerSession:
+    """Holds what every stage shares; each stage is a method, recorded as it runs."""
+
+    def __init__(self, scenario: Scenario, world: World, weights: dict[str, float],
+                 reporter: Reporter | None = None):
+        self.scenario, self.world, self.weights = scenario, world, weights
+        self.refs = references(scenario, world)
+        self.reporter = reporter or Reporter()
+        self.stages: list[StageRecord] = []
+        self.started = time.perf_counter()
+
+    # -- solving one problem -------------------------------------------------------
+
+    def problem(self, schedule: Schedule, **overrides) -> ocp.Problem:
+        return build_problem(self.scenario, self.world, schedule, weights=self.weights,
+                             refs=self.refs, **overrides)
+
+    def solve(self, problem: ocp.Problem, guess, label: str, **kwargs) -> ocp.Result:
+        solver = self.scenario.solver
+        t0 = time.perf_counter()
+        r = ocp.solve(problem, guess=guess, tolerance=solver.tolerance,
+                      max_iterations=solver.max_iterations,
+                      max_wall_time_s=solver.max_wall_time_s,
+                      on_iteration=lambda info: self.reporter.iteration({**info, "stage": label}),
+                      **kwargs)
+        self.stages.append(StageRecord(label, time.perf_counter() - t0, r.stats.ipopt_s,
+                                       r.stats.build_s, r.stats.iterations, r.status.value))
+        return r
+
+    # -- the stages ----------------------------------------------------------------
+
+    def no_rules_solve(self, seed: ocp.Result | None = None) -> tuple[Schedule, ocp.Result]:
+        """The route flown with no radar rule, from straight legs (or ``seed``)."""
+        self.reporter.stage("no-rules solve")
+        free = Schedule.free(len(self.scenario.route.points()) - 1)
+        result = self.solve(self.problem(free), seed or guesses.straight_line(self.scenario, free),
+                            "no-rules solve")
+        if not result.success:
+            raise PlanningError(f"no-rules solve failed: {result.status.value} "
+                                f"({result.message})")
+        return free, result
+
+    def stealth_route_solve(self, no_rules: ocp.Result) -> ocp.Result | None:
+        """A start that stays stealthy at the quiet aspect, when the no-rules one does not.
+
+        Only when the no-rules path spends longer than t_exposure in quiet-aspect
+        coverage: then the shortest stealthy grid route seeds a solve with Pd <= p_low on
+        the peak-free RCS, and the schedule is planned along that instead.
+        """
+        scenario, game = self.scenario, self.scenario.game
+        quiet = quiet_rcs(self.world.rcs)
+        t = np.arange(0.0, no_rules.phases[-1].tf, 1.0)
+        pd = self.world.detect(no_rules.sol(t)[0], quiet).pd_network
+        if not any(b - a > game.t_exposure_s for a, b in exposure_intervals(t, pd, game.p_low)):
+            return None
+        self.reporter.stage("stealth-route solve")
+        legs = stealth_path(scenario, self.world)
+        if legs is None:
+            self.reporter.note("no stealthy grid route: scheduling on the no-rules solve")
+            return None
+        speed = 0.5 * (scenario.uav.speed_min_mps + scenario.uav.speed_max_mps)
+        t_g, x_g, ends = sampled(legs, scenario.route.start.altitude_m, speed)
+        u_g = plan_controls(np.vstack([np.zeros_like(t_g), np.zeros_like(t_g),
+                                       np.ones_like(t_g)]))
+        starts = [0.0, *ends[:-1]]
+        schedule = Schedule([PhasePlan(PhaseKind.STEALTH, k, e - b) for k, (b, e) in
+                             enumerate(zip(starts, ends, strict=True))])
+        result = self.solve(self.problem(schedule, rcs=quiet),
+                            guesses.split(schedule, t_g, x_g, u_g, ends, ends),
+                            "stealth-route solve")
+        return result if result.success else None
+
+    def profile(self, source: ocp.Result) -> tuple[Profile, tuple]:
+        """The source path sampled densely, as the scheduler sees it; and the samples."""
+        leg_ends = [ph.tf for ph in source.phases]
+        t = np.arange(0.0, leg_ends[-1], PROFILE_STEP_S)
+        x, u = source.sol(t)
+        arcs = quiet_arcs(self.world.rcs)
+        return profile_of(self.world, t, x, leg_ends, arcs), (t, x, u, arcs)
+
+    def candidates(self, profile: Profile, arcs, budget: int | None = None
+                   ) -> tuple[list[Candidate], list, list | None]:
+        """The schedules to try in order, the crossings they refer to, manual phases."""
+        t0 = time.perf_counter()
+        game, solver = self.scenario.game, self.scenario.solver
+        crossings = find_crossings(profile, game.p_low)
+        manual = manual_phases(self.scenario)
+        tried = [Candidate("manual (scenario phases)", ())] if manual else search_order(
+            profile, crossings, arcs, game.p_low, game.t_exposure_s, game.t_loss_s,
+            budget or solver.schedule_candidates)
+        self.stages.append(StageRecord(
+            "schedule", time.perf_counter() - t0,
+            detail=f"{len(crossings)} peak crossings, {len(tried[0].exposures)} exposures in "
+                   f"the first of {len(tried)} candidates"))
+        return tried, crossings, manual
+
+    def layout(self, cand: Candidate, profile: Profile, crossings, manual, arcs):
+        game = self.scenario.game
+        if manual:
+            return manual_schedule(manual, profile, crossings, arcs, game.p_low,
+                                   game.t_exposure_s)
+        return build_schedule(cand, profile, arcs, game.p_low)
+
+    def solve_candidate(self, schedule: Schedule, ends: list[float], profile: Profile,
+                        samples) -> tuple[ocp.Result, list[str]]:
+        t, x, u, _ = samples
+        guess = guesses.split(schedule, t, x, u, profile.leg_ends, ends)
+        return continue_to_full_rules(lambda **kw: self.problem(schedule, **kw), self.solve,
+                                      guess, ends, self.scenario.game.p_low,
+                                      self.reporter.note)
+
+    def verify(self, schedule: Schedule, result: ocp.Result, continuation: list[str],
+               rules: bool = True) -> Plan:
+        """Re-fly the plan densely, independently of the transcription, and judge it."""
+        t0 = time.perf_counter()
+        phases = flight_phases(schedule, result)
+        states = lambda t: result.sol(t)[0]  # noqa: E731
+        controls = planned_controls(result)
+        track = resimulate(self.scenario, self.world, result.phases[0].x[:, 0], controls, phases,
+                           restart=states)
+        verdict = judge(self.scenario, track, phases, planned_states=states,
+                        planned_controls=controls,
+                        waypoint_tolerance_m=self.scenario.solver.waypoint_tolerance_m)
+        self.stages.append(StageRecord("verify", time.perf_counter() - t0, status=verdict.label,
+                                       detail="; ".join(verdict.reasons)))
+        return Plan(self.scenario, self.world, schedule, result, verdict, track, phases,
+                    self.weights, self.stages, [], list(continuation), rules)
+
+    def refine(self, plan: Plan) -> Plan:
+        """Refine the mesh where the plan failed its check, re-solve, re-check.
+
+        Intervals holding a stealth violation are halved; intervals whose dynamics error
+        estimate exceeds the tolerance get more nodes or are split (``ocp.refine_problem``).
+        """
+        rule = ocp.Refinement(tolerance=DYNAMICS_TOLERANCE, min_nodes=6,
+                              max_nodes=max(self.scenario.solver.nodes_per_phase, 8))
+        for round_no in range(1, self.scenario.solver.mesh_max_rounds + 1):
+            if plan.won:
+                return plan
+            bad = [t for a, b in plan.verdict.stealth_violations for t in (a, b)]
+            halve = {ph.name: [t for t in bad if ph.t0 <= t <= ph.tf]
+                     for ph in plan.result.phases}
+            finer = ocp.refine_problem(plan.result.problem, plan.result, rule, halve)
+            if finer is None:
+                return plan
+            label = f"refine round {round_no}"
+            self.reporter.stage(label)
+            result = self.solve(finer, plan.result, label, warm_start=True)
+            if not result.success:
+                return plan
+            plan = self.verify(plan.schedule, result,
+                               plan.continuation + [f"mesh refined (round {round_no})"],
+                               plan.rules)
+        return plan
+
+    def diagnose(self) -> str:
+        failed = [s for s in self.stages if s.status and s.status not in (
+            "converged", "acceptable", "won", "lost")]
+        last = failed[-1] if failed else None
+        what = f"{last.name}: {last.status}" if last else "no candidate schedule could be solved"
+        return f"no feasible plan found ({what}); see docs for what makes a scenario infeasible"
+
+
+def manual_phases(scenario: Scenario) -> list[list[str]] | None:
+    legs = [p.phases for p in scenario.route.points()[1:]]
+    if all(kinds is None for kinds in legs):
+        return None
+    return [kinds or [PhaseKind.STEALTH] for kinds in legs]
+
+
+def flight_phases(schedule: Schedule, result: ocp.Result) -> list[FlightPhase]:
+    return [FlightPhase(plan.kind, plan.leg, ph.t0, ph.tf, ph.break_times)
+            for plan, ph in zip(schedule.phases, result.phases, strict=True)]
+
+
+def planned_controls(result: ocp.Result):
+    return lambda t: aircraft_controls(result.sol(t)[1])
