@@ -8,14 +8,18 @@ from __future__ import annotations
 
 import csv
 import json
+import os
+import signal
 import subprocess
 import sys
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from radarplan.exit_codes import ExitCode
+from radarplan.interrupt import STOP
 
 STATUS_BY_CODE = {ExitCode.WON: "won", ExitCode.BAD_INPUT: "bad input", ExitCode.LOST: "lost",
                   ExitCode.NO_PLAN: "no plan"}
@@ -57,21 +61,51 @@ def _out_dirs(files: list[Path], root: Path) -> list[Path]:
     return out
 
 
+_children: set[subprocess.Popen] = set()
+_children_lock = threading.Lock()
+
+
+def end_children(*_signal) -> None:
+    """End every solve still running, with its own children (each has its own group)."""
+    with _children_lock:
+        running = list(_children)
+    for proc in running:
+        try:
+            os.killpg(proc.pid, signal.SIGTERM)
+        except ProcessLookupError:
+            pass
+
+
 def run_one(scenario: Path, out_dir: Path, timeout_s: float | None,
             overrides: list[str]) -> JobResult:
     cmd = [sys.executable, "-m", "radarplan.cli", "solve", str(scenario), "-o", str(out_dir),
            "--quiet", "--no-plots", *[a for o in overrides for a in ("--set", o)]]
     start = time.perf_counter()
+    if STOP.is_set():
+        return JobResult(str(scenario), "none", None, None, None, None, 0.0, "not run",
+                         "interrupted before it started")
+    # A session of its own: ending the batch ends the solve and anything it started.
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    with _children_lock:
+        _children.add(proc)
     try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s)
+        stdout, stderr = proc.communicate(timeout=timeout_s)
     except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
         return JobResult(str(scenario), "none", None, None, None, None,
                          time.perf_counter() - start, "timeout",
                          f"stopped after {timeout_s:g} s")
+    finally:
+        with _children_lock:
+            _children.discard(proc)
     wall = time.perf_counter() - start
     status = STATUS_BY_CODE.get(proc.returncode, f"crashed (exit {proc.returncode})")
     planned = proc.returncode in (ExitCode.WON, ExitCode.LOST)
-    message = proc.stdout.strip() if planned else (proc.stderr.strip().splitlines() or [""])[-1]
+    # A failure keeps all it said (the first line is often the useful one), on one line.
+    message = stdout.strip() if planned else " | ".join(
+        line.strip() for line in stderr.strip().splitlines() if line.strip())
     summary_path = out_dir / "summary.json"
     if planned and summary_path.exists():
         s = json.loads(summary_path.read_text())

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+import os
 from pathlib import Path
 
 import typer
@@ -10,15 +12,19 @@ from rich.table import Table
 
 from radarplan import __version__
 from radarplan.exit_codes import ExitCode
+from radarplan.interrupt import STOP, Interrupted, critical, interruptible
 from radarplan.objective import PRESETS, TERMS
+from radarplan.text import literal
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="Plan trajectories that win the radar game.")
-out = Console()
-err = Console(stderr=True, highlight=False, soft_wrap=True)
+# Neither console interprets markup, emoji codes or highlighting: what they print includes
+# user text (names, descriptions, file names), which must appear as written.
+out = Console(markup=False, emoji=False, highlight=False, soft_wrap=True)
+err = Console(stderr=True, markup=False, emoji=False, highlight=False, soft_wrap=True)
 
-EXIT_WON, EXIT_BAD_INPUT, EXIT_LOST, EXIT_NO_PLAN = (ExitCode.WON, ExitCode.BAD_INPUT,
-                                                     ExitCode.LOST, ExitCode.NO_PLAN)
+EXIT_WON, EXIT_BAD_INPUT, EXIT_LOST, EXIT_NO_PLAN, EXIT_INTERRUPTED = (
+    ExitCode.WON, ExitCode.BAD_INPUT, ExitCode.LOST, ExitCode.NO_PLAN, ExitCode.INTERRUPTED)
 PRESET_NAMES = tuple(PRESETS)
 
 
@@ -34,6 +40,15 @@ def main(version: bool = typer.Option(False, "--version", callback=_version, is_
     """Plan trajectories that win the radar game."""
 
 
+def _say(console: Console, text: str) -> None:
+    """Print one message with any user text in it shown literally."""
+    console.print(literal(text))
+
+
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}" + ("" if n == 1 else "s")
+
+
 def load_or_exit(path: Path, overrides: list[str] | None = None):
     """Load a scenario; on bad input print one line per problem and exit with code 2."""
     from radarplan.loader import ScenarioError, load_scenario
@@ -42,8 +57,34 @@ def load_or_exit(path: Path, overrides: list[str] | None = None):
         return load_scenario(path, overrides)
     except ScenarioError as exc:
         for problem in exc.problems:
-            err.print(str(problem), markup=False)
+            _say(err, str(problem))
         raise typer.Exit(EXIT_BAD_INPUT) from None
+
+
+def writable_dir_or_exit(path: Path) -> None:
+    """Refuse an output folder that cannot hold results, before any work is done."""
+    resolved = path.resolve()
+    if resolved == Path(resolved.anchor) or resolved == Path.home().resolve():
+        _say(err, f"{path}: refusing to write results into {resolved}; name a folder of "
+                  "their own")
+        raise typer.Exit(EXIT_BAD_INPUT)
+    if path.exists() and not path.is_dir():
+        _say(err, f"{path}: exists and is not a directory")
+        raise typer.Exit(EXIT_BAD_INPUT)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        probe = path / f".radarplan-probe-{os.getpid()}"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        _say(err, f"{path}: cannot write results there ({exc.strerror or exc})")
+        raise typer.Exit(EXIT_BAD_INPUT) from None
+
+
+def finite_seconds(value: float | None) -> float | None:
+    if value is not None and not math.isfinite(value):
+        raise typer.BadParameter("must be a finite number of seconds")
+    return value
 
 
 @app.command()
@@ -53,14 +94,14 @@ def validate(scenario: Path = typer.Argument(..., help="Scenario YAML file.")):
 
     s = load_or_exit(scenario)
     world = build_world(s)
-    out.print(f"[bold]{s.name}[/bold]: {len(s.radars)} radars, "
-              f"{len(s.route.waypoints)} waypoints. {s.description}".rstrip())
+    _say(out, f"{s.name}: {_count(len(s.radars), 'radar')}, "
+              f"{_count(len(s.route.waypoints), 'waypoint')}. {literal(s.description)}".rstrip())
     radars = Table(title="Radars: slant range (km) at which Pd = 0.5")
     for col in ("radar", "band", "x_km", "y_km", "-20 dBsm", "-10 dBsm", "0 dBsm"):
         radars.add_column(col, justify="right" if col not in ("radar", "band") else "left")
     for k, spec in enumerate(s.radars):
         ranges = pd_half_ranges_km(world, k)
-        radars.add_row(spec.name, spec.band, f"{spec.x_km:g}", f"{spec.y_km:g}",
+        radars.add_row(spec.name, literal(spec.band), f"{spec.x_km:g}", f"{spec.y_km:g}",
                        *(f"{r:.1f}" for r in ranges))
     out.print(radars)
     legs = Table(title="Route legs (straight line)")
@@ -75,7 +116,7 @@ def validate(scenario: Path = typer.Argument(..., help="Scenario YAML file.")):
     g = s.game
     out.print(f"game: t_exposure {g.t_exposure_s:g} s, t_loss {g.t_loss_s:g} s, "
               f"p_low {g.p_low:g}, p_high {g.p_high:g}")
-    out.print("[green]scenario is valid[/green]")
+    out.print("scenario is valid", style="green")
 
 
 @app.command()
@@ -91,30 +132,47 @@ def plot(
     """Draw the plan view, detection, profile, 3-D and RCS figures of a result."""
     import json
 
-    from radarplan.plot import PlotError, all_figures, read_trajectory
+    from radarplan.plot import PlotError, all_figures, check_result, read_trajectory
     from radarplan.world import build_world
 
     if fmt not in ("png", "svg"):
-        err.print(f"--format: must be png or svg (got {fmt!r})", markup=False)
+        _say(err, f"--format: must be png or svg (got {fmt!r})")
         raise typer.Exit(EXIT_BAD_INPUT)
     csv_path = result / "trajectory.csv" if result.is_dir() else result
-    if scenario is None:
-        summary_path = csv_path.parent / "summary.json"
+    summary_path = csv_path.parent / "summary.json"
+    summary = None
+    if summary_path.is_file():
         try:
-            scenario = Path(json.loads(summary_path.read_text())["scenario"]["file"])
-        except (OSError, ValueError, KeyError, TypeError):
-            err.print(f"{summary_path}: no readable summary naming the scenario; "
-                      "pass --scenario", markup=False)
+            summary = json.loads(summary_path.read_text(encoding="utf-8"))
+            if not isinstance(summary, dict):
+                raise ValueError("not a mapping")
+        except (OSError, ValueError) as exc:
+            _say(err, f"{summary_path}: not a readable summary ({exc})")
             raise typer.Exit(EXIT_BAD_INPUT) from None
+    named = scenario is None
+    if named:
+        try:
+            scenario = Path(summary["scenario"]["file"])
+        except (KeyError, TypeError):
+            _say(err, f"{summary_path}: no readable summary naming the scenario; "
+                      "pass --scenario")
+            raise typer.Exit(EXIT_BAD_INPUT) from None
+        if not scenario.is_absolute() and not scenario.exists():
+            scenario = csv_path.parent / scenario
     s = load_or_exit(scenario)
     try:
         trajectory = read_trajectory(csv_path)
+        check_result(trajectory, csv_path, summary, s, scenario if named else None)
         paths = all_figures(trajectory, s, build_world(s), output or csv_path.parent, fmt, dpi)
     except PlotError as exc:
-        err.print(str(exc), markup=False)
+        _say(err, str(exc))
+        raise typer.Exit(EXIT_BAD_INPUT) from None
+    except OSError as exc:
+        _say(err, f"{output or csv_path.parent}: cannot write the figures "
+                  f"({exc.strerror or exc})")
         raise typer.Exit(EXIT_BAD_INPUT) from None
     for p in paths:
-        out.print(f"wrote {p}", markup=False)
+        _say(out, f"wrote {p}")
 
 
 @app.command()
@@ -122,7 +180,7 @@ def batch(
     paths: list[Path] = typer.Argument(..., help="Scenario files or directories of them."),
     output: Path = typer.Option(Path("out/batch"), "-o", "--output", help="Output directory."),
     jobs: int = typer.Option(2, "--jobs", min=1, help="Scenarios solved at once."),
-    timeout_s: float = typer.Option(None, "--timeout-s", min=1.0,
+    timeout_s: float = typer.Option(None, "--timeout-s", min=1.0, callback=finite_seconds,
                                     help="Stop a scenario after this many seconds."),
     overrides: list[str] = typer.Option(None, "--set", help="key.path=value for every "
                                                             "scenario (repeatable)."),
@@ -131,36 +189,40 @@ def batch(
 ):
     """Solve many scenarios in parallel; write summary.csv and summary.md.  Exit code 0
     when every scenario won, 1 otherwise."""
-    from radarplan.batch import collect, run_batch, write_tables
+    from radarplan.batch import collect, end_children, run_batch, write_tables
 
+    writable_dir_or_exit(output)
     files = collect(paths)
     if not files:
-        err.print("batch: no scenario files found", markup=False)
+        _say(err, "batch: no scenario files found")
         raise typer.Exit(EXIT_BAD_INPUT)
     missing = [f for f in files if not f.is_file()]
     if missing:
-        err.print(f"{missing[0]}: no such file", markup=False)
+        _say(err, f"{missing[0]}: no such file")
         raise typer.Exit(EXIT_BAD_INPUT)
     if dask:
         try:
             from distributed import Client
         except ImportError:
-            err.print("--dask: install the extra first: pip install 'radarplan[dask]'",
-                      markup=False)
+            _say(err, "--dask: install the extra first: pip install 'radarplan[dask]'")
             raise typer.Exit(EXIT_BAD_INPUT) from None
         try:
             with Client(dask, timeout=30) as client:
                 results = run_batch(files, output, jobs, timeout_s, overrides or [],
                                     client.submit)
         except OSError as exc:
-            err.print(f"--dask: cannot reach the scheduler at {dask} ({exc})", markup=False)
+            err.print(f"--dask: cannot reach the scheduler at {dask} ({exc})")
             raise typer.Exit(EXIT_NO_PLAN) from None
     else:
-        results = run_batch(files, output, jobs, timeout_s, overrides or [])
+        with interruptible(on_signal=end_children):
+            results = run_batch(files, output, jobs, timeout_s, overrides or [])
+        if STOP.is_set():
+            _say(err, "batch: interrupted; the solves running were ended")
+            raise typer.Exit(EXIT_INTERRUPTED)
     csv_path, md_path = write_tables(results, output)
     for r in results:
-        out.print(f"{r.exit_status:>10}  {r.scenario}  {r.message}", markup=False)
-    out.print(f"wrote {csv_path} and {md_path}", markup=False)
+        _say(out, f"{r.exit_status:>10}  {r.scenario}  {r.message}")
+    _say(out, f"wrote {csv_path} and {md_path}")
     raise typer.Exit(ExitCode.WON if all(r.verdict == "won" for r in results)
                      else ExitCode.NOT_ALL_WON)
 
@@ -175,9 +237,9 @@ def _weight_grid(items: list[str]) -> dict[str, list[float]]:
             numbers = [float(v) for v in text.split(",") if v.strip()]
         except ValueError:
             numbers = []
-        if not sep or name not in TERMS or not numbers or any(not v >= 0 for v in numbers):
-            err.print(f"--weight: give TERM=v1,v2,... with TERM one of {', '.join(TERMS)} and "
-                      f"non-negative numbers (got {item!r})", markup=False)
+        if not sep or name not in TERMS or not numbers or any(not 0 <= v < math.inf for v in numbers):
+            _say(err, f"--weight: give TERM=v1,v2,... with TERM one of {', '.join(TERMS)} and "
+                      f"non-negative numbers (got {item!r})")
             raise typer.Exit(EXIT_BAD_INPUT)
         values[name] = numbers
     return values
@@ -193,7 +255,7 @@ def sweep(
     output: Path = typer.Option(Path("out/sweep"), "-o", "--output", help="Output directory."),
     jobs: int = typer.Option(1, "--jobs", min=1,
                              help="Points solved at once; 1 seeds each from the last."),
-    timeout_s: float = typer.Option(None, "--timeout-s", min=1.0,
+    timeout_s: float = typer.Option(None, "--timeout-s", min=1.0, callback=finite_seconds,
                                     help="Per point, with --jobs > 1 or --dask."),
     dask: str = typer.Option(None, "--dask", help="Address of a Dask scheduler."),
 ):
@@ -209,12 +271,17 @@ def sweep(
     try:
         weights = grid(values)
     except ValueError as exc:
-        err.print(f"sweep: {exc}", markup=False)
+        _say(err, f"sweep: {exc}")
         raise typer.Exit(EXIT_BAD_INPUT) from None
+    writable_dir_or_exit(output)
     s = load_or_exit(scenario)
     if jobs == 1 and not dask:
-        with LiveReporter(err) as live:
-            points = run_sequential(scenario, s, build_world(s), weights, output, live)
+        try:
+            with interruptible(), LiveReporter(err) as live:
+                points = run_sequential(scenario, s, build_world(s), weights, output, live)
+        except Interrupted:
+            _say(err, "sweep: interrupted")
+            raise typer.Exit(EXIT_INTERRUPTED) from None
     else:
         def job(w, submit=None):
             sets = ["objective.preset=null", f"objective.weights={json.dumps(w)}"]
@@ -227,8 +294,14 @@ def sweep(
                 results = [f.result() for f in [job(w, client.submit) for w in weights]]
         else:
             from concurrent.futures import ThreadPoolExecutor
-            with ThreadPoolExecutor(max_workers=jobs) as pool:
+
+            from radarplan.batch import end_children
+            with interruptible(on_signal=end_children), \
+                    ThreadPoolExecutor(max_workers=jobs) as pool:
                 results = list(pool.map(job, weights))
+            if STOP.is_set():
+                _say(err, "sweep: interrupted; the solves running were ended")
+                raise typer.Exit(EXIT_INTERRUPTED)
         points = []
         for w, r in zip(weights, results, strict=True):
             path = output / label(w) / "summary.json"
@@ -239,9 +312,9 @@ def sweep(
                 points.append(SweepPoint(w, "none", message=r.message))
     mark_dominated(points)
     for path in write(points, output, s.name):
-        out.print(f"wrote {path}", markup=False)
+        _say(out, f"wrote {path}")
     front = sum(not p.dominated for p in points)
-    out.print(f"{front} of {len(points)} points on the front", markup=False)
+    _say(out, f"{front} of {len(points)} points on the front")
 
 
 class LiveReporter:
@@ -261,15 +334,31 @@ class LiveReporter:
 
     def stage(self, name: str) -> None:
         self.name = name
-        self.status.update(f"[bold]{name}[/bold]")
+        self.status.update(literal(name))
 
     def iteration(self, info: dict) -> None:
-        self.status.update(f"[bold]{self.name}[/bold] ({info.get('stage', '')}): iteration "
+        self.status.update(f"{literal(self.name)} ({info.get('stage', '')}): iteration "
                            f"{info['iteration']}, objective {info['objective']:.5g}, "
                            f"infeasibility {info.get('infeasibility', 0.0):.1e}")
 
     def note(self, text: str) -> None:
-        self.console.print(f"  {text}", markup=False)
+        _say(self.console, f"  {text}")
+
+    def stopped(self) -> bool:
+        return STOP.is_set()
+
+
+class QuietReporter:
+    """Shows nothing; stops when the user interrupts."""
+
+    def stage(self, name: str) -> None: ...
+
+    def iteration(self, info: dict) -> None: ...
+
+    def note(self, text: str) -> None: ...
+
+    def stopped(self) -> bool:
+        return STOP.is_set()
 
 
 @app.command()
@@ -298,61 +387,74 @@ def solve(
     from radarplan.io import summary, write_outputs
     from radarplan.objective import complete
     from radarplan.planner.feasibility import InfeasibleScenario, check
-    from radarplan.planner.pipeline import Options, PlanningError, Reporter, plan
+    from radarplan.planner.pipeline import Options, PlanningError, plan
     from radarplan.world import build_world
 
+    def fail(code: int, message: str):
+        if as_json:
+            typer.echo(json.dumps({"error": literal(message), "exit_code": int(code)}))
+        else:
+            _say(err, message)
+        raise typer.Exit(code)
+
     if objective is not None and objective not in PRESET_NAMES:
-        err.print(f"--objective: unknown preset {objective!r} (choose one of "
-                  f"{', '.join(PRESET_NAMES)})", markup=False)
-        raise typer.Exit(EXIT_BAD_INPUT)
-    if output.exists() and not output.is_dir():
-        err.print(f"{output}: exists and is not a directory", markup=False)
-        raise typer.Exit(EXIT_BAD_INPUT)
+        fail(EXIT_BAD_INPUT, f"--objective: unknown preset {objective!r} (choose one of "
+                             f"{', '.join(PRESET_NAMES)})")
+    writable_dir_or_exit(output)
     s = load_or_exit(scenario, overrides)
     world = build_world(s)
     weights = complete(PRESETS[objective]) if objective else None
     try:
         check(s, world)
-        if quiet or as_json:
-            result = plan(s, world, Options(rules=not no_radar_rules, weights=weights,
-                                            candidate_budget=candidates, reporter=Reporter()))
-        else:
-            with LiveReporter(err) as live:
+        with interruptible():
+            if quiet or as_json:
                 result = plan(s, world, Options(rules=not no_radar_rules, weights=weights,
-                                                candidate_budget=candidates, reporter=live))
+                                                candidate_budget=candidates,
+                                                reporter=QuietReporter()))
+            else:
+                with LiveReporter(err) as live:
+                    result = plan(s, world, Options(rules=not no_radar_rules, weights=weights,
+                                                    candidate_budget=candidates, reporter=live))
+    except Interrupted:
+        fail(EXIT_INTERRUPTED, f"{scenario}: interrupted; nothing written")
     except (InfeasibleScenario, PlanningError) as exc:
-        err.print(f"{scenario}: no feasible plan: {exc}", markup=False)
-        raise typer.Exit(EXIT_NO_PLAN) from None
+        fail(EXIT_NO_PLAN, f"{scenario}: no feasible plan: {exc}")
     except Exception as exc:  # noqa: BLE001 - one line, not a traceback, for any failure
-        err.print(f"{scenario}: solver failed: {type(exc).__name__}: {exc}", markup=False)
-        raise typer.Exit(EXIT_NO_PLAN) from None
+        fail(EXIT_NO_PLAN, f"{scenario}: solver failed: {type(exc).__name__}: {exc}")
     data = summary(result, scenario)
+    problems: list[str] = []
 
     def figures(scratch: Path) -> None:
+        # The plan stands without its figures: a figure that fails is reported, not fatal.
         from radarplan.plot import all_figures, read_trajectory
-        all_figures(read_trajectory(scratch / "trajectory.csv"), s, world, scratch)
+        try:
+            all_figures(read_trajectory(scratch / "trajectory.csv"), s, world, scratch)
+        except Exception as exc:  # noqa: BLE001
+            problems.append(f"figures not drawn: {type(exc).__name__}: {exc}")
 
     try:
-        write_outputs(result, output, data, extra=None if no_plots else figures)
+        with critical():
+            write_outputs(result, output, data, extra=None if no_plots else figures)
     except OSError as exc:
-        err.print(f"{output}: cannot write outputs ({exc.strerror or exc})", markup=False)
-        raise typer.Exit(EXIT_NO_PLAN) from None
+        fail(EXIT_BAD_INPUT, f"{output}: cannot write outputs ({exc.strerror or exc})")
+    for problem in problems:
+        _say(err, f"{output}: {problem}")
     v = result.verdict
     line = (f"{s.name}: {v.label} - {data['flight']['time_s']:.0f} s, "
             f"{data['flight']['distance_km']:.1f} km, {data['flight']['fuel_kg']:.1f} kg, "
-            f"{v.n_exposures} exposures (longest {v.max_exposure_s:.1f} s)")
+            f"{_count(v.n_exposures, 'exposure')} (longest {v.max_exposure_s:.1f} s)")
     if as_json:
         typer.echo(json.dumps(data, indent=2, default=float))
     elif quiet:
         typer.echo(line)
     else:
-        out.print(f"schedule: {result.schedule.describe()}", markup=False)
-        out.print(f"continuation: {' -> '.join(result.continuation) or 'none'}", markup=False)
+        _say(out, f"schedule: {result.schedule.describe()}")
+        _say(out, f"continuation: {' -> '.join(result.continuation) or 'none'}")
         for reason in v.reasons:
-            out.print(f"  lost: {reason}", markup=False)
-        out.print(line, markup=False)
-        out.print(f"wrote {output / 'trajectory.csv'}, {output / 'summary.json'}"
-                  + ("" if no_plots else " and the figures"), markup=False)
+            _say(out, f"  lost: {reason}")
+        _say(out, line)
+        _say(out, f"wrote {output / 'trajectory.csv'}, {output / 'summary.json'}"
+                  + ("" if no_plots else " and the figures"))
     raise typer.Exit(EXIT_WON if v.won else EXIT_LOST)
 
 

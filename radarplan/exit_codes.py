@@ -9,3 +9,4 @@ class ExitCode(enum.IntEnum):
     BAD_INPUT = 2
     LOST = 3           # solve: a plan, but its verification lost the game
     NO_PLAN = 4        # solve: infeasible (with a proof) or no plan found
+    INTERRUPTED = 130  # Ctrl-C (143 for SIGTERM, as the shell reports a signal)

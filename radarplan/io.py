@@ -108,6 +108,9 @@ def write_outputs(plan: Plan, out_dir: Path, summary_data: dict, extra=None) -> 
             writer = csv.writer(fh)
             writer.writerow(csv_columns([r.name for r in plan.scenario.radars]))
             writer.writerows(_rows(plan))
+        # The summary vouches for the trajectory beside it (plot refuses a changed one).
+        digest = hashlib.sha256((scratch / "trajectory.csv").read_bytes()).hexdigest()
+        summary_data = {**summary_data, "files": {"trajectory.csv": {"sha256": digest}}}
         (scratch / "summary.json").write_text(json.dumps(summary_data, indent=2, default=float))
         if extra is not None:
             extra(scratch)

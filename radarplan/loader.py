@@ -9,6 +9,7 @@ from __future__ import annotations
 import csv
 import difflib
 import math
+import reprlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -16,7 +17,17 @@ from typing import Any
 import yaml
 from pydantic import BaseModel, ValidationError
 
-from radarplan.scenario import UNION_FIELDS, Loc, Scenario, TableRcsSpec, cross_checks
+from radarplan.scenario import (
+    DBSM_MAX,
+    DBSM_MIN,
+    UNION_FIELDS,
+    Loc,
+    Scenario,
+    TableRcsSpec,
+    cross_checks,
+)
+from radarplan.text import literal
+from radarplan.yaml_reader import YamlProblem, compose, non_text_keys, read_limited
 
 
 @dataclass(frozen=True)
@@ -29,7 +40,8 @@ class Problem:
 
     def __str__(self) -> str:
         where = self.file if self.line is None else f"{self.file}:{self.line}:{self.column}"
-        return f"{where}: {self.field}: {self.message}" if self.field else f"{where}: {self.message}"
+        text = f"{where}: {self.field}: {self.message}" if self.field else f"{where}: {self.message}"
+        return literal(text)
 
 
 class ScenarioError(Exception):
@@ -44,57 +56,77 @@ def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Scena
     """Read and validate a scenario; ``overrides`` are ``key.path=value`` strings
     (list items by index, values in YAML syntax) applied before validation."""
     path = Path(path)
-    text = _read_text(path)
+    file = str(path)
     try:
-        data = yaml.safe_load(text)
-        root = yaml.compose(text, Loader=yaml.SafeLoader)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        reason = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        line, col = (mark.line + 1, mark.column + 1) if mark else (None, None)
-        raise ScenarioError([Problem(str(path), line, col, "", f"YAML syntax error: {reason}")]) from None
+        data, root = compose(read_limited(path))
+    except YamlProblem as exc:
+        raise ScenarioError([Problem(file, exc.line, exc.column, "", exc.message)]) from None
     if data is None:
-        raise ScenarioError([Problem(str(path), None, None, "", "file is empty")])
+        raise ScenarioError([Problem(file, None, None, "", "file is empty")])
     if not isinstance(data, dict):
-        raise ScenarioError([Problem(str(path), 1, 1, "", "the top level must be a mapping "
+        raise ScenarioError([Problem(file, 1, 1, "", "the top level must be a mapping "
                                      f"of fields (got a {type(data).__name__})")])
-    duplicates = _duplicate_keys(root, str(path))
-    if duplicates:
-        raise ScenarioError(duplicates)
+    early = [Problem(file, k.start_mark.line + 1, k.start_mark.column + 1, "",
+                     f"field names must be text (got {_show(k.value)})")
+             for k in non_text_keys(root)]
+    early += _duplicate_keys(root, file)
+    if early:
+        raise ScenarioError(early)
+    where = _Locator(root, file)
     for item in overrides or ():
-        _apply_override(data, item, str(path))
+        where.overrides.append(_apply_override(data, item, file))
     try:
         scenario = Scenario.model_validate(data)
     except ValidationError as exc:
-        raise ScenarioError([_problem_from_pydantic(err, root, str(path))
+        raise ScenarioError([_problem_from_pydantic(err, where)
                              for err in _without_typo_twins(exc.errors())]) from None
+    except RecursionError:
+        raise ScenarioError([Problem(file, None, None, "", "nested too deeply")]) from None
     issues = cross_checks(scenario)
     if isinstance(scenario.uav.rcs, TableRcsSpec):
         issues += _load_rcs_table(scenario.uav.rcs, path.parent)
     if issues:
-        raise ScenarioError([_located(root, str(path), loc, msg) for loc, msg in issues])
+        raise ScenarioError([where.problem(loc, msg) for loc, msg in issues])
     return scenario
 
 
-def _apply_override(data: dict, item: str, file: str) -> None:
+class _Locator:
+    """Where a field's value came from: its node in the file, or a --set argument."""
+
+    def __init__(self, root: yaml.Node, file: str):
+        self.root, self.file = root, file
+        self.overrides: list[tuple[Loc, str]] = []
+
+    def problem(self, loc: Loc, message: str, at_key: bool = False) -> Problem:
+        for path, item in self.overrides:
+            if tuple(str(p) for p in loc[:len(path)]) == path:
+                return Problem(f"{self.file}: --set {item}", None, None, _format_loc(loc),
+                               message)
+        node, key_node = _walk(self.root, loc)
+        mark = (key_node if at_key and key_node is not None else node).start_mark
+        return Problem(self.file, mark.line + 1, mark.column + 1, _format_loc(loc), message)
+
+
+def _apply_override(data: dict, item: str, file: str) -> tuple[Loc, str]:
+    """Apply one ``key.path=value``; returns the path it set and the argument."""
     key, sep, raw = item.partition("=")
     parts = [p for p in key.strip().split(".") if p]
 
     def fail(message: str) -> ScenarioError:
-        return ScenarioError([Problem(file, None, None, key.strip() or "--set", message)])
+        return ScenarioError([Problem(f"{file}: --set {item}", None, None, "", message)])
 
     if not sep or not parts:
-        raise fail(f"--set needs key.path=value (got {item!r})")
+        raise fail("needs key.path=value")
     try:
-        value = yaml.safe_load(raw)
-    except yaml.YAMLError:
-        raise fail(f"--set value {raw!r} is not valid YAML") from None
+        value, _ = compose(raw)
+    except YamlProblem as exc:
+        raise fail(f"the value is not valid YAML ({exc.message})") from None
     node = data
     for i, part in enumerate(parts):
         last = i == len(parts) - 1
         if isinstance(node, list):
             if not part.isdigit() or int(part) >= len(node):
-                raise fail(f"--set: no item {part!r} in a list of {len(node)}")
+                raise fail(f"no item {part!r} in a list of {len(node)}")
             if last:
                 node[int(part)] = value
             else:
@@ -105,41 +137,33 @@ def _apply_override(data: dict, item: str, file: str) -> None:
             else:
                 node = node.setdefault(part, {})
         else:
-            raise fail(f"--set: {'.'.join(parts[:i])} is not a mapping or list")
+            raise fail(f"{'.'.join(parts[:i])} is not a mapping or list")
+    return tuple(parts), item
 
 
-def _read_text(path: Path) -> str:
-    def fail(message: str) -> ScenarioError:
-        return ScenarioError([Problem(str(path), None, None, "", message)])
-
-    if not path.exists():
-        raise fail("no such file")
-    if path.is_dir():
-        raise fail("is a directory, not a scenario file")
-    try:
-        return path.read_text(encoding="utf-8")
-    except UnicodeDecodeError as exc:
-        raise fail(f"not a UTF-8 text file (byte {exc.start})") from None
-    except OSError as exc:
-        raise fail(f"cannot be read ({exc.strerror})") from None
-
-
-def _duplicate_keys(node: yaml.Node | None, file: str, prefix: Loc = ()) -> list[Problem]:
-    """PyYAML keeps the last of repeated keys silently; a repeated key is almost always a typo."""
+def _duplicate_keys(root: yaml.Node, file: str) -> list[Problem]:
+    """PyYAML keeps the last of repeated keys silently; a repeated key is almost always a
+    typo.  Each mapping is walked once, however many aliases share it."""
     out: list[Problem] = []
-    if isinstance(node, yaml.MappingNode):
-        seen = set()
-        for key, value in node.value:
-            k = key.value
-            if k in seen:
-                out.append(Problem(file, key.start_mark.line + 1, key.start_mark.column + 1,
-                                   _format_loc((*prefix, k)), "key given twice"))
-            seen.add(k)
-            out += _duplicate_keys(value, file, (*prefix, k))
-    elif isinstance(node, yaml.SequenceNode):
-        for i, item in enumerate(node.value):
-            out += _duplicate_keys(item, file, (*prefix, i))
-    return out
+    seen_nodes: set[int] = set()
+    stack: list[tuple[yaml.Node, Loc]] = [(root, ())]
+    while stack:
+        node, prefix = stack.pop()
+        if isinstance(node, yaml.ScalarNode) or id(node.value) in seen_nodes:
+            continue
+        seen_nodes.add(id(node.value))
+        if isinstance(node, yaml.MappingNode):
+            keys = set()
+            for key, value in node.value:
+                k = key.value
+                if k in keys:
+                    out.append(Problem(file, key.start_mark.line + 1, key.start_mark.column + 1,
+                                       _format_loc((*prefix, k)), "key given twice"))
+                keys.add(k)
+                stack.append((value, (*prefix, k)))
+        else:
+            stack.extend((item, (*prefix, i)) for i, item in enumerate(node.value))
+    return sorted(out, key=lambda p: (p.line, p.column))
 
 
 def _walk(root: yaml.Node, loc: Loc) -> tuple[yaml.Node, yaml.Node | None]:
@@ -170,13 +194,6 @@ def _strip_tags(loc: Loc) -> Loc:
     return tuple(out)
 
 
-def _located(root: yaml.Node, file: str, loc: Loc, message: str,
-             at_key: bool = False) -> Problem:
-    node, key_node = _walk(root, loc)
-    mark = (key_node if at_key and key_node is not None else node).start_mark
-    return Problem(file, mark.line + 1, mark.column + 1, _format_loc(loc), message)
-
-
 def _format_loc(loc: Loc) -> str:
     text = ""
     for part in loc:
@@ -197,7 +214,7 @@ def _without_typo_twins(errors: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return [e for e in errors if not is_twin(e)]
 
 
-def _problem_from_pydantic(err: dict[str, Any], root: yaml.Node, file: str) -> Problem:
+def _problem_from_pydantic(err: dict[str, Any], where: _Locator) -> Problem:
     raw_loc = tuple(err["loc"])
     loc = _strip_tags(raw_loc)
     kind = err["type"]
@@ -209,7 +226,7 @@ def _problem_from_pydantic(err: dict[str, Any], root: yaml.Node, file: str) -> P
         hint = difflib.get_close_matches(str(loc[-1]), allowed, n=1)
         message = "unknown field" + (f" (did you mean {hint[0]!r}?)" if hint else
                                      f" (allowed: {', '.join(allowed)})" if allowed else "")
-        return _located(root, file, loc, message, at_key=True)
+        return where.problem(loc, message, at_key=True)
     elif kind == "value_error":
         message = str(err["msg"]).removeprefix("Value error, ")
     elif kind in ("float_parsing", "float_type", "int_parsing", "int_type", "int_from_float"):
@@ -231,11 +248,17 @@ def _problem_from_pydantic(err: dict[str, Any], root: yaml.Node, file: str) -> P
         message = f"must be a finite number (got {_show(got)})"
     else:
         message = f"{err['msg'][0].lower()}{err['msg'][1:]} (got {_show(got)})"
-    return _located(root, file, loc, message)
+    return where.problem(loc, message)
+
+
+_SHORT = reprlib.Repr()  # keyword arguments only from Python 3.12
+_SHORT.maxlevel, _SHORT.maxlist, _SHORT.maxdict = 2, 4, 4
+_SHORT.maxstring = _SHORT.maxother = 40
 
 
 def _show(value: Any) -> str:
-    text = repr(value) if isinstance(value, str) else str(value)
+    """A short form of a user's value (never the whole of a large or shared structure)."""
+    text = _SHORT.repr(value) if not isinstance(value, (int, float)) else str(value)
     return text if len(text) <= 40 else text[:37] + "..."
 
 
@@ -275,46 +298,78 @@ def _model_of(annotation: Any) -> Any:
     return annotation if not members else (members[0] if len(members) == 1 else annotation)
 
 
-def _load_rcs_table(spec: TableRcsSpec, base_dir: Path) -> list[tuple[Loc, str]]:
-    """Read the RCS table beside the scenario; problems point at ``uav.rcs.file``."""
-    loc: Loc = ("uav", "rcs", "file")
-    path = (base_dir / spec.file)
+MAX_TABLE_BYTES = 4 << 20
+MAX_TABLE_ROWS = 100_000
+
+
+def confined_file(base_dir: Path, name: str) -> Path | str:
+    """The file ``name`` inside ``base_dir`` (links resolved first), or why not: data files
+    a scenario names must lie in the scenario's folder or below it."""
+    base = base_dir.resolve()
+    path = (base / name).resolve()
+    if not path.is_relative_to(base):
+        return f"{name!r} is outside the scenario's folder; data files must lie in it or below"
+    if not path.exists():
+        return f"{name!r} not found"
     if not path.is_file():
-        return [(loc, f"RCS table {spec.file!r} not found" if not path.exists()
-                 else f"RCS table {spec.file!r} is not a file")]
-    azimuths, values = [], []
+        return f"{name!r} is not a regular file"
+    if path.stat().st_size > MAX_TABLE_BYTES:
+        return f"{name!r} is too large (more than {MAX_TABLE_BYTES} bytes)"
+    return path
+
+
+def _load_rcs_table(spec: TableRcsSpec, base_dir: Path) -> list[tuple[Loc, str]]:
+    """Read the RCS table beside the scenario; problems point at ``uav.rcs.file``.
+
+    A file that is not a valid table is never quoted: only its name and line number are.
+    """
+    loc: Loc = ("uav", "rcs", "file")
+    path = confined_file(base_dir, spec.file)
+    if isinstance(path, str):
+        return [(loc, f"RCS table {path}")]
+    name = spec.file
     try:
         with path.open(newline="", encoding="utf-8") as fh:
-            rows = list(csv.reader(fh))
-    except (OSError, UnicodeDecodeError) as exc:
-        return [(loc, f"RCS table {spec.file!r} cannot be read ({exc})")]
+            rows = []
+            for row in csv.reader(fh):
+                rows.append(row)
+                if len(rows) > MAX_TABLE_ROWS + 1:
+                    return [(loc, f"{name}: more than {MAX_TABLE_ROWS} rows")]
+    except UnicodeDecodeError:
+        return [(loc, f"{name}: not a UTF-8 text file")]
+    except csv.Error as exc:
+        return [(loc, f"{name}:{len(rows) + 1}: not a readable CSV row ({exc})")]
+    except OSError as exc:
+        return [(loc, f"{name}: cannot be read ({exc.strerror})")]
     header = [c.strip() for c in rows[0]] if rows else []
     if header != ["azimuth_deg", "rcs_dbsm"]:
-        return [(loc, f"{spec.file}:1: header must be 'azimuth_deg,rcs_dbsm' (got "
-                      f"{','.join(header) or 'nothing'!r})")]
+        return [(loc, f"{name}:1: the header must be 'azimuth_deg,rcs_dbsm'")]
+    azimuths, values = [], []
     for n, row in enumerate(rows[1:], start=2):
         if not row or all(not c.strip() for c in row):
             continue
         if len(row) != 2:
-            return [(loc, f"{spec.file}:{n}: expected 2 columns, got {len(row)}")]
+            return [(loc, f"{name}:{n}: expected 2 columns, got {len(row)}")]
         try:
             az, val = float(row[0]), float(row[1])
         except ValueError:
-            return [(loc, f"{spec.file}:{n}: not a number ({','.join(row)!r})")]
+            return [(loc, f"{name}:{n}: not a number")]
         if not (math.isfinite(az) and math.isfinite(val)):
-            return [(loc, f"{spec.file}:{n}: values must be finite")]
+            return [(loc, f"{name}:{n}: values must be finite")]
+        if not DBSM_MIN <= val <= DBSM_MAX:
+            return [(loc, f"{name}:{n}: rcs_dbsm must lie within {DBSM_MIN:g}..{DBSM_MAX:g}")]
         if azimuths and az <= azimuths[-1]:
-            return [(loc, f"{spec.file}:{n}: azimuth_deg must increase "
+            return [(loc, f"{name}:{n}: azimuth_deg must increase "
                           f"({az:g} after {azimuths[-1]:g})")]
         azimuths.append(az)
         values.append(val)
     if len(azimuths) < 4:
-        return [(loc, f"{spec.file}: needs at least 4 rows (got {len(azimuths)})")]
+        return [(loc, f"{name}: needs at least 4 rows (got {len(azimuths)})")]
     if azimuths[0] != 0.0 or azimuths[-1] != 360.0:
-        return [(loc, f"{spec.file}: azimuth_deg must run from 0 to 360 "
+        return [(loc, f"{name}: azimuth_deg must run from 0 to 360 "
                       f"(got {azimuths[0]:g} to {azimuths[-1]:g})")]
     if abs(values[0] - values[-1]) > 1e-9:
-        return [(loc, f"{spec.file}: rcs_dbsm at 360 deg must equal the value at 0 deg "
+        return [(loc, f"{name}: rcs_dbsm at 360 deg must equal the value at 0 deg "
                       f"({values[-1]:g} vs {values[0]:g}); the pattern is periodic")]
     spec._azimuth_deg, spec._rcs_dbsm = azimuths, values
     return []

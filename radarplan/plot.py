@@ -7,6 +7,8 @@ fixed (``plan_view.png`` ...) so reruns overwrite rather than accumulate.
 from __future__ import annotations
 
 import csv
+import functools
+import hashlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -43,27 +45,96 @@ class Trajectory:
         return self.columns["time_s"]
 
 
+REQUIRED = ("time_s", "phase_kind", "x_km", "y_km", "h_m", "v_mps", "heading_deg", "n_x", "n_y",
+            "n_h", "pd_network")
+TEXT_COLUMNS = ("phase", "phase_kind")
+
+
 def read_trajectory(path: Path) -> Trajectory:
+    """A trajectory.csv, checked whole: every row complete, every number a number."""
     try:
-        with path.open(newline="") as fh:
+        with path.open(newline="", encoding="utf-8") as fh:
             reader = csv.DictReader(fh)
+            header = list(reader.fieldnames or [])
             rows = list(reader)
-            header = reader.fieldnames or []
+    except UnicodeDecodeError:
+        raise PlotError(f"{path}: not a text CSV file") from None
+    except csv.Error as exc:
+        raise PlotError(f"{path}: not a readable CSV ({exc})") from None
     except OSError as exc:
         raise PlotError(f"{path}: cannot be read ({exc.strerror})") from None
-    required = ("time_s", "phase_kind", "x_km", "y_km", "h_m", "pd_network")
-    missing = [c for c in required if c not in header]
+    missing = [c for c in REQUIRED if c not in header]
     if missing or not rows:
-        raise PlotError(f"{path}: not a radarplan trajectory (missing {', '.join(missing) or 'rows'})")
+        raise PlotError(f"{path}: not a radarplan trajectory (missing "
+                        f"{', '.join(missing) or 'rows'})")
+    radars = [c[len("pd_"):] for c in header if c.startswith("pd_") and c != "pd_network"]
+    for name in radars:
+        absent = [c for c in (f"rcs_dbsm_{name}", f"azimuth_deg_{name}") if c not in header]
+        if absent:
+            raise PlotError(f"{path}: radar {name!r} has no column {absent[0]}")
+    for n, row in enumerate(rows, start=2):
+        if None in row or any(v is None for v in row.values()):
+            raise PlotError(f"{path}:{n}: row incomplete (is the file truncated?)")
     cols = {}
     for name in header:
         values = [r[name] for r in rows]
+        if name in TEXT_COLUMNS:
+            cols[name] = np.array(values)
+            continue
         try:
             cols[name] = np.array(values, dtype=float)
         except ValueError:
-            cols[name] = np.array(values)
-    radars = [c[len("pd_"):] for c in header if c.startswith("pd_") and c != "pd_network"]
+            bad = next(i for i, v in enumerate(values) if not _is_number(v))
+            raise PlotError(f"{path}:{bad + 2}: column {name}: not a number") from None
+    if np.any(np.diff(cols["time_s"]) < 0):
+        raise PlotError(f"{path}: time_s goes backwards")
     return Trajectory(cols, radars)
+
+
+def check_result(tr: Trajectory, csv_path: Path, summary: dict | None, scenario: Scenario,
+                 scenario_path: Path | None = None) -> None:
+    """The trajectory is the one its summary describes, and belongs to ``scenario``; with
+    ``scenario_path`` (the scenario the summary names), that file is unchanged since."""
+    names = [r.name for r in scenario.radars]
+    if sorted(tr.radars) != sorted(names):
+        raise PlotError(f"{csv_path}: its radars ({', '.join(tr.radars) or 'none'}) are not "
+                        f"the scenario's ({', '.join(names) or 'none'}); is it another "
+                        "scenario's result?")
+    if not summary:
+        return
+    recorded = (summary.get("files") or {}).get("trajectory.csv", {}).get("sha256")
+    if recorded and recorded != sha256_of(csv_path):
+        raise PlotError(f"{csv_path}: its content differs from what summary.json recorded "
+                        "(truncated or edited?)")
+    recorded = (summary.get("scenario") or {}).get("sha256")
+    if scenario_path is not None and recorded and recorded != sha256_of(scenario_path):
+        raise PlotError(f"{scenario_path}: changed since the result was planned (its "
+                        "sha256 differs from summary.json); pass --scenario to plot anyway")
+
+
+def sha256_of(path: Path) -> str:
+    digest = hashlib.sha256()
+    with path.open("rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def _literal_text(figure):
+    """Draw with mathtext off: labels carry user text, where '$' is not a formula."""
+    @functools.wraps(figure)
+    def draw(*args, **kwargs):
+        with plt.rc_context({"text.parse_math": False}):
+            return figure(*args, **kwargs)
+    return draw
 
 
 def _save(fig, out_dir: Path, name: str, fmt: str, dpi: int) -> Path:
@@ -84,6 +155,7 @@ def kind_segments(tr: Trajectory) -> list[tuple[str, slice]]:
     return out
 
 
+@_literal_text
 def plan_view(tr: Trajectory, scenario: Scenario, world: World, out_dir: Path,
               fmt: str = "png", dpi: int = 150) -> Path:
     fig, ax = plt.subplots(figsize=(8, 7))
@@ -133,6 +205,7 @@ def _lines_of_sight(ax, tr: Trajectory, scenario: Scenario, fig, count: int = 24
     fig.colorbar(lines, ax=ax, shrink=0.7, label="instantaneous Pd along the line of sight")
 
 
+@_literal_text
 def detection(tr: Trajectory, scenario: Scenario, out_dir: Path, fmt: str = "png",
               dpi: int = 150) -> Path:
     game = scenario.game
@@ -162,6 +235,7 @@ def detection(tr: Trajectory, scenario: Scenario, out_dir: Path, fmt: str = "png
     return _save(fig, out_dir, "detection", fmt, dpi)
 
 
+@_literal_text
 def profile(tr: Trajectory, scenario: Scenario, out_dir: Path, fmt: str = "png",
             dpi: int = 150) -> Path:
     u = scenario.uav
@@ -184,6 +258,7 @@ def profile(tr: Trajectory, scenario: Scenario, out_dir: Path, fmt: str = "png",
     return _save(fig, out_dir, "profile", fmt, dpi)
 
 
+@_literal_text
 def view_3d(tr: Trajectory, scenario: Scenario, out_dir: Path, fmt: str = "png",
             dpi: int = 150) -> Path:
     fig = plt.figure(figsize=(9, 7))
@@ -202,6 +277,7 @@ def view_3d(tr: Trajectory, scenario: Scenario, out_dir: Path, fmt: str = "png",
     return _save(fig, out_dir, "view_3d", fmt, dpi)
 
 
+@_literal_text
 def rcs_polar(tr: Trajectory, scenario: Scenario, world: World, out_dir: Path,
               fmt: str = "png", dpi: int = 150) -> Path:
     az = np.arange(0.0, 360.0, 0.1)

@@ -18,10 +18,27 @@ from pydantic import AfterValidator, BaseModel, ConfigDict, Discriminator, Field
 
 from radarplan.defaults import PAPER_K1, PAPER_K2, PAPER_K3, PAPER_PEAK_WIDTH_DEG, PAPER_PEAKS
 from radarplan.objective import PRESETS, TERMS, complete
+from radarplan.text import has_control
 
 # Horizontal distances below these count as "the same place".
 SAME_POINT_KM = 1e-3
 ON_RADAR_SITE_KM = 0.1
+# What a scenario may hold: a theatre of half the Earth's circumference, altitudes from
+# below the Dead Sea to the stratosphere, times up to a year.  Past these, products in the
+# radar equation and the scaling of the NLP overflow or lose every digit.
+MAX_EXTENT_KM = 20_000.0
+ALTITUDE_RANGE_M = (-1_000.0, 100_000.0)
+MAX_TIME_S = 3.2e7
+MAX_SPEED_MPS = 10_000.0
+MAX_LOAD_FACTOR = 100.0
+# Each radar adds its own terms to every node of the NLP: 200 keeps a solve within the
+# machine's memory (48 radars measured at 165 MB; 10,000 reached 7.4 GB before it stopped).
+MAX_RADARS = 200
+MAX_WAYPOINTS = 100
+DBSM_MIN, DBSM_MAX = -100.0, 100.0
+MIN_EXPOSURE_S = 0.5   # the shortest exposure phase the planner schedules
+# Radar names become CSV columns pd_<name>, ...; this one would collide with pd_network.
+RESERVED_RADAR_NAMES = frozenset({"network"})
 
 
 def _open_probability(value: float) -> float:
@@ -48,15 +65,32 @@ def _non_negative(value: float) -> float:
     return value
 
 
-Probability = Annotated[float, AfterValidator(_open_probability)]
-ProbabilityUpToOne = Annotated[float, AfterValidator(_probability_upto_one)]
-Positive = Annotated[float, AfterValidator(_positive)]
-NonNegative = Annotated[float, AfterValidator(_non_negative)]
+def _plain_text(value: str) -> str:
+    if has_control(value):
+        raise ValueError("must not contain control characters (escapes, tabs, newlines)")
+    return value
+
+
+# Strict: YAML's yes/no/true/false are not numbers, nor is a quoted "5".
+Number = Annotated[float, Field(strict=True)]
+Whole = Annotated[int, Field(strict=True)]
+Probability = Annotated[Number, AfterValidator(_open_probability)]
+ProbabilityUpToOne = Annotated[Number, AfterValidator(_probability_upto_one)]
+Positive = Annotated[Number, AfterValidator(_positive)]
+NonNegative = Annotated[Number, AfterValidator(_non_negative)]
+Km = Annotated[Number, Field(ge=-MAX_EXTENT_KM, le=MAX_EXTENT_KM)]
+Altitude = Annotated[Number, Field(ge=ALTITUDE_RANGE_M[0], le=ALTITUDE_RANGE_M[1])]
+Seconds = Annotated[Positive, Field(le=MAX_TIME_S)]
+Speed = Annotated[Positive, Field(le=MAX_SPEED_MPS)]
+LoadFactor = Annotated[Number, Field(ge=-MAX_LOAD_FACTOR, le=MAX_LOAD_FACTOR)]
+Angle = Annotated[Number, Field(ge=-360.0, le=360.0)]
+Coefficient = Annotated[Number, Field(ge=-1e9, le=1e9)]
 # Cubic polynomial coefficients, highest power first.
-Cubic = Annotated[list[float], Field(min_length=4, max_length=4)]
+Cubic = Annotated[list[Coefficient], Field(min_length=4, max_length=4)]
 # 1e-10 to 1e10 m^2: beyond any aircraft, and far inside what floats represent.
-Dbsm = Annotated[float, Field(ge=-100.0, le=100.0)]
+Dbsm = Annotated[Number, Field(ge=DBSM_MIN, le=DBSM_MAX)]
 Name = Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.\-]+$")]
+Label = Annotated[str, Field(max_length=64), AfterValidator(_plain_text)]
 
 
 class Strict(BaseModel):
@@ -66,29 +100,29 @@ class Strict(BaseModel):
 class DetectionReference(Strict):
     """A target of ``rcs_dbsm`` at slant range ``range_km`` is detected with ``pd``."""
 
-    range_km: Positive
+    range_km: Annotated[Positive, Field(le=MAX_EXTENT_KM)]
     rcs_dbsm: Dbsm
     pd: Probability
 
 
 class RadarSpec(Strict):
     name: Name
-    band: str = ""
-    x_km: float
-    y_km: float
-    altitude_m: float = 0.0
+    band: Label = ""
+    x_km: Km
+    y_km: Km
+    altitude_m: Altitude = 0.0
     detection: DetectionReference
     pfa: Probability = 1e-6
-    role: str | None = None
+    role: Label | None = None
 
 
 class StartPoint(Strict):
     name: Name = "start"
-    x_km: float
-    y_km: float
-    altitude_m: float
-    speed_mps: Positive | None = None
-    heading_deg: float | None = None
+    x_km: Km
+    y_km: Km
+    altitude_m: Altitude
+    speed_mps: Speed | None = None
+    heading_deg: Angle | None = None
 
 
 class PhaseKind(enum.StrEnum):
@@ -105,12 +139,12 @@ ManualPhaseKind = Literal["stealth", "exposure"]
 
 class Waypoint(Strict):
     name: Name
-    x_km: float
-    y_km: float
-    altitude_m: float | None = None
+    x_km: Km
+    y_km: Km
+    altitude_m: Altitude | None = None
     # The phases of the leg that ends here, in order; overrides the scheduler.
-    phases: list[ManualPhaseKind] | None = None
-    arrival_max_s: Positive | None = None
+    phases: Annotated[list[ManualPhaseKind], Field(max_length=50)] | None = None
+    arrival_max_s: Seconds | None = None
 
 
 class EndPoint(Waypoint):
@@ -119,9 +153,9 @@ class EndPoint(Waypoint):
 
 class Route(Strict):
     start: StartPoint
-    waypoints: list[Waypoint] = []
+    waypoints: Annotated[list[Waypoint], Field(max_length=MAX_WAYPOINTS)] = []
     end: EndPoint
-    max_duration_s: Positive | None = None
+    max_duration_s: Seconds | None = None
 
     def points(self) -> list[StartPoint | Waypoint | EndPoint]:
         return [self.start, *self.waypoints, self.end]
@@ -145,26 +179,26 @@ class Route(Strict):
 
 
 class PeakSpec(Strict):
-    azimuth_deg: float
+    azimuth_deg: Angle
     rcs_dbsm: Dbsm
-    width_deg: Annotated[float, Field(gt=0.0, lt=180.0)]
+    width_deg: Annotated[Number, Field(gt=0.0, lt=180.0)]
 
 
 class PeaksRcsSpec(Strict):
     model: Literal["peaks"] = "peaks"
     base_rcs_dbsm: Dbsm = -20.0
-    base_cos_db: list[float] = []
-    base_sin_db: list[float] = []
+    base_cos_db: Annotated[list[Dbsm], Field(max_length=20)] = []
+    base_sin_db: Annotated[list[Dbsm], Field(max_length=20)] = []
     peak_shape: Literal["gaussian", "lorentzian"] = "gaussian"
     width_meaning: Literal["fwhm", "full_width_10db", "sigma"] = "fwhm"
-    peaks: list[PeakSpec] = Field(default_factory=lambda: [
+    peaks: Annotated[list[PeakSpec], Field(max_length=50)] = Field(default_factory=lambda: [
         PeakSpec(azimuth_deg=a, rcs_dbsm=r, width_deg=PAPER_PEAK_WIDTH_DEG)
         for a, r in PAPER_PEAKS])
 
 
 class TableRcsSpec(Strict):
     model: Literal["table"]
-    file: Annotated[str, Field(min_length=1)]
+    file: Annotated[str, Field(min_length=1, max_length=255), AfterValidator(_plain_text)]
     _azimuth_deg: list[float] = PrivateAttr(default_factory=list)
     _rcs_dbsm: list[float] = PrivateAttr(default_factory=list)
 
@@ -182,8 +216,8 @@ UNION_FIELDS = frozenset({"rcs"})
 
 
 class FuelSpec(Strict):
-    f1_per_mps2: float = 0.05
-    f2_per_radps: float = 3.18
+    f1_per_mps2: Coefficient = 0.05
+    f2_per_radps: Coefficient = 3.18
     flow_unit: Literal["lb_per_h", "kg_per_h", "kg_per_s"] = "lb_per_h"
     k1: Cubic = list(PAPER_K1)
     k2: Cubic = list(PAPER_K2)
@@ -192,27 +226,27 @@ class FuelSpec(Strict):
 
 
 class UavSpec(Strict):
-    speed_min_mps: Positive = 165.0
-    speed_max_mps: Positive = 232.0
-    n_x_min: float = -2.0
-    n_x_max: float = 2.0
-    n_y_min: float = -4.0
-    n_y_max: float = 4.0
-    n_h_min: float = -4.0
-    n_h_max: float = 4.0
-    altitude_min_m: float = 100.0
-    altitude_max_m: float = 6000.0
-    gamma_min_deg: Annotated[float, Field(ge=-89.0, le=89.0)] = -30.0
-    gamma_max_deg: Annotated[float, Field(ge=-89.0, le=89.0)] = 30.0
+    speed_min_mps: Speed = 165.0
+    speed_max_mps: Speed = 232.0
+    n_x_min: LoadFactor = -2.0
+    n_x_max: LoadFactor = 2.0
+    n_y_min: LoadFactor = -4.0
+    n_y_max: LoadFactor = 4.0
+    n_h_min: LoadFactor = -4.0
+    n_h_max: LoadFactor = 4.0
+    altitude_min_m: Altitude = 100.0
+    altitude_max_m: Altitude = 6000.0
+    gamma_min_deg: Annotated[Number, Field(ge=-89.0, le=89.0)] = -30.0
+    gamma_max_deg: Annotated[Number, Field(ge=-89.0, le=89.0)] = 30.0
     rcs: Annotated[Annotated[PeaksRcsSpec, Tag("peaks")] | Annotated[TableRcsSpec, Tag("table")],
                    Discriminator(_rcs_model)] = Field(default_factory=PeaksRcsSpec)
     fuel: FuelSpec = Field(default_factory=FuelSpec)
 
 
 class GameSpec(Strict):
-    t_search_s: NonNegative = 8.0
-    t_resp_s: NonNegative = 7.0
-    t_loss_s: Positive = 60.0
+    t_search_s: Annotated[NonNegative, Field(le=MAX_TIME_S)] = 8.0
+    t_resp_s: Annotated[NonNegative, Field(le=MAX_TIME_S)] = 7.0
+    t_loss_s: Seconds = 60.0
     p_low: Probability = 0.2
     p_high: ProbabilityUpToOne = 1.0
 
@@ -225,7 +259,8 @@ class ObjectiveSpec(Strict):
     """A preset, or weights on named, normalised objective terms (see radarplan.objective)."""
 
     preset: Literal[tuple(PRESETS)] | None = None  # type: ignore[valid-type]
-    weights: dict[str, NonNegative] | None = None
+    weights: Annotated[dict[str, Annotated[NonNegative, Field(le=1e6)]],
+                       Field(max_length=50)] | None = None
 
     def resolved(self) -> dict[str, float]:
         """Every registered term's weight (0 for terms the weights leave out)."""
@@ -234,25 +269,26 @@ class ObjectiveSpec(Strict):
 
 
 class SolverSpec(Strict):
-    nodes_per_phase: Annotated[int, Field(ge=3, le=200)] = 12
-    intervals_per_phase: Annotated[int, Field(ge=1, le=50)] = 1
-    tolerance: Annotated[float, Field(gt=0.0, lt=1.0)] = 1e-6
-    max_iterations: Annotated[int, Field(ge=1)] = 3000
-    max_wall_time_s: Positive = 600.0
-    mesh_max_rounds: Annotated[int, Field(ge=0, le=20)] = 3
-    schedule_candidates: Annotated[int, Field(ge=1, le=50)] = 3
+    nodes_per_phase: Annotated[Whole, Field(ge=3, le=200)] = 12
+    intervals_per_phase: Annotated[Whole, Field(ge=1, le=50)] = 1
+    tolerance: Annotated[Number, Field(gt=0.0, lt=1.0)] = 1e-6
+    # IPOPT reads it as a C int: beyond 2^31 - 1 it would wrap negative.
+    max_iterations: Annotated[Whole, Field(ge=1, le=2**31 - 1)] = 3000
+    max_wall_time_s: Seconds = 600.0
+    mesh_max_rounds: Annotated[Whole, Field(ge=0, le=20)] = 3
+    schedule_candidates: Annotated[Whole, Field(ge=1, le=50)] = 3
     # until_won: stop at the first candidate whose plan verifies as won; all: solve every
     # candidate and keep the best won plan (neighbouring schedules often reach the same plan).
     candidate_search: Literal["until_won", "all"] = "until_won"
     # No new candidate schedule is started once planning has taken this long.
-    planning_budget_s: Positive = 1800.0
-    waypoint_tolerance_m: Positive = 500.0
+    planning_budget_s: Seconds = 1800.0
+    waypoint_tolerance_m: Annotated[Positive, Field(le=1e6)] = 500.0
 
 
 class Scenario(Strict):
     name: Name
-    description: str = ""
-    radars: list[RadarSpec] = []
+    description: Annotated[str, Field(max_length=2000), AfterValidator(_plain_text)] = ""
+    radars: Annotated[list[RadarSpec], Field(max_length=MAX_RADARS)] = []
     route: Route
     uav: UavSpec = Field(default_factory=UavSpec)
     game: GameSpec = Field(default_factory=GameSpec)
@@ -275,6 +311,10 @@ def cross_checks(s: Scenario) -> list[tuple[Loc, str]]:
         if radar.detection.pd <= radar.pfa:
             problems.append(((("radars", i, "detection", "pd")),
                              f"must exceed the radar's pfa {radar.pfa:g} (got {radar.detection.pd:g})"))
+    if s.game.t_exposure_s < MIN_EXPOSURE_S:
+        problems.append((("game", "t_search_s"),
+                         f"t_search_s + t_resp_s must be at least {MIN_EXPOSURE_S:g} s, the "
+                         f"shortest exposure (got {s.game.t_exposure_s:g})"))
     if s.game.p_low >= s.game.p_high:
         problems.append((("game", "p_low"),
                          f"must be below p_high {s.game.p_high:g} (got {s.game.p_low:g})"))
@@ -328,6 +368,9 @@ def _check_names(s: Scenario) -> list[tuple[Loc, str]]:
     out = []
     seen: dict[str, int] = {}
     for i, r in enumerate(s.radars):
+        if r.name in RESERVED_RADAR_NAMES:
+            out.append((("radars", i, "name"), f"{r.name!r} is reserved (it would collide "
+                                               "with the pd_network column)"))
         if r.name in seen:
             out.append((("radars", i, "name"),
                         f"duplicate radar name {r.name!r} (also radars[{seen[r.name]}])"))

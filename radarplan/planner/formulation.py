@@ -29,7 +29,7 @@ from radarplan.models.aircraft import G0, STATE_NAMES, dynamics
 from radarplan.models.numeric import evaluate
 from radarplan.models.rcs import RcsModel
 from radarplan.planner.types import PhasePlan, Schedule, Sector
-from radarplan.scenario import PhaseKind, Scenario
+from radarplan.scenario import MIN_EXPOSURE_S, PhaseKind, Scenario
 from radarplan.world import World
 
 STEALTH_PD = "stealth_pd"
@@ -37,7 +37,6 @@ STEALTH_PD = "stealth_pd"
 # |turn rate| of the fuel model is the exact, smooth sum (g/v cos gamma)(n_y+ + n_y-)
 # rather than a smoothed absolute value, whose kink at straight flight stalls IPOPT.
 PLAN_CONTROLS = ("n_x", "n_y_pos", "n_y_neg", "n_h")
-MIN_EXPOSURE_S = 0.5
 BOUND_MARGIN = 0.01
 # A plan that rides Pd = p_low exactly at the nodes pokes above it between them, and every
 # such blip is an exposure breaking the t_loss rule: stealth phases aim 2 % lower.

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from radarplan import ocp
+from radarplan.interrupt import Interrupted
 from radarplan.models.rcs import quiet_rcs
 from radarplan.planner import guess as guesses
 from radarplan.planner.continuation import continue_to_full_rules
@@ -46,13 +47,18 @@ class PlanningError(Exception):
 
 
 class Reporter:
-    """Receives progress; the CLI shows it live, tests ignore it."""
+    """Receives progress; the CLI shows it live, tests ignore it.  ``stopped()`` is how a
+    caller asks the planning to stop: IPOPT stops at its next iteration and the session
+    raises ``Interrupted`` after the solve."""
 
     def stage(self, name: str) -> None: ...
 
     def iteration(self, info: dict) -> None: ...
 
     def note(self, text: str) -> None: ...
+
+    def stopped(self) -> bool:
+        return False
 
 
 @dataclass
@@ -118,13 +124,18 @@ class PlannerSession:
     def solve(self, problem: ocp.Problem, guess, label: str, **kwargs) -> ocp.Result:
         solver = self.scenario.solver
         t0 = time.perf_counter()
+        def on_iteration(info):
+            self.reporter.iteration({**info, "stage": label})
+            return self.reporter.stopped()
+
         r = ocp.solve(problem, guess=guess, tolerance=solver.tolerance,
                       max_iterations=solver.max_iterations,
-                      max_wall_time_s=solver.max_wall_time_s,
-                      on_iteration=lambda info: self.reporter.iteration({**info, "stage": label}),
+                      max_wall_time_s=solver.max_wall_time_s, on_iteration=on_iteration,
                       **kwargs)
         self.stages.append(StageRecord(label, time.perf_counter() - t0, r.stats.ipopt_s,
                                        r.stats.build_s, r.stats.iterations, r.status.value))
+        if self.reporter.stopped():
+            raise Interrupted(f"stopped during {label}")
         return r
 
     # -- the stages ----------------------------------------------------------------
