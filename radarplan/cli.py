@@ -12,7 +12,7 @@ from rich.table import Table
 
 from radarplan import __version__
 from radarplan.exit_codes import ExitCode
-from radarplan.interrupt import STOP, Interrupted, critical, interruptible
+from radarplan.interrupt import STOP, Interrupted, critical, exit_code, interruptible
 from radarplan.objective import PRESETS, TERMS
 from radarplan.text import literal
 
@@ -23,8 +23,8 @@ app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_
 out = Console(markup=False, emoji=False, highlight=False, soft_wrap=True)
 err = Console(stderr=True, markup=False, emoji=False, highlight=False, soft_wrap=True)
 
-EXIT_WON, EXIT_BAD_INPUT, EXIT_LOST, EXIT_NO_PLAN, EXIT_INTERRUPTED = (
-    ExitCode.WON, ExitCode.BAD_INPUT, ExitCode.LOST, ExitCode.NO_PLAN, ExitCode.INTERRUPTED)
+EXIT_WON, EXIT_BAD_INPUT, EXIT_LOST, EXIT_NO_PLAN = (ExitCode.WON, ExitCode.BAD_INPUT,
+                                                     ExitCode.LOST, ExitCode.NO_PLAN)
 PRESET_NAMES = tuple(PRESETS)
 
 
@@ -88,11 +88,13 @@ def finite_seconds(value: float | None) -> float | None:
 
 
 @app.command()
-def validate(scenario: Path = typer.Argument(..., help="Scenario YAML file.")):
+def validate(scenario: Path = typer.Argument(..., help="Scenario YAML file."),
+             overrides: list[str] = typer.Option(None, "--set", help="Override a scenario "
+                                                 "field, key.path=value (repeatable).")):
     """Check a scenario and print its radars' detection ranges and its route legs."""
     from radarplan.world import build_world, leg_lengths_km, pd_half_ranges_km
 
-    s = load_or_exit(scenario)
+    s = load_or_exit(scenario, overrides)
     world = build_world(s)
     _say(out, f"{s.name}: {_count(len(s.radars), 'radar')}, "
               f"{_count(len(s.route.waypoints), 'waypoint')}. {literal(s.description)}".rstrip())
@@ -218,7 +220,7 @@ def batch(
             results = run_batch(files, output, jobs, timeout_s, overrides or [])
         if STOP.is_set():
             _say(err, "batch: interrupted; the solves running were ended")
-            raise typer.Exit(EXIT_INTERRUPTED)
+            raise typer.Exit(exit_code())
     csv_path, md_path = write_tables(results, output)
     for r in results:
         _say(out, f"{r.exit_status:>10}  {r.scenario}  {r.message}")
@@ -281,7 +283,7 @@ def sweep(
                 points = run_sequential(scenario, s, build_world(s), weights, output, live)
         except Interrupted:
             _say(err, "sweep: interrupted")
-            raise typer.Exit(EXIT_INTERRUPTED) from None
+            raise typer.Exit(exit_code()) from None
     else:
         def job(w, submit=None):
             sets = ["objective.preset=null", f"objective.weights={json.dumps(w)}"]
@@ -301,7 +303,7 @@ def sweep(
                 results = list(pool.map(job, weights))
             if STOP.is_set():
                 _say(err, "sweep: interrupted; the solves running were ended")
-                raise typer.Exit(EXIT_INTERRUPTED)
+                raise typer.Exit(exit_code())
         points = []
         for w, r in zip(weights, results, strict=True):
             path = output / label(w) / "summary.json"
@@ -416,7 +418,7 @@ def solve(
                     result = plan(s, world, Options(rules=not no_radar_rules, weights=weights,
                                                     candidate_budget=candidates, reporter=live))
     except Interrupted:
-        fail(EXIT_INTERRUPTED, f"{scenario}: interrupted; nothing written")
+        fail(exit_code(), f"{scenario}: interrupted; nothing written")
     except (InfeasibleScenario, PlanningError) as exc:
         fail(EXIT_NO_PLAN, f"{scenario}: no feasible plan: {exc}")
     except Exception as exc:  # noqa: BLE001 - one line, not a traceback, for any failure

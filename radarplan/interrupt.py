@@ -21,6 +21,7 @@ import threading
 from collections.abc import Callable
 
 STOP = threading.Event()
+_received: list[int] = []   # the exit code of the signal that set STOP
 _critical = threading.Lock()
 GRACE_S = 1.5
 EXIT_BY_SIGNAL = {signal.SIGINT: 130, signal.SIGTERM: 143}
@@ -28,6 +29,11 @@ EXIT_BY_SIGNAL = {signal.SIGINT: 130, signal.SIGTERM: 143}
 
 class Interrupted(Exception):
     """The user asked the command to stop."""
+
+
+def exit_code() -> int:
+    """What the command exits with after a signal stopped it (128 + the signal)."""
+    return _received[0] if _received else EXIT_BY_SIGNAL[signal.SIGINT]
 
 
 @contextlib.contextmanager
@@ -44,6 +50,7 @@ def interruptible(on_signal: Callable[[], None] | None = None):
         yield
         return
     STOP.clear()
+    _received.clear()
     reader, writer = socket.socketpair()
     writer.setblocking(False)
     done = threading.Event()
@@ -60,6 +67,7 @@ def interruptible(on_signal: Callable[[], None] | None = None):
                 continue
             if STOP.is_set():
                 os._exit(code)
+            _received[:] = [code]
             STOP.set()
             if on_signal is not None:
                 on_signal()

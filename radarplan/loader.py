@@ -102,8 +102,11 @@ class _Locator:
             if tuple(str(p) for p in loc[:len(path)]) == path:
                 return Problem(f"{self.file}: --set {item}", None, None, _format_loc(loc),
                                message)
-        node, key_node = _walk(self.root, loc)
+        node, key_node, alias = _walk(self.root, loc)
         mark = (key_node if at_key and key_node is not None else node).start_mark
+        if alias is not None and alias is not node:
+            message += f" (in the anchor on line {mark.line + 1})"
+            mark = alias.start_mark
         return Problem(self.file, mark.line + 1, mark.column + 1, _format_loc(loc), message)
 
 
@@ -166,10 +169,13 @@ def _duplicate_keys(root: yaml.Node, file: str) -> list[Problem]:
     return sorted(out, key=lambda p: (p.line, p.column))
 
 
-def _walk(root: yaml.Node, loc: Loc) -> tuple[yaml.Node, yaml.Node | None]:
-    """The deepest node along ``loc`` and the key node naming it."""
-    node, key_node = root, None
+def _walk(root: yaml.Node, loc: Loc) -> tuple[yaml.Node, yaml.Node | None, yaml.Node | None]:
+    """The deepest node along ``loc``, the key node naming it, and the last alias on the
+    way above it (whose anchor's lines the node's own mark points into)."""
+    node, key_node, alias = root, None, None
     for part in loc:
+        if getattr(node, "anchor_mark", None) is not None:
+            alias = node
         if isinstance(node, yaml.MappingNode):
             match = next(((k, v) for k, v in node.value if k.value == str(part)), None)
             if match is None:
@@ -180,7 +186,7 @@ def _walk(root: yaml.Node, loc: Loc) -> tuple[yaml.Node, yaml.Node | None]:
             key_node, node = None, node.value[part]
         else:
             break
-    return node, key_node
+    return node, key_node, alias
 
 
 def _strip_tags(loc: Loc) -> Loc:

@@ -11,6 +11,7 @@ alias's line, so errors point at the alias, not at its anchor.
 from __future__ import annotations
 
 import copy
+import re
 from pathlib import Path
 
 import yaml
@@ -49,8 +50,9 @@ class _BoundedLoader(yaml.SafeLoader):
             self._aliases += 1
             if self._aliases > MAX_ALIASES:
                 raise _fail(mark, f"too many aliases (more than {MAX_ALIASES})")
-            node = copy.copy(super().compose_node(parent, index))
-            node.start_mark = mark
+            anchored = super().compose_node(parent, index)
+            node = copy.copy(anchored)
+            node.start_mark, node.anchor_mark = mark, anchored.start_mark
             return node
         self._depth += 1
         if self._depth > MAX_DEPTH:
@@ -62,6 +64,16 @@ class _BoundedLoader(yaml.SafeLoader):
             self._depth -= 1
 
 
+    def construct_object(self, node, deep=False):
+        try:
+            return super().construct_object(node, deep)
+        except (ValueError, TypeError, OverflowError, AttributeError) as exc:
+            # An explicit tag the value does not fit (!!int abc, !!float [1]).
+            tag = node.tag.rsplit(":", 1)[-1]
+            raise _fail(node.start_mark, f"the value cannot be read as {tag} "
+                                         f"({type(exc).__name__})") from None
+
+
 def _construct_int(loader, node):
     digits = node.value.replace("_", "").lstrip("+-")
     if len(digits) > MAX_INT_DIGITS:
@@ -71,6 +83,12 @@ def _construct_int(loader, node):
 
 
 _BoundedLoader.add_constructor("tag:yaml.org,2002:int", _construct_int)
+# YAML 1.1 (PyYAML) reads 1e-6 and 2.5e3 as text, since its floats need a dot and a signed
+# exponent; YAML 1.2 and every user read them as numbers.
+_BoundedLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?([0-9][0-9_]*(\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."))
 
 
 def _check_expansion(root: yaml.Node) -> None:
@@ -156,8 +174,9 @@ def read_limited(path: Path) -> str:
 
 def compose(text: str) -> tuple[object, yaml.Node | None]:
     """(data, root node) of one YAML document, with the bounds above enforced."""
-    loader = _BoundedLoader(text)
+    loader = None
     try:
+        loader = _BoundedLoader(text)
         root = loader.get_single_node()
         if root is None:
             return None, None
@@ -170,4 +189,5 @@ def compose(text: str) -> tuple[object, yaml.Node | None]:
     except RecursionError:
         raise YamlProblem(None, None, "nested too deeply") from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()

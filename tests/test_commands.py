@@ -1,0 +1,175 @@
+"""Commands under misuse and signals: one-line errors, no traceback, no orphaned solves."""
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from conftest import ROOT, SCENARIOS
+from typer.testing import CliRunner
+
+from radarplan.cli import app
+
+runner = CliRunner()
+SMALL = ROOT / "tests" / "data" / "small_crossing.yaml"
+
+
+@pytest.fixture(scope="module")
+def result_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("cmd") / "out"
+    r = runner.invoke(app, ["solve", str(SMALL), "-o", str(out), "--quiet", "--no-plots"])
+    assert r.exit_code == 0, r.output
+    return out
+
+
+def _copy(result_dir, tmp_path):
+    dest = tmp_path / "copy"
+    shutil.copytree(result_dir, dest)
+    return dest
+
+
+def _one_line_error(result, fragment):
+    lines = [ln for ln in result.output.splitlines() if ln.strip()]
+    assert result.exit_code == 2, result.output
+    assert "Traceback" not in result.output and len(lines) == 1, lines
+    assert fragment in lines[0], lines[0]
+
+
+def _plot(*args):
+    return runner.invoke(app, ["plot", *map(str, args)])
+
+
+def test_plot_refuses_a_csv_missing_a_radar_column(result_dir, tmp_path):
+    d = _copy(result_dir, tmp_path)
+    csv = d / "trajectory.csv"
+    rows = [ln.split(",") for ln in csv.read_text().splitlines()]
+    drop = rows[0].index("rcs_dbsm_R1")
+    csv.write_text("\n".join(",".join(r[:drop] + r[drop + 1:]) for r in rows) + "\n")
+    _one_line_error(_plot(d, "--scenario", SMALL), "has no column rcs_dbsm_R1")
+
+
+def test_plot_refuses_another_scenarios_result(result_dir, tmp_path):
+    d = _copy(result_dir, tmp_path)
+    _one_line_error(_plot(d, "--scenario", SCENARIOS / "paper_scenario2.yaml"),
+                    "is it another scenario's result")
+
+
+def test_plot_refuses_a_binary_csv(result_dir, tmp_path):
+    d = _copy(result_dir, tmp_path)
+    (d / "trajectory.csv").write_bytes(bytes(range(256)) * 10)
+    _one_line_error(_plot(d), "not a text CSV")
+
+
+def test_plot_refuses_a_truncated_csv(result_dir, tmp_path):
+    d = _copy(result_dir, tmp_path)
+    csv = d / "trajectory.csv"
+    text = csv.read_text()
+    csv.write_text(text[: len(text) // 2])          # cut inside a row
+    _one_line_error(_plot(d), "incomplete")
+    lines = text.splitlines(keepends=True)
+    csv.write_text("".join(lines[: len(lines) // 2]))   # cut between rows
+    _one_line_error(_plot(d), "differs from what summary.json recorded")
+
+
+def test_plot_refuses_a_scenario_changed_since(result_dir, tmp_path):
+    d = _copy(result_dir, tmp_path)
+    changed = tmp_path / "small.yaml"
+    changed.write_text(SMALL.read_text().replace("y_km: 15", "y_km: 16"))
+    summary = json.loads((d / "summary.json").read_text())
+    summary["scenario"]["file"] = str(changed)
+    (d / "summary.json").write_text(json.dumps(summary))
+    _one_line_error(_plot(d), "changed since the result was planned")
+
+
+def test_plot_into_a_file_is_refused(result_dir, tmp_path):
+    d = _copy(result_dir, tmp_path)
+    target = tmp_path / "a-file"
+    target.write_text("x")
+    _one_line_error(_plot(d, "-o", target), "cannot write the figures")
+
+
+@pytest.mark.parametrize("command", [["batch", str(SMALL)], ["sweep", str(SMALL)],
+                                     ["solve", str(SMALL)]])
+def test_output_that_is_a_file_is_refused_before_any_solve(tmp_path, command):
+    target = tmp_path / "a-file"
+    target.write_text("x")
+    start = time.perf_counter()
+    result = runner.invoke(app, [*command, "-o", str(target)])
+    _one_line_error(result, "exists and is not a directory")
+    assert target.read_text() == "x"
+    # Refused before planning: no solve ran (a solve of this scenario takes seconds).
+    assert time.perf_counter() - start < 5.0
+
+
+def test_output_at_the_root_is_refused(tmp_path):
+    _one_line_error(runner.invoke(app, ["solve", str(SMALL), "-o", "/"]), "refusing")
+
+
+def test_infinite_timeout_is_refused(tmp_path):
+    result = runner.invoke(app, ["batch", str(SMALL), "-o", str(tmp_path / "b"),
+                                 "--timeout-s", "inf"])
+    assert result.exit_code == 2 and "finite" in result.output
+    assert "Traceback" not in result.output
+
+
+def test_json_failure_is_json(tmp_path):
+    # The radar 1 km from the end point: its quiet-aspect coverage (10 km) cannot be
+    # entered and left within one exposure: infeasible, with a proof (exit 4).
+    result = runner.invoke(app, ["solve", str(SMALL), "-o", str(tmp_path / "o"), "--json",
+                                 "--set", "radars.0.x_km=30", "--set", "radars.0.y_km=1"])
+    data = json.loads(result.stdout)
+    assert data["exit_code"] == result.exit_code == 4 and "no feasible plan" in data["error"]
+
+
+def _solves_under(out_dir: str) -> list[int]:
+    """Pids of solve processes writing into out_dir (read from /proc)."""
+    pids = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                cmd = open(f"/proc/{entry}/cmdline", "rb").read().split(b"\0")
+            except OSError:
+                continue
+            if b"solve" in cmd and any(out_dir.encode() in c for c in cmd):
+                pids.append(int(entry))
+    return pids
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc"), reason="reads /proc")
+def test_sigterm_to_batch_ends_its_solves(tmp_path):
+    out = tmp_path / "batch"
+    proc = subprocess.Popen([sys.executable, "-m", "radarplan.cli", "batch",
+                             str(SCENARIOS / "paper_scenario1.yaml"), "-o", str(out),
+                             "--jobs", "1"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.time() + 60
+    while not _solves_under(str(out)) and time.time() < deadline:
+        time.sleep(0.2)
+    assert _solves_under(str(out)), "the batch never started a solve"
+    proc.send_signal(signal.SIGTERM)
+    proc.communicate(timeout=30)
+    assert proc.returncode == 143
+    deadline = time.time() + 10
+    while _solves_under(str(out)) and time.time() < deadline:
+        time.sleep(0.2)
+    assert not _solves_under(str(out))
+
+
+def test_ctrl_c_stops_a_solve_promptly_and_writes_nothing(tmp_path):
+    out = tmp_path / "o"
+    proc = subprocess.Popen([sys.executable, "-m", "radarplan.cli", "solve",
+                             str(SCENARIOS / "paper_scenario1.yaml"), "-o", str(out), "--quiet"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(4.0)   # past the imports, inside NLP construction or IPOPT
+    sent = time.perf_counter()
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=30)
+    waited = time.perf_counter() - sent
+    assert proc.returncode == 130, stderr
+    assert "interrupted" in stderr and "Traceback" not in stderr
+    assert not (out / "trajectory.csv").exists()
+    # A bound on a hang, not a speed figure: before the watcher this took up to 16 s.
+    assert waited < 10.0
