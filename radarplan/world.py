@@ -19,7 +19,7 @@ from radarplan.models.fuel import FuelModel
 from radarplan.models.geometry import relative_aspect, slant_range_sq
 from radarplan.models.numeric import evaluate
 from radarplan.models.radar import Radar, db_to_linear, network_pd
-from radarplan.models.rcs import Peak, PeaksRcs, RcsModel, TableRcs
+from radarplan.models.rcs import Peak, PeaksRcs, RcsModel, TableRcs, loudest_rcs_m2
 from radarplan.scenario import PeaksRcsSpec, Scenario
 
 
@@ -43,19 +43,38 @@ class World:
     fuel: FuelModel
     _functions: dict = field(default_factory=dict, compare=False, repr=False)
 
-    def detection_function(self, rcs: RcsModel | None = None) -> ca.Function:
-        """state -> the five ``Detection`` outputs, built once per RCS model and kept
-        (planning asks for it at every stage)."""
-        rcs = rcs or self.rcs
+    def detection_function(self, rcs: RcsModel | None = None,
+                           active: frozenset[int] | None = None) -> ca.Function:
+        """state -> the five ``Detection`` outputs, built once per RCS model (and set of
+        modelled radars) and kept: planning asks for it at every stage.  Radars left out
+        of ``active`` see Pd 0 (see ``within_reach``)."""
+        key = (rcs or self.rcs, active)
         # Peaks models compare by value, so equal models (quiet_rcs) share one Function.
-        if rcs not in self._functions:
-            self._functions[rcs] = self._build_detection(rcs)
-        return self._functions[rcs]
+        if key not in self._functions:
+            self._functions[key] = self._build_detection(*key)
+        return self._functions[key]
 
-    def detect(self, x, rcs: RcsModel | None = None) -> Detection:
+    def within_reach(self, box_m: tuple[float, float, float, float],
+                     altitudes_m: tuple[float, float], pd_floor: float) -> frozenset[int]:
+        """Radars that could see the aircraft with Pd above ``pd_floor`` somewhere in the
+        box (x_lo, x_hi, y_lo, y_hi) at some altitude, at the loudest aspect.  The others
+        add at most ``pd_floor`` each to the network Pd anywhere the aircraft can fly."""
+        x_lo, x_hi, y_lo, y_hi = box_m
+        loud = loudest_rcs_m2(self.rcs)
+        keep = set()
+        for k, r in enumerate(self.radars):
+            dx = max(x_lo - r.x_m, 0.0, r.x_m - x_hi)
+            dy = max(y_lo - r.y_m, 0.0, r.y_m - y_hi)
+            dh = max(altitudes_m[0] - r.h_m, 0.0, r.h_m - altitudes_m[1])
+            if r.pd(dx * dx + dy * dy + dh * dh, loud) > pd_floor:
+                keep.add(k)
+        return frozenset(keep)
+
+    def detect(self, x, rcs: RcsModel | None = None,
+               active: frozenset[int] | None = None) -> Detection:
         """Detection at states ``x``: a CasADi column, or a (6, n) numpy array (then the
         per-radar outputs are (radars, n) arrays and the network Pd an (n,) array)."""
-        fn = self.detection_function(rcs)
+        fn = self.detection_function(rcs, active)
         if isinstance(x, (ca.SX, ca.MX)):
             return Detection(*fn(x))
         x = np.asarray(x, dtype=float)
@@ -76,15 +95,19 @@ class World:
         """Slant range inside which radar ``radar`` alone sees Pd above ``pd``."""
         return self.radars[radar].range_for_pd(pd, rcs_m2)
 
-    def _build_detection(self, rcs: RcsModel) -> ca.Function:
+    def _build_detection(self, rcs: RcsModel, active: frozenset[int] | None) -> ca.Function:
         s = ca.SX.sym("state", N_STATE)
         pds, rcs_db, cos_list, sin_list = [], [], [], []
-        for r in self.radars:
+        for k, r in enumerate(self.radars):
             c, sn = relative_aspect(s[0], s[1], s[4], r.x_m, r.y_m)
-            db = rcs.dbsm(c, sn)
-            pds.append(r.pd(slant_range_sq(s[0], s[1], s[2], r.x_m, r.y_m, r.h_m),
-                            10.0 ** (db / 10.0)))
-            rcs_db.append(db)
+            if active is not None and k not in active:
+                pds.append(ca.SX(0.0))
+                rcs_db.append(ca.SX(0.0))
+            else:
+                db = rcs.dbsm(c, sn)
+                pds.append(r.pd(slant_range_sq(s[0], s[1], s[2], r.x_m, r.y_m, r.h_m),
+                                10.0 ** (db / 10.0)))
+                rcs_db.append(db)
             cos_list.append(c)
             sin_list.append(sn)
         pd_col = _col(pds)

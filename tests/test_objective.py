@@ -91,3 +91,25 @@ def test_world_answers_with_the_radar_equation():
     assert seen.sin_az[0, 0] == pytest.approx(-1.0)
     both = 1 - (1 - seen.pd[0, 0]) * (1 - seen.pd[1, 0])
     assert seen.pd_network[0] == pytest.approx(both)
+
+
+def test_radars_out_of_reach_stay_out_of_the_nlp():
+    from radarplan.planner.formulation import PRUNE_FRACTION, radars_in_reach, state_bounds
+    s = load_scenario(SCENARIOS / "paper_scenario1.yaml")
+    data = s.model_dump()
+    # A third radar 3000 km east: its Pd at the loudest aspect, from the nearest corner of
+    # the NLP's box, by the radar equation, is far below the floor.
+    data["radars"].append({**data["radars"][0], "name": "FAR", "x_km": 3000.0, "y_km": 0.0})
+    from radarplan.scenario import Scenario
+    far = Scenario.model_validate(data)
+    world = build_world(far)
+    x_hi = state_bounds(far)["x"][1]
+    loud = 10 ** (13.01 / 10)
+    d2 = (3000e3 - x_hi) ** 2 + 100.0 ** 2   # nearest point: the box edge, 100 m up
+    snr = snr_for_pd(0.2, 1e-6) * (35.82e3**2 / d2) ** 2 * loud / 0.01
+    assert swerling1_pd(snr, 1e-6) < PRUNE_FRACTION * 0.2
+    assert radars_in_reach(far, world) == frozenset({0, 1})
+    x = np.array([[0.0], [0.0], [1000.0], [200.0], [0.0], [0.0]])
+    full, pruned = world.detect(x), world.detect(x, active=frozenset({0, 1}))
+    assert pruned.pd[2, 0] == 0.0 and full.pd[2, 0] > 0.0
+    assert pruned.pd_network[0] == pytest.approx(full.pd_network[0], abs=1e-6)

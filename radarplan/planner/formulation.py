@@ -42,6 +42,7 @@ BOUND_MARGIN = 0.01
 # such blip is an exposure breaking the t_loss rule: stealth phases aim 2 % lower.
 PD_MARGIN = 0.02
 MAX_STRETCH = 2.0  # a stealth phase may last up to this many times its mesh's interval_s
+PRUNE_FRACTION = 1e-3  # a radar that never reaches this fraction of p_low stays out of the NLP
 
 
 def aircraft_controls(u):
@@ -100,6 +101,16 @@ def state_bounds(scenario: Scenario) -> dict[str, tuple[float, float]]:
     }
 
 
+def radars_in_reach(scenario: Scenario, world: World) -> frozenset[int]:
+    """The radars the NLP models: those that could see the aircraft anywhere inside its
+    state bounds with Pd above PRUNE_FRACTION p_low at the loudest aspect.  The rest
+    change nothing the NLP could act on; the verifier still counts every radar."""
+    xb = state_bounds(scenario)
+    u = scenario.uav
+    return world.within_reach((*xb["x"], *xb["y"]), (u.altitude_min_m, u.altitude_max_m),
+                              PRUNE_FRACTION * scenario.game.p_low)
+
+
 def control_bounds(scenario: Scenario) -> dict[str, tuple[float, float]]:
     u = scenario.uav
     return {"n_x": (u.n_x_min, u.n_x_max), "n_y_pos": (0.0, max(u.n_y_max, 0.0)),
@@ -109,11 +120,14 @@ def control_bounds(scenario: Scenario) -> dict[str, tuple[float, float]]:
 class _Models:
     """What objective integrands may ask of the physics at a node (radarplan.objective)."""
 
-    def __init__(self, world: World, rcs: RcsModel | None):
-        self.world, self.rcs = world, rcs
+    def __init__(self, world: World, rcs: RcsModel | None, active: frozenset[int]):
+        self.world, self.rcs, self.active = world, rcs, active
+
+    def detect(self, x):
+        return self.world.detect(x, self.rcs, self.active)
 
     def pd(self, x):
-        return self.world.detect(x, self.rcs).pd_network
+        return self.detect(x).pd_network
 
     def fuel_rate(self, x, u):
         # Exact |turn rate| from the split lateral load factor (see PLAN_CONTROLS).
@@ -133,7 +147,7 @@ def build_problem(scenario: Scenario, world: World, schedule: Schedule, *,
     path is reshaped)."""
     game = scenario.game
     p_low = game.p_low if p_low is None else p_low
-    models = _Models(world, rcs)
+    models = _Models(world, rcs, radars_in_reach(scenario, world))
     counted = (PhaseKind.STEALTH, PhaseKind.FREE)
     n_pd = max(1, sum(ph.kind in counted for ph in schedule.phases))
     points = scenario.route.points()
@@ -265,6 +279,6 @@ def _sector_fn(models: _Models, sec: Sector):
     c, s = math.cos(sec.centre_rad), math.sin(sec.centre_rad)
 
     def fn(x, u, t, p):
-        seen = models.world.detect(x, models.rcs)
+        seen = models.detect(x)
         return seen.cos_az[sec.radar] * c + seen.sin_az[sec.radar] * s
     return fn
