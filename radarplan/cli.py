@@ -125,7 +125,8 @@ def validate(scenario: Path = typer.Argument(..., help="Scenario YAML file."),
 def plot(
     result: Path = typer.Argument(..., help="A trajectory.csv or a solve output directory."),
     scenario: Path = typer.Option(None, "--scenario",
-                                  help="Scenario file (default: the one named in summary.json)."),
+                                  help="Scenario file (default: the result's "
+                                       "scenario.resolved.yaml)."),
     output: Path = typer.Option(None, "-o", "--output", help="Where to write (default: beside "
                                                              "the trajectory)."),
     fmt: str = typer.Option("png", "--format", help="png or svg."),
@@ -151,16 +152,17 @@ def plot(
         except (OSError, ValueError) as exc:
             _say(err, f"{summary_path}: not a readable summary ({exc})")
             raise typer.Exit(EXIT_BAD_INPUT) from None
-    named = scenario is None
-    if named:
+    resolved = csv_path.parent / "scenario.resolved.yaml"
+    named = scenario is None and not resolved.is_file()
+    if scenario is None and resolved.is_file():
+        scenario = resolved   # the result stands on its own
+    elif named:
         try:
             scenario = Path(summary["scenario"]["file"])
         except (KeyError, TypeError):
             _say(err, f"{summary_path}: no readable summary naming the scenario; "
                       "pass --scenario")
             raise typer.Exit(EXIT_BAD_INPUT) from None
-        if not scenario.is_absolute() and not scenario.exists():
-            scenario = csv_path.parent / scenario
     s = load_or_exit(scenario)
     try:
         trajectory = read_trajectory(csv_path)
@@ -366,7 +368,8 @@ class QuietReporter:
 @app.command()
 def solve(
     scenario: Path = typer.Argument(..., help="Scenario YAML file."),
-    output: Path = typer.Option(Path("out"), "-o", "--output", help="Output directory."),
+    output: Path = typer.Option(None, "-o", "--output",
+                                help="Result folder, replaced whole (default: out/NAME)."),
     objective: str = typer.Option(None, "--objective",
                                   help="Override the scenario's objective with a preset: "
                                        + ", ".join(PRESET_NAMES) + "."),
@@ -386,7 +389,7 @@ def solve(
     plan; 2: bad input."""
     import json
 
-    from radarplan.io import summary, write_outputs
+    from radarplan.io import OutputError, claim, summary, write_outputs
     from radarplan.objective import complete
     from radarplan.planner.feasibility import InfeasibleScenario, check
     from radarplan.planner.pipeline import Options, PlanningError, plan
@@ -402,8 +405,13 @@ def solve(
     if objective is not None and objective not in PRESET_NAMES:
         fail(EXIT_BAD_INPUT, f"--objective: unknown preset {objective!r} (choose one of "
                              f"{', '.join(PRESET_NAMES)})")
-    writable_dir_or_exit(output)
     s = load_or_exit(scenario, overrides)
+    output = output or Path("out") / s.name
+    writable_dir_or_exit(output.parent)
+    try:
+        lock = claim(output)
+    except OutputError as exc:
+        fail(EXIT_BAD_INPUT, str(exc))
     world = build_world(s)
     weights = complete(PRESETS[objective]) if objective else None
     try:
@@ -423,7 +431,7 @@ def solve(
         fail(EXIT_NO_PLAN, f"{scenario}: no feasible plan: {exc}")
     except Exception as exc:  # noqa: BLE001 - one line, not a traceback, for any failure
         fail(EXIT_NO_PLAN, f"{scenario}: solver failed: {type(exc).__name__}: {exc}")
-    data = summary(result, scenario)
+    data = summary(result, scenario, overrides)
     problems: list[str] = []
 
     def figures(scratch: Path) -> None:
@@ -439,6 +447,8 @@ def solve(
             write_outputs(result, output, data, extra=None if no_plots else figures)
     except OSError as exc:
         fail(EXIT_BAD_INPUT, f"{output}: cannot write outputs ({exc.strerror or exc})")
+    finally:
+        lock.close()
     for problem in problems:
         _say(err, f"{output}: {problem}")
     v = result.verdict

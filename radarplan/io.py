@@ -1,4 +1,10 @@
-"""Plan outputs: trajectory.csv and summary.json, written atomically."""
+"""Plan outputs: one result folder, switched in whole.
+
+A result folder holds trajectory.csv, summary.json, scenario.resolved.yaml (the scenario
+as planned: defaults filled, --set applied, an RCS table inlined) and the figures.  It is
+written beside its target and renamed into place, under a lock that a second run into the
+same folder fails on; a folder holding anything radarplan did not write is never replaced.
+"""
 
 from __future__ import annotations
 
@@ -6,23 +12,35 @@ import csv
 import hashlib
 import json
 import os
+import platform
+import re
 import shutil
 import tempfile
+from datetime import UTC, datetime
 from importlib import metadata
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 from radarplan import __version__, objective
 from radarplan.planner.pipeline import Plan
+from radarplan.scenario import Scenario, TableRcsSpec
 from radarplan.verify import Track
 
 CSV_RATE_HZ = 10.0
+SCHEMA_VERSION = 2   # of summary.json; 2: named objective terms, inputs, files, overrides
+RESULT_FILES = ("trajectory.csv", "summary.json", "scenario.resolved.yaml")
+FIGURE_SUFFIXES = (".png", ".svg", ".pdf", ".html")
+
+
+class OutputError(Exception):
+    """The result folder cannot be claimed or written."""
 
 
 def csv_columns(radar_names: list[str]) -> list[str]:
     base = ["time_s", "phase", "phase_kind", "leg", "x_km", "y_km", "h_m", "v_mps",
-            "heading_deg", "gamma_deg", "n_x", "n_y", "n_h", "pd_network"]
+            "heading_deg", "gamma_deg", "n_x_g", "n_y_g", "n_h_g", "pd_network"]
     for name in radar_names:
         base += [f"pd_{name}", f"rcs_dbsm_{name}", f"azimuth_deg_{name}"]
     return base + ["fuel_kg", "distance_km"]
@@ -31,11 +49,10 @@ def csv_columns(radar_names: list[str]) -> list[str]:
 def _rows(plan: Plan):
     track: Track = plan.track
     names = plan.schedule.names()
-    keep = _csv_samples(track.t, [p.t0 for p in plan.phases] + [plan.phases[-1].tf])
-    for i in keep:
+    for i in _csv_samples(track.t):
         k = int(track.phase_index[i])
         x = track.x[:, i]
-        row = [f"{track.t[i]:.3f}", names[k], plan.phases[k].kind, plan.phases[k].leg + 1,
+        row = [f"{track.t[i]:.1f}", names[k], plan.phases[k].kind, plan.phases[k].leg + 1,
                f"{x[0] / 1e3:.6f}", f"{x[1] / 1e3:.6f}", f"{x[2]:.3f}", f"{x[3]:.4f}",
                f"{np.degrees(x[4]):.5f}", f"{np.degrees(x[5]):.5f}",
                *(f"{v:.5f}" for v in track.u[:, i]), f"{track.pd_network[i]:.6g}"]
@@ -46,18 +63,26 @@ def _rows(plan: Plan):
         yield row
 
 
-def _csv_samples(t: np.ndarray, marks: list[float]) -> np.ndarray:
-    on_clock = np.isclose(np.round(t * CSV_RATE_HZ), t * CSV_RATE_HZ, atol=1e-6)
-    on_mark = np.isin(t, marks)
-    return np.flatnonzero(on_clock | on_mark)
+def _csv_samples(t: np.ndarray) -> np.ndarray:
+    """The samples on the uniform CSV clock (every 1/CSV_RATE_HZ s from the start)."""
+    ticks = (t - t[0]) * CSV_RATE_HZ
+    return np.flatnonzero(np.isclose(np.round(ticks), ticks, atol=1e-6))
 
 
-def summary(plan: Plan, scenario_path: Path) -> dict:
+def summary(plan: Plan, scenario_path: Path, overrides: list[str] | None = None) -> dict:
     track = plan.track
     names = plan.schedule.names()
+    inputs = {"scenario": {"file": str(scenario_path), "sha256": _sha256(scenario_path)}}
+    rcs = plan.scenario.uav.rcs
+    if isinstance(rcs, TableRcsSpec) and rcs.file is not None:
+        inputs["rcs_table"] = {"file": rcs.file, "sha256": rcs._sha256}
     return {
+        "schema_version": SCHEMA_VERSION,
+        "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
         "scenario": {"name": plan.scenario.name, "file": str(scenario_path),
-                     "sha256": hashlib.sha256(scenario_path.read_bytes()).hexdigest()},
+                     "sha256": inputs["scenario"]["sha256"], "resolved": "scenario.resolved.yaml"},
+        "inputs": inputs,
+        "overrides": list(overrides or []),
         "radar_rules": plan.rules,
         "objective": {
             "value": plan.result.objective, "weights": dict(plan.weights),
@@ -81,44 +106,120 @@ def summary(plan: Plan, scenario_path: Path) -> dict:
             "ipopt_s": float(sum(s.ipopt_s for s in plan.stages)),
             "iterations": int(sum(s.iterations for s in plan.stages)),
         },
-        "versions": _versions(),
+        "versions": versions(),
     }
 
 
-def _versions() -> dict:
-    out = {"radarplan": __version__}
-    for pkg in ("casadi", "numpy", "scipy", "pydantic"):
+def resolved_scenario(scenario: Scenario) -> dict:
+    """The scenario as planned, every default filled and an RCS table inlined: a result
+    folder re-plots and re-plans from it alone."""
+    data = scenario.model_dump(mode="json")
+    rcs = scenario.uav.rcs
+    if isinstance(rcs, TableRcsSpec):
+        data["uav"]["rcs"] = {"model": "table", "azimuth_deg": list(rcs._azimuth_deg),
+                              "rcs_dbsm": list(rcs._rcs_dbsm)}
+    return data
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def versions() -> dict:
+    """Python, IPOPT and every runtime dependency, from the installed packages' metadata."""
+    out = {"python": platform.python_version(), "radarplan": __version__,
+           "ipopt": _ipopt_version()}
+    try:
+        requires = metadata.requires("radarplan") or []
+    except metadata.PackageNotFoundError:
+        requires = []
+    for req in requires:
+        if "extra ==" in req:
+            continue
+        name = re.split(r"[<>=!~;\[ ]", req, maxsplit=1)[0]
         try:
-            out[pkg] = metadata.version(pkg)
+            out[name] = metadata.version(name)
         except metadata.PackageNotFoundError:
-            out[pkg] = "unknown"
+            out[name] = "not installed"
     return out
 
 
-def write_outputs(plan: Plan, out_dir: Path, summary_data: dict, extra=None) -> list[Path]:
-    """Write every output into a scratch folder beside ``out_dir``, then move them in.
+def _ipopt_version() -> str:
+    """The IPOPT bundled with CasADi: the wheel names its library libipopt.so.X.Y.Z."""
+    import casadi
 
-    A failure while writing leaves ``out_dir`` as it was: no half-written file.
-    ``extra(scratch_dir)`` may add more files (the figures) before the move.
-    """
-    out_dir.mkdir(parents=True, exist_ok=True)
-    scratch = Path(tempfile.mkdtemp(prefix=".radarplan-", dir=out_dir))
+    for lib in sorted(Path(casadi.__file__).parent.glob("libipopt.*")):
+        found = re.search(r"(\d+\.\d+\.\d+)", lib.name)
+        if found:
+            return found.group(1)
+    return "unknown"
+
+
+def claim(out_dir: Path):
+    """Lock ``out_dir`` for this run and check it may be replaced; returns the lock (keep
+    it open until the result is written).  Leftovers of a killed run are cleaned up."""
+    import fcntl
+
+    if out_dir.exists() and not out_dir.is_dir():
+        raise OutputError(f"{out_dir}: exists and is not a directory")
+    parent = out_dir.parent
+    parent.mkdir(parents=True, exist_ok=True)
+    lock = (parent / f".{out_dir.name}.radarplan-lock").open("a")
     try:
-        with (scratch / "trajectory.csv").open("w", newline="") as fh:
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        lock.close()
+        raise OutputError(f"{out_dir}: another radarplan run is writing this result "
+                          "folder now") from None
+    for stale in parent.glob(f".{out_dir.name}.radarplan-*"):
+        if stale.name.endswith("-old") and not out_dir.exists():
+            os.replace(stale, out_dir)   # killed between the two renames: put it back
+        elif stale.is_dir():
+            shutil.rmtree(stale, ignore_errors=True)
+    if out_dir.exists():
+        foreign = [p.name for p in out_dir.iterdir() if not _ours(p)]
+        if foreign:
+            lock.close()
+            raise OutputError(f"{out_dir}: holds files radarplan did not write "
+                              f"({', '.join(sorted(foreign)[:3])}); a result folder is "
+                              "replaced whole, so name a new or empty folder")
+    return lock
+
+
+def _ours(path: Path) -> bool:
+    return path.is_file() and (path.name in RESULT_FILES or path.suffix in FIGURE_SUFFIXES)
+
+
+def write_outputs(plan: Plan, out_dir: Path, summary_data: dict, extra=None) -> list[Path]:
+    """Write the whole result into a folder beside ``out_dir``, then rename it into place.
+
+    A failure or a kill while writing leaves ``out_dir`` as it was; ``extra(folder)`` may
+    add files (the figures) before the switch.  Call ``claim`` first.
+    """
+    parent = out_dir.parent
+    parent.mkdir(parents=True, exist_ok=True)
+    new = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.radarplan-new-", dir=parent))
+    old = parent / f".{out_dir.name}.radarplan-{os.getpid()}-old"
+    try:
+        with (new / "trajectory.csv").open("w", newline="") as fh:
             writer = csv.writer(fh)
             writer.writerow(csv_columns([r.name for r in plan.scenario.radars]))
             writer.writerows(_rows(plan))
-        # The summary vouches for the trajectory beside it (plot refuses a changed one).
-        digest = hashlib.sha256((scratch / "trajectory.csv").read_bytes()).hexdigest()
-        summary_data = {**summary_data, "files": {"trajectory.csv": {"sha256": digest}}}
-        (scratch / "summary.json").write_text(json.dumps(summary_data, indent=2, default=float))
+        (new / "scenario.resolved.yaml").write_text(
+            "# The scenario as planned (defaults filled, overrides applied); radarplan plot "
+            "and replan read it.\n" + yaml.safe_dump(resolved_scenario(plan.scenario),
+                                                      sort_keys=False))
+        # The summary vouches for the files beside it (plot refuses a changed one).
+        files = {name: {"sha256": _sha256(new / name)}
+                 for name in ("trajectory.csv", "scenario.resolved.yaml")}
+        summary_data = {**summary_data, "files": files}
+        (new / "summary.json").write_text(json.dumps(summary_data, indent=2, default=float))
         if extra is not None:
-            extra(scratch)
-        written = []
-        for f in sorted(scratch.iterdir()):
-            target = out_dir / f.name
-            os.replace(f, target)
-            written.append(target)
-        return written
+            extra(new)
+        if out_dir.exists():
+            os.replace(out_dir, old)
+        os.replace(new, out_dir)
+        return sorted(out_dir.iterdir())
     finally:
-        shutil.rmtree(scratch, ignore_errors=True)
+        shutil.rmtree(new, ignore_errors=True)
+        shutil.rmtree(old, ignore_errors=True)

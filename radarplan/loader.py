@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import csv
 import difflib
+import hashlib
 import math
 import reprlib
 from dataclasses import dataclass
@@ -83,7 +84,7 @@ def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Scena
     except RecursionError:
         raise ScenarioError([Problem(file, None, None, "", "nested too deeply")]) from None
     issues = cross_checks(scenario)
-    if isinstance(scenario.uav.rcs, TableRcsSpec):
+    if isinstance(scenario.uav.rcs, TableRcsSpec) and not issues:
         issues += _load_rcs_table(scenario.uav.rcs, path.parent)
     if issues:
         raise ScenarioError([where.problem(loc, msg) for loc, msg in issues])
@@ -325,18 +326,22 @@ def confined_file(base_dir: Path, name: str) -> Path | str:
 
 
 def _load_rcs_table(spec: TableRcsSpec, base_dir: Path) -> list[tuple[Loc, str]]:
-    """Read the RCS table beside the scenario; problems point at ``uav.rcs.file``.
+    """Read the RCS table (beside the scenario, or inline); problems point at its field.
 
     A file that is not a valid table is never quoted: only its name and line number are.
     """
+    if spec.file is None:
+        rows = [(k, [a, v]) for k, (a, v) in
+                enumerate(zip(spec.azimuth_deg, spec.rcs_dbsm, strict=True), start=1)]
+        return _check_table(spec, ("uav", "rcs", "rcs_dbsm"), "row", rows)
     loc: Loc = ("uav", "rcs", "file")
     path = confined_file(base_dir, spec.file)
     if isinstance(path, str):
         return [(loc, f"RCS table {path}")]
     name = spec.file
+    rows: list[list[str]] = []
     try:
         with path.open(newline="", encoding="utf-8") as fh:
-            rows = []
             for row in csv.reader(fh):
                 rows.append(row)
                 if len(rows) > MAX_TABLE_ROWS + 1:
@@ -350,10 +355,19 @@ def _load_rcs_table(spec: TableRcsSpec, base_dir: Path) -> list[tuple[Loc, str]]
     header = [c.strip() for c in rows[0]] if rows else []
     if header != ["azimuth_deg", "rcs_dbsm"]:
         return [(loc, f"{name}:1: the header must be 'azimuth_deg,rcs_dbsm'")]
+    body = [(n, row) for n, row in enumerate(rows[1:], start=2)
+            if row and any(c.strip() for c in row)]
+    problems = _check_table(spec, loc, name, body)
+    if not problems:
+        spec._sha256 = hashlib.sha256(path.read_bytes()).hexdigest()
+    return problems
+
+
+def _check_table(spec: TableRcsSpec, loc: Loc, name: str, rows: list[tuple[int, list]]
+                 ) -> list[tuple[Loc, str]]:
+    """Rows (line number, [azimuth, value]) of a periodic table from 0 to 360 deg."""
     azimuths, values = [], []
-    for n, row in enumerate(rows[1:], start=2):
-        if not row or all(not c.strip() for c in row):
-            continue
+    for n, row in rows:
         if len(row) != 2:
             return [(loc, f"{name}:{n}: expected 2 columns, got {len(row)}")]
         try:

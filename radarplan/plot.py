@@ -45,8 +45,8 @@ class Trajectory:
         return self.columns["time_s"]
 
 
-REQUIRED = ("time_s", "phase_kind", "x_km", "y_km", "h_m", "v_mps", "heading_deg", "n_x", "n_y",
-            "n_h", "pd_network")
+REQUIRED = ("time_s", "phase_kind", "x_km", "y_km", "h_m", "v_mps", "heading_deg", "n_x_g",
+            "n_y_g", "n_h_g", "pd_network")
 TEXT_COLUMNS = ("phase", "phase_kind")
 
 
@@ -102,10 +102,13 @@ def check_result(tr: Trajectory, csv_path: Path, summary: dict | None, scenario:
                         "scenario's result?")
     if not summary:
         return
-    recorded = (summary.get("files") or {}).get("trajectory.csv", {}).get("sha256")
-    if recorded and recorded != sha256_of(csv_path):
-        raise PlotError(f"{csv_path}: its content differs from what summary.json recorded "
-                        "(truncated or edited?)")
+    files = summary.get("files") or {}
+    for name, path in (("trajectory.csv", csv_path),
+                       ("scenario.resolved.yaml", csv_path.parent / "scenario.resolved.yaml")):
+        recorded = (files.get(name) or {}).get("sha256")
+        if recorded and path.is_file() and recorded != sha256_of(path):
+            raise PlotError(f"{path}: its content differs from what summary.json recorded "
+                            "(truncated or edited?)")
     recorded = (summary.get("scenario") or {}).get("sha256")
     if scenario_path is not None and recorded and recorded != sha256_of(scenario_path):
         raise PlotError(f"{scenario_path}: changed since the result was planned (its "
@@ -242,9 +245,9 @@ def profile(tr: Trajectory, scenario: Scenario, out_dir: Path, fmt: str = "png",
     panels = [("h_m", "altitude (m)", (u.altitude_min_m, u.altitude_max_m)),
               ("v_mps", "speed (m/s)", (u.speed_min_mps, u.speed_max_mps)),
               ("heading_deg", "heading (deg)", None),
-              ("n_x", "n_x (g)", (u.n_x_min, u.n_x_max)),
-              ("n_y", "n_y (g)", (u.n_y_min, u.n_y_max)),
-              ("n_h", "n_h (g)", (u.n_h_min, u.n_h_max))]
+              ("n_x_g", "n_x (g)", (u.n_x_min, u.n_x_max)),
+              ("n_y_g", "n_y (g)", (u.n_y_min, u.n_y_max)),
+              ("n_h_g", "n_h (g)", (u.n_h_min, u.n_h_max))]
     fig, axes = plt.subplots(3, 2, figsize=(11, 8), sharex=True)
     for ax, (col, label, bounds) in zip(axes.T.ravel(), panels, strict=True):
         ax.plot(tr.t, tr[col], lw=1.0)

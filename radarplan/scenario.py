@@ -197,10 +197,16 @@ class PeaksRcsSpec(Strict):
 
 
 class TableRcsSpec(Strict):
+    """A measured RCS: a CSV file beside the scenario, or the same columns inline."""
+
     model: Literal["table"]
-    file: Annotated[str, Field(min_length=1, max_length=255), AfterValidator(_plain_text)]
+    file: Annotated[str, Field(min_length=1, max_length=255),
+                    AfterValidator(_plain_text)] | None = None
+    azimuth_deg: Annotated[list[Number], Field(max_length=100_000)] | None = None
+    rcs_dbsm: Annotated[list[Number], Field(max_length=100_000)] | None = None
     _azimuth_deg: list[float] = PrivateAttr(default_factory=list)
     _rcs_dbsm: list[float] = PrivateAttr(default_factory=list)
+    _sha256: str | None = PrivateAttr(default=None)   # of the file, when read from one
 
 
 def _rcs_model(value) -> str | None:
@@ -320,6 +326,16 @@ def cross_checks(s: Scenario) -> list[tuple[Loc, str]]:
                          f"must be below p_high {s.game.p_high:g} (got {s.game.p_low:g})"))
     if isinstance(s.uav.rcs, PeaksRcsSpec):
         problems += _check_peaks(s.uav.rcs)
+    else:
+        rcs = s.uav.rcs
+        inline = rcs.azimuth_deg is not None or rcs.rcs_dbsm is not None
+        if (rcs.file is None) == (not inline):
+            problems.append((("uav", "rcs"), "give either file or the azimuth_deg and "
+                                             "rcs_dbsm columns, not both or neither"))
+        elif inline and (rcs.azimuth_deg is None or rcs.rcs_dbsm is None or
+                         len(rcs.azimuth_deg) != len(rcs.rcs_dbsm)):
+            problems.append((("uav", "rcs", "rcs_dbsm"), "azimuth_deg and rcs_dbsm need one "
+                                                         "value each per row"))
     return problems
 
 

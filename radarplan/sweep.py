@@ -66,7 +66,7 @@ def run_sequential(scenario_path: Path, scenario: Scenario, world: World,
                    reporter=None) -> list[SweepPoint]:
     """Solve the grid in order, each seeded with the previous point's no-rules solve."""
     from radarplan import objective
-    from radarplan.io import summary, write_outputs
+    from radarplan.io import claim, summary, write_outputs
     from radarplan.planner.pipeline import Options, PlanningError, Reporter, plan
 
     points, seed = [], None
@@ -78,7 +78,11 @@ def run_sequential(scenario_path: Path, scenario: Scenario, world: World,
             points.append(SweepPoint(w, "none", message=str(exc)))
             continue
         seed = p.no_rules
-        write_outputs(p, out_dir / label(w), summary(p, scenario_path))
+        lock = claim(out_dir / label(w))
+        try:
+            write_outputs(p, out_dir / label(w), summary(p, scenario_path))
+        finally:
+            lock.close()
         points.append(SweepPoint(w, p.verdict.label, objective.measure_all(p.track)))
     return points
 

@@ -166,7 +166,9 @@ def _control_limits(scenario: Scenario):
 
 def _track(world: World, t, x, u, phases, end_states, seams) -> Track:
     seen = world.detect(x)
-    fuel_rate = evaluate(world.fuel.function(), x, u)[0]
+    # Eq. (5)'s factor 1 + f1 dv/dt goes below zero when braking hard; no engine burns
+    # negative fuel, so the flown record floors the flow at zero (the NLP uses the model).
+    fuel_rate = np.maximum(evaluate(world.fuel.function(), x, u)[0], 0.0)
     fuel = np.concatenate([[0.0], np.cumsum(0.5 * (fuel_rate[1:] + fuel_rate[:-1]) * np.diff(t))])
     step = np.hypot(np.diff(x[0]), np.diff(x[1]))
     starts = np.array([p.t0 for p in phases])

@@ -75,8 +75,28 @@ def test_plot_refuses_a_truncated_csv(result_dir, tmp_path):
     _one_line_error(_plot(d), "differs from what summary.json recorded")
 
 
-def test_plot_refuses_a_scenario_changed_since(result_dir, tmp_path):
+def test_a_result_folder_plots_on_its_own_anywhere(result_dir, tmp_path):
+    # Copied away from the scenario it came from, it re-plots from scenario.resolved.yaml.
     d = _copy(result_dir, tmp_path)
+    summary = json.loads((d / "summary.json").read_text())
+    summary["scenario"]["file"] = str(tmp_path / "gone.yaml")
+    (d / "summary.json").write_text(json.dumps(summary))
+    result = _plot(d)
+    assert result.exit_code == 0, result.output
+    assert (d / "plan_view.png").read_bytes().startswith(b"\x89PNG")
+
+
+def test_plot_refuses_an_edited_resolved_scenario(result_dir, tmp_path):
+    d = _copy(result_dir, tmp_path)
+    resolved = d / "scenario.resolved.yaml"
+    resolved.write_text(resolved.read_text().replace("y_km: 15.0", "y_km: 16.0"))
+    _one_line_error(_plot(d), "differs from what summary.json recorded")
+
+
+def test_plot_refuses_a_scenario_changed_since(result_dir, tmp_path):
+    # A result without its resolved scenario names the original: it must be unchanged.
+    d = _copy(result_dir, tmp_path)
+    (d / "scenario.resolved.yaml").unlink()
     changed = tmp_path / "small.yaml"
     changed.write_text(SMALL.read_text().replace("y_km: 15", "y_km: 16"))
     summary = json.loads((d / "summary.json").read_text())

@@ -94,11 +94,17 @@ def test_small_scenario_rules_hold_when_rederived_from_the_csv(small_run):
     assert math.hypot(x[0] + 30e3, y[0]) < 1.0 and math.hypot(x[-1] - 30e3, y[-1]) < 500.0
     v = c["v_mps"].astype(float)
     assert v.min() >= 165 * 0.995 and v.max() <= 232 * 1.005
-    assert np.all(np.abs(c["n_y"].astype(float)) <= 4 + 1e-6)
-    # Kinematics: the positions follow the speed and heading columns.
-    gamma = np.radians(c["gamma_deg"].astype(float))
+    assert np.all(np.abs(c["n_y_g"].astype(float)) <= 4 + 1e-6)
+    # A uniform 10 Hz clock, readable as it is.
     dt = np.diff(t)
-    ok = dt > 0.09  # the 10 Hz clock, not the extra phase-boundary samples
+    assert dt == pytest.approx(0.1, abs=1e-9)
+    # Kinematics: the positions follow the speed and heading columns, except across a
+    # phase start, where the flight restarts from the plan's state (a seam the verifier
+    # holds within the waypoint tolerance).
+    gamma = np.radians(c["gamma_deg"].astype(float))
+    starts = [p["t0_s"] for p in json.loads((out / "summary.json").read_text())
+              ["schedule"]["phases"][1:]]
+    ok = np.array([not any(a < s <= b for s in starts) for a, b in zip(t[:-1], t[1:])])
     mid = lambda a: 0.5 * (a[1:] + a[:-1])  # noqa: E731
     vx = mid(v * np.cos(gamma) * np.cos(heading))
     assert np.diff(x)[ok] / dt[ok] == pytest.approx(vx[ok], abs=0.5)
