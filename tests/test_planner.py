@@ -104,7 +104,8 @@ def test_small_scenario_rules_hold_when_rederived_from_the_csv(small_run):
     gamma = np.radians(c["gamma_deg"].astype(float))
     starts = [p["t0_s"] for p in json.loads((out / "summary.json").read_text())
               ["schedule"]["phases"][1:]]
-    ok = np.array([not any(a < s <= b for s in starts) for a, b in zip(t[:-1], t[1:])])
+    ok = np.array([not any(a < s <= b for s in starts)
+                   for a, b in zip(t[:-1], t[1:], strict=True)])
     mid = lambda a: 0.5 * (a[1:] + a[:-1])  # noqa: E731
     vx = mid(v * np.cos(gamma) * np.cos(heading))
     assert np.diff(x)[ok] / dt[ok] == pytest.approx(vx[ok], abs=0.5)
