@@ -1,3 +1,22 @@
-"""radarplan: tactical trajectory planning for low-observable aircraft against radar networks."""
+"""radarplan: tactical trajectory planning for low-observable aircraft against radar networks.
+
+``radarplan.solve(scenario, overrides=...)`` plans, verifies and returns a ``PlanResult``
+(docs/api.md); the rest is imported on first use, so ``import radarplan`` stays light.
+"""
 
 __version__ = "0.1.0"
+
+_API = ("solve", "PlanResult", "PlanningError", "InfeasibleScenario")
+
+
+def __getattr__(name):
+    if name in _API:
+        from radarplan import api
+        return getattr(api, name)
+    if name == "ScenarioError":
+        from radarplan.loader import ScenarioError
+        return ScenarioError
+    raise AttributeError(f"module 'radarplan' has no attribute {name!r}")
+
+
+__all__ = [*_API, "ScenarioError", "__version__"]

@@ -14,7 +14,7 @@ import subprocess
 import sys
 import threading
 import time
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -116,19 +116,30 @@ def run_one(scenario: Path, out_dir: Path, timeout_s: float | None,
 
 
 def run_batch(files: list[Path], root: Path, jobs: int, timeout_s: float | None,
-              overrides: list[str], submit=None) -> list[JobResult]:
-    """Run every scenario; ``submit(fn, *args)`` (a Dask client's, say) replaces the local
-    pool of worker processes when given."""
+              overrides: list[str], submit=None, on_done=None) -> list[JobResult]:
+    """Run every scenario; ``on_done(result)`` hears of each as it finishes;
+    ``submit(fn, *args)`` (a Dask client's, say) replaces the local pool of worker
+    processes when given.  Results come back in the order of ``files``."""
     root.mkdir(parents=True, exist_ok=True)
     dirs = _out_dirs(files, root)
+    pairs = list(zip(files, dirs, strict=True))
     if submit is not None:
-        futures = [submit(run_one, f, d, timeout_s, overrides) for f, d in zip(files, dirs,
-                                                                               strict=True)]
-        return [f.result() for f in futures]
+        futures = [submit(run_one, f, d, timeout_s, overrides) for f, d in pairs]
+        results = [f.result() for f in futures]
+        for r in results:
+            if on_done:
+                on_done(r)
+        return results
     # Threads only wait on the solver subprocesses: IPOPT needs a process of its own.
     with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
-        return list(pool.map(lambda fd: run_one(fd[0], fd[1], timeout_s, overrides),
-                             zip(files, dirs, strict=True)))
+        futures = {pool.submit(run_one, f, d, timeout_s, overrides): i
+                   for i, (f, d) in enumerate(pairs)}
+        results: list[JobResult | None] = [None] * len(pairs)
+        for future in as_completed(futures):
+            results[futures[future]] = future.result()
+            if on_done:
+                on_done(future.result())
+    return results
 
 
 def _fmt(value) -> str:

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import enum
 import math
 import os
+import time
 from pathlib import Path
 
 import typer
@@ -14,10 +16,13 @@ from radarplan import __version__
 from radarplan.exit_codes import ExitCode
 from radarplan.interrupt import STOP, Interrupted, critical, exit_code, interruptible
 from radarplan.objective import PRESETS, TERMS
-from radarplan.text import literal
+from radarplan.text import count, literal
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+app = typer.Typer(no_args_is_help=True, pretty_exceptions_enable=False, rich_markup_mode=None,
+                  context_settings={"help_option_names": ["-h", "--help"]},
                   help="Plan trajectories that win the radar game.")
+Preset = enum.Enum("Preset", {name: name for name in PRESETS}, type=str)
+FigureFormat = enum.Enum("FigureFormat", {f: f for f in ("png", "svg", "pdf", "html")}, type=str)
 # Neither console interprets markup, emoji codes or highlighting: what they print includes
 # user text (names, descriptions, file names), which must appear as written.
 out = Console(markup=False, emoji=False, highlight=False, soft_wrap=True)
@@ -25,7 +30,6 @@ err = Console(stderr=True, markup=False, emoji=False, highlight=False, soft_wrap
 
 EXIT_WON, EXIT_BAD_INPUT, EXIT_LOST, EXIT_NO_PLAN = (ExitCode.WON, ExitCode.BAD_INPUT,
                                                      ExitCode.LOST, ExitCode.NO_PLAN)
-PRESET_NAMES = tuple(PRESETS)
 
 
 def _version(value: bool):
@@ -43,10 +47,6 @@ def main(version: bool = typer.Option(False, "--version", callback=_version, is_
 def _say(console: Console, text: str) -> None:
     """Print one message with any user text in it shown literally."""
     console.print(literal(text))
-
-
-def _count(n: int, noun: str) -> str:
-    return f"{n} {noun}" + ("" if n == 1 else "s")
 
 
 def load_or_exit(path: Path, overrides: list[str] | None = None):
@@ -96,8 +96,8 @@ def validate(scenario: Path = typer.Argument(..., help="Scenario YAML file."),
 
     s = load_or_exit(scenario, overrides)
     world = build_world(s)
-    _say(out, f"{s.name}: {_count(len(s.radars), 'radar')}, "
-              f"{_count(len(s.route.waypoints), 'waypoint')}. {literal(s.description)}".rstrip())
+    _say(out, f"{s.name}: {count(len(s.radars), 'radar')}, "
+              f"{count(len(s.route.waypoints), 'waypoint')}. {literal(s.description)}".rstrip())
     radars = Table(title="Radars: slant range (km) at which Pd = 0.5")
     for col in ("radar", "band", "x_km", "y_km", "-20 dBsm", "-10 dBsm", "0 dBsm"):
         radars.add_column(col, justify="right" if col not in ("radar", "band") else "left")
@@ -129,7 +129,9 @@ def plot(
                                        "scenario.resolved.yaml)."),
     output: Path = typer.Option(None, "-o", "--output", help="Where to write (default: beside "
                                                              "the trajectory)."),
-    fmt: str = typer.Option("png", "--format", help="png or svg."),
+    fmt: FigureFormat = typer.Option("png", "--format",
+                                     help="png, svg or pdf figures, or one interactive html "
+                                          "page (needs radarplan[html])."),
     dpi: int = typer.Option(150, "--dpi", min=20, max=1200),
 ):
     """Draw the plan view, detection, profile, 3-D and RCS figures of a result."""
@@ -138,9 +140,7 @@ def plot(
     from radarplan.plot import PlotError, all_figures, check_result, read_trajectory
     from radarplan.world import build_world
 
-    if fmt not in ("png", "svg"):
-        _say(err, f"--format: must be png or svg (got {fmt!r})")
-        raise typer.Exit(EXIT_BAD_INPUT)
+    fmt = FigureFormat(fmt).value
     csv_path = result / "trajectory.csv" if result.is_dir() else result
     summary_path = csv_path.parent / "summary.json"
     summary = None
@@ -204,6 +204,12 @@ def batch(
     if missing:
         _say(err, f"{missing[0]}: no such file")
         raise typer.Exit(EXIT_BAD_INPUT)
+    started = time.perf_counter()
+
+    def report(r) -> None:
+        _say(out, f"[{time.perf_counter() - started:7.1f} s] {r.exit_status:>10}  "
+                  f"{r.scenario}  {r.message}")
+
     if dask:
         try:
             from distributed import Client
@@ -213,20 +219,20 @@ def batch(
         try:
             with Client(dask, timeout=30) as client:
                 results = run_batch(files, output, jobs, timeout_s, overrides or [],
-                                    client.submit)
+                                    client.submit, on_done=report)
         except OSError as exc:
             err.print(f"--dask: cannot reach the scheduler at {dask} ({exc})")
             raise typer.Exit(EXIT_NO_PLAN) from None
     else:
         with interruptible(on_signal=end_children):
-            results = run_batch(files, output, jobs, timeout_s, overrides or [])
+            results = run_batch(files, output, jobs, timeout_s, overrides or [],
+                                on_done=report)
         if STOP.is_set():
             _say(err, "batch: interrupted; the solves running were ended")
             raise typer.Exit(exit_code())
     csv_path, md_path = write_tables(results, output)
-    for r in results:
-        _say(out, f"{r.exit_status:>10}  {r.scenario}  {r.message}")
-    _say(out, f"wrote {csv_path} and {md_path}")
+    won = sum(r.verdict == "won" for r in results)
+    _say(out, f"{won} of {count(len(results), 'scenario')} won; wrote {csv_path} and {md_path}")
     raise typer.Exit(ExitCode.WON if all(r.verdict == "won" for r in results)
                      else ExitCode.NOT_ALL_WON)
 
@@ -322,31 +328,62 @@ def sweep(
 
 
 class LiveReporter:
-    """One status line on stderr: stage, IPOPT iteration, objective, infeasibility."""
+    """Progress on stderr.  On a terminal: a live line with the elapsed time, the stage and
+    IPOPT's iteration, objective and infeasibility, and one lasting line per finished
+    stage.  Piped: the same as plain timestamped lines, an iteration line at most every
+    PLAIN_EVERY_S seconds, so a log shows what the planner is doing."""
 
-    def __init__(self, console: Console):
-        self.console = console
-        self.status = console.status("starting")
-        self.name = ""
+    PLAIN_EVERY_S = 5.0
+
+    def __init__(self, console: Console, verbose: bool = False):
+        self.console, self.verbose = console, verbose
+        self.live = console.is_terminal
+        self.status = console.status("starting") if self.live else None
+        self.name, self.count, self.started = "", 0, time.perf_counter()
+        self.last_plain = 0.0
 
     def __enter__(self):
-        self.status.start()
+        if self.status:
+            self.status.start()
         return self
 
     def __exit__(self, *exc):
-        self.status.stop()
+        if self.status:
+            self.status.stop()
+
+    def _clock(self) -> str:
+        return f"[{time.perf_counter() - self.started:7.1f} s]"
+
+    def _line(self, text: str) -> None:
+        _say(self.console, f"{self._clock()} {text}")
 
     def stage(self, name: str) -> None:
         self.name = name
-        self.status.update(literal(name))
+        self.count += 1
+        if self.status:
+            self.status.update(f"{self._clock()} stage {self.count}: {literal(name)}")
+        else:
+            self._line(f"stage {self.count}: {name}")
 
     def iteration(self, info: dict) -> None:
-        self.status.update(f"{literal(self.name)} ({info.get('stage', '')}): iteration "
-                           f"{info['iteration']}, objective {info['objective']:.5g}, "
-                           f"infeasibility {info.get('infeasibility', 0.0):.1e}")
+        text = (f"stage {self.count}: {self.name} ({info.get('stage', '')}): iteration "
+                f"{info['iteration']}, objective {info['objective']:.5g}, "
+                f"infeasibility {info.get('infeasibility', 0.0):.1e}")
+        now = time.perf_counter()
+        if self.status:
+            self.status.update(f"{self._clock()} {literal(text)}")
+        if (not self.live and now - self.last_plain >= self.PLAIN_EVERY_S) or \
+                (self.verbose and info["iteration"] % 10 == 0):
+            self.last_plain = now
+            self._line(text)
+
+    def finished(self, record) -> None:
+        work = f", {count(record.iterations, 'iteration')}" if record.iterations else ""
+        status = f", {record.status}" if record.status else ""
+        self._line(f"done: {record.name} in {record.wall_s:.1f} s{work}{status}")
 
     def note(self, text: str) -> None:
-        _say(self.console, f"  {text}")
+        self._line(text)
 
     def stopped(self) -> bool:
         return STOP.is_set()
@@ -361,6 +398,8 @@ class QuietReporter:
 
     def note(self, text: str) -> None: ...
 
+    def finished(self, record) -> None: ...
+
     def stopped(self) -> bool:
         return STOP.is_set()
 
@@ -370,16 +409,17 @@ def solve(
     scenario: Path = typer.Argument(..., help="Scenario YAML file."),
     output: Path = typer.Option(None, "-o", "--output",
                                 help="Result folder, replaced whole (default: out/NAME)."),
-    objective: str = typer.Option(None, "--objective",
-                                  help="Override the scenario's objective with a preset: "
-                                       + ", ".join(PRESET_NAMES) + "."),
+    objective: Preset = typer.Option(None, "--objective",
+                                     help="Override the scenario's objective with a preset."),
     no_radar_rules: bool = typer.Option(False, "--no-radar-rules",
-                                        help="Plan without the radar game (warm start only), "
+                                        help="Plan without the radar game (the no-rules solve), "
                                              "then judge the result against it."),
     candidates: int = typer.Option(None, "--candidates", min=1,
                                    help="Schedules to try (default: the scenario's)."),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
-    quiet: bool = typer.Option(False, "--quiet", help="Print only the verdict line."),
+    quiet: bool = typer.Option(False, "-q", "--quiet", help="Print only the verdict line."),
+    verbose: bool = typer.Option(False, "-v", "--verbose",
+                                 help="Also log every tenth IPOPT iteration."),
     no_plots: bool = typer.Option(False, "--no-plots", help="Do not draw the figures."),
     overrides: list[str] = typer.Option(None, "--set", help="Override a scenario field, "
                                         "key.path=value (repeatable), e.g. game.p_low=0.3."),
@@ -402,9 +442,7 @@ def solve(
             _say(err, message)
         raise typer.Exit(code)
 
-    if objective is not None and objective not in PRESET_NAMES:
-        fail(EXIT_BAD_INPUT, f"--objective: unknown preset {objective!r} (choose one of "
-                             f"{', '.join(PRESET_NAMES)})")
+    objective = None if objective is None else Preset(objective).value
     s = load_or_exit(scenario, overrides)
     output = output or Path("out") / s.name
     writable_dir_or_exit(output.parent)
@@ -422,7 +460,7 @@ def solve(
                                                 candidate_budget=candidates,
                                                 reporter=QuietReporter()))
             else:
-                with LiveReporter(err) as live:
+                with LiveReporter(err, verbose) as live:
                     result = plan(s, world, Options(rules=not no_radar_rules, weights=weights,
                                                     candidate_budget=candidates, reporter=live))
     except Interrupted:
@@ -454,7 +492,7 @@ def solve(
     v = result.verdict
     line = (f"{s.name}: {v.label} - {data['flight']['time_s']:.0f} s, "
             f"{data['flight']['distance_km']:.1f} km, {data['flight']['fuel_kg']:.1f} kg, "
-            f"{_count(v.n_exposures, 'exposure')} (longest {v.max_exposure_s:.1f} s)")
+            f"{count(v.n_exposures, 'exposure')} (longest {v.max_exposure_s:.1f} s)")
     if as_json:
         typer.echo(json.dumps(data, indent=2, default=float))
     elif quiet:

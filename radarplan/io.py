@@ -46,7 +46,8 @@ def csv_columns(radar_names: list[str]) -> list[str]:
     return base + ["fuel_kg", "distance_km"]
 
 
-def _rows(plan: Plan):
+def trajectory_rows(plan: Plan):
+    """The rows of trajectory.csv, formatted, on its uniform clock."""
     track: Track = plan.track
     names = plan.schedule.names()
     for i in _csv_samples(track.t):
@@ -204,7 +205,7 @@ def write_outputs(plan: Plan, out_dir: Path, summary_data: dict, extra=None) -> 
         with (new / "trajectory.csv").open("w", newline="") as fh:
             writer = csv.writer(fh)
             writer.writerow(csv_columns([r.name for r in plan.scenario.radars]))
-            writer.writerows(_rows(plan))
+            writer.writerows(trajectory_rows(plan))
         (new / "scenario.resolved.yaml").write_text(
             "# The scenario as planned (defaults filled, overrides applied); radarplan plot "
             "and replan read it.\n" + yaml.safe_dump(resolved_scenario(plan.scenario),

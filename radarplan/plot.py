@@ -162,33 +162,124 @@ def kind_segments(tr: Trajectory) -> list[tuple[str, slice]]:
 def plan_view(tr: Trajectory, scenario: Scenario, world: World, out_dir: Path,
               fmt: str = "png", dpi: int = 150) -> Path:
     fig, ax = plt.subplots(figsize=(8, 7))
-    for k, spec in enumerate(scenario.radars):
-        ax.plot(spec.x_km, spec.y_km, marker="D", color="black", ms=8, zorder=5)
-        ax.annotate(f"{spec.name} ({spec.band})" if spec.band else spec.name,
-                    (spec.x_km, spec.y_km), textcoords="offset points", xytext=(6, 6))
-        r = world.coverage_radius_m(k, 0.5, float(db_to_linear(-10.0))) / 1e3
-        ax.add_patch(plt.Circle((spec.x_km, spec.y_km), r, fill=False, ls="--", color="grey"))
     x, y = tr["x_km"], tr["y_km"]
+    labels = _Labels(ax)
+    pts = scenario.route.points()
+    xs = [p.x_km for p in pts] + [r.x_km for r in scenario.radars] + list(x)
+    ys = [p.y_km for p in pts] + [r.y_km for r in scenario.radars] + list(y)
+    altitude = float(np.median(tr["h_m"]))
+    everywhere = _coverage(ax, world, scenario, (min(xs), max(xs), min(ys), max(ys)), altitude)
     _lines_of_sight(ax, tr, scenario, fig)
     for kind, sl in kind_segments(tr):
         style = {PhaseKind.EXPOSURE: dict(color="red", lw=3.0),
                  PhaseKind.STEALTH: dict(color="tab:blue", lw=1.2)}
         ax.plot(x[sl], y[sl], **style.get(kind, dict(color="dimgrey", lw=1.2)))
-    pts = scenario.route.points()
+    _time_ticks(ax, tr, labels)
+    for spec in scenario.radars:
+        ax.plot(spec.x_km, spec.y_km, marker="D", color="black", ms=8, zorder=5)
+        labels.place(f"{spec.name} ({spec.band})" if spec.band else spec.name,
+                     (spec.x_km, spec.y_km))
     for k, p in enumerate(pts):
         last = k == len(pts) - 1
         ax.plot(p.x_km, p.y_km, marker="^" if last else "o", ms=10, mfc="white",
                 mec="black", zorder=6)
-        ax.annotate(p.name, (p.x_km, p.y_km), textcoords="offset points", xytext=(6, -12))
+        labels.place(p.name, (p.x_km, p.y_km), weight="bold")
+    _track_labels(ax, tr, scenario, labels)
     ax.plot([], [], color="red", lw=3, label="exposure phase")
     ax.plot([], [], color="tab:blue", lw=1.2, label="stealth phase")
-    ax.plot([], [], ls="--", color="grey", label="Pd = 0.5 at -10 dBsm")
+    ax.plot([], [], color="black", lw=1.0, label=f"network Pd = p_low, quietest aspect "
+                                                    f"({altitude:.0f} m)")
+    ax.plot([], [], color="black", lw=1.0, ls=":", label="network Pd = p_low, loudest aspect"
+            + (" (beyond the figure: covered everywhere shown)" if everywhere else ""))
     ax.set_xlabel("x (km)")
     ax.set_ylabel("y (km)")
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_title(f"{scenario.name}: plan view")
-    ax.legend(loc="best", fontsize=8)
+    ax.legend(loc="best", fontsize=7)
     return _save(fig, out_dir, "plan_view", fmt, dpi)
+
+
+def _coverage(ax, world: World, scenario: Scenario, extent, altitude_m: float) -> bool:
+    """Where the network sees the aircraft with Pd above p_low, at the quietest and at the
+    loudest aspect, at the flight's median altitude: the coverage that decides the game."""
+    if not world.radars:
+        return False
+    x_lo, x_hi, y_lo, y_hi = extent
+    # Square, since the axes are equal: the contours reach every edge of the figure.
+    half = 0.65 * max(x_hi - x_lo, y_hi - y_lo, 10.0)
+    cx, cy = 0.5 * (x_lo + x_hi), 0.5 * (y_lo + y_hi)
+    gx, gy = np.meshgrid(np.linspace(cx - half, cx + half, 240),
+                         np.linspace(cy - half, cy + half, 240))
+    states = np.zeros((6, gx.size))
+    states[0], states[1], states[2] = gx.ravel() * 1e3, gy.ravel() * 1e3, altitude_m
+    levels = world.rcs.dbsm_at(np.arange(0.0, 360.0, 0.1))
+    p_low = scenario.game.p_low
+    loud_everywhere = False
+    for dbsm, style in ((levels.min(), "-"), (levels.max(), ":")):
+        pd = 1.0 - np.prod(1.0 - world.pd_at_rcs(states, float(db_to_linear(dbsm))), axis=0)
+        pd = pd.reshape(gx.shape)
+        if style == "-":
+            ax.contourf(gx, gy, pd, levels=[p_low, 1.0], colors=["0.85"], alpha=0.6, zorder=0)
+        loud_everywhere = style == ":" and bool(pd.min() > p_low)
+        ax.contour(gx, gy, pd, levels=[p_low], colors="black", linestyles=style,
+                   linewidths=1.0, zorder=1)
+    return loud_everywhere
+
+
+def _time_ticks(ax, tr: Trajectory, labels) -> None:
+    """Dots along the flown path every 'round' interval, about ten of them, labelled."""
+    span = tr.t[-1] - tr.t[0]
+    if span <= 0:
+        return
+    raw = span / 10.0
+    step = min((m * 10 ** e for e in range(0, 6) for m in (1, 2, 5) if m * 10 ** e >= raw),
+               default=raw)
+    for tick in np.arange(tr.t[0] + step, tr.t[-1], step):
+        i = int(np.searchsorted(tr.t, tick))
+        ax.plot(tr["x_km"][i], tr["y_km"][i], "o", ms=2.5, color="black", zorder=4)
+        labels.place(f"{tick:.0f} s", (tr["x_km"][i], tr["y_km"][i]), size=6, color="0.3")
+
+
+def _track_labels(ax, tr: Trajectory, scenario: Scenario, labels) -> None:
+    """Each radar track, labelled at its middle by the radar that holds it and its length."""
+    game = scenario.game
+    detections = exposure_intervals(tr.t, tr["pd_network"], game.p_low)
+    for a, b in radar_tracks(detections, game.t_loss_s):
+        inside = (tr.t >= a) & (tr.t <= b)
+        if not inside.any() or not tr.radars:
+            continue
+        holder = max(tr.radars, key=lambda n: float(np.max(tr[f"pd_{n}"][inside])))
+        i = np.flatnonzero(inside)[inside.sum() // 2]
+        labels.place(f"{holder}: {b - a:.1f} s", (tr["x_km"][i], tr["y_km"][i]), size=7,
+                     color="red" if b - a > game.t_exposure_s else "darkred")
+
+
+class _Labels:
+    """Text labels placed beside their points, each at the first of a few offsets whose
+    box does not overlap a label already placed (so T1 and R5 do not print on each other)."""
+
+    OFFSETS = ((6, 6), (6, -12), (-6, 6), (-6, -12), (0, 14), (0, -18), (12, 0), (-12, 0))
+
+    def __init__(self, ax):
+        self.ax, self.boxes = ax, []
+        self.renderer = ax.figure.canvas.get_renderer()
+
+    def place(self, text: str, xy, size: float = 8, **style) -> None:
+        for dx, dy in self.OFFSETS:
+            item = self._text(text, xy, dx, dy, size, style)
+            box = item.get_window_extent(self.renderer).expanded(1.05, 1.1)
+            if not any(box.overlaps(other) for other in self.boxes):
+                self.boxes.append(box)
+                return
+            item.remove()
+        dx, dy = self.OFFSETS[0]   # crowded everywhere: the first place, overlapping
+        self.boxes.append(self._text(text, xy, dx, dy, size, style).get_window_extent(
+            self.renderer))
+
+    def _text(self, text, xy, dx, dy, size, style):
+        return self.ax.annotate(text, xy, textcoords="offset points", xytext=(dx, dy),
+                                ha="left" if dx >= 0 else "right", fontsize=size, zorder=7,
+                                **style)
 
 
 def _lines_of_sight(ax, tr: Trajectory, scenario: Scenario, fig, count: int = 24) -> None:
@@ -301,9 +392,48 @@ def rcs_polar(tr: Trajectory, scenario: Scenario, world: World, out_dir: Path,
     return _save(fig, out_dir, "rcs_polar", fmt, dpi)
 
 
+def interactive_html(tr: Trajectory, scenario: Scenario, out_dir: Path) -> Path:
+    """One self-contained HTML page: the plan view with time, Pd, altitude, speed and
+    phase under the pointer, radars and route points marked (plotly, radarplan[html])."""
+    try:
+        import plotly.graph_objects as go
+    except ImportError:
+        raise PlotError("--format html needs plotly: pip install 'radarplan[html]'") from None
+    hover = ("t %{customdata[0]:.1f} s<br>network Pd %{customdata[1]:.3f}<br>"
+             "altitude %{customdata[2]:.0f} m<br>speed %{customdata[3]:.1f} m/s<br>"
+             "%{customdata[4]}<extra></extra>")
+    custom = np.column_stack([tr.t, tr["pd_network"], tr["h_m"], tr["v_mps"],
+                              tr["phase"].astype(str)])
+    fig = go.Figure()
+    fig.add_trace(go.Scatter(x=tr["x_km"], y=tr["y_km"], mode="markers+lines", name="flight",
+                             marker=dict(size=3, color=tr["pd_network"], colorscale="Reds",
+                                         cmin=0.0, cmax=1.0, colorbar=dict(title="network Pd")),
+                             line=dict(width=1, color="lightgrey"), customdata=custom,
+                             hovertemplate=hover))
+    fig.add_trace(go.Scatter(x=[r.x_km for r in scenario.radars],
+                             y=[r.y_km for r in scenario.radars], mode="markers+text",
+                             text=[r.name for r in scenario.radars], textposition="top right",
+                             marker=dict(symbol="diamond", size=10, color="black"),
+                             name="radars", hoverinfo="text"))
+    pts = scenario.route.points()
+    fig.add_trace(go.Scatter(x=[p.x_km for p in pts], y=[p.y_km for p in pts],
+                             mode="markers+text", text=[p.name for p in pts],
+                             textposition="bottom right", name="route points",
+                             marker=dict(size=10, color="white", line=dict(color="black",
+                                                                          width=1.5))))
+    fig.update_layout(title=f"{scenario.name}: plan view", xaxis_title="x (km)",
+                      yaxis_title="y (km)", yaxis=dict(scaleanchor="x", scaleratio=1),
+                      template="plotly_white")
+    path = out_dir / "plan_view.html"
+    fig.write_html(path, include_plotlyjs=True, full_html=True)
+    return path
+
+
 def all_figures(tr: Trajectory, scenario: Scenario, world: World, out_dir: Path,
                 fmt: str = "png", dpi: int = 150) -> list[Path]:
     out_dir.mkdir(parents=True, exist_ok=True)
+    if fmt == "html":
+        return [interactive_html(tr, scenario, out_dir)]
     return [plan_view(tr, scenario, world, out_dir, fmt, dpi),
             detection(tr, scenario, out_dir, fmt, dpi),
             profile(tr, scenario, out_dir, fmt, dpi),

@@ -28,6 +28,7 @@ class SweepPoint:
     terms: dict[str, float] = field(default_factory=dict)   # Term.key -> measured value
     dominated: bool = False
     message: str = ""
+    start: str = "default"   # which start the kept plan came from: default or neighbour
 
     def vector(self) -> np.ndarray | None:
         return np.array([self.terms[k] for k in KEYS]) if self.terms else None
@@ -64,26 +65,37 @@ def mark_dominated(points: list[SweepPoint]) -> None:
 def run_sequential(scenario_path: Path, scenario: Scenario, world: World,
                    weights: list[dict[str, float]], out_dir: Path,
                    reporter=None) -> list[SweepPoint]:
-    """Solve the grid in order, each seeded with the previous point's no-rules solve."""
+    """Solve the grid in order.  After the first point each is solved twice, from the
+    default start and from the previous point's no-rules solve, and the better plan kept
+    (won first, then the lower objective): a neighbour's start alone can settle in a worse
+    local optimum than the one ``radarplan solve`` finds."""
     from radarplan import objective
     from radarplan.io import claim, summary, write_outputs
     from radarplan.planner.pipeline import Options, PlanningError, Reporter, plan
 
     points, seed = [], None
     for w in weights:
-        try:
-            p = plan(scenario, world, Options(weights=w, seed=seed,
-                                              reporter=reporter or Reporter()))
-        except PlanningError as exc:
-            points.append(SweepPoint(w, "none", message=str(exc)))
+        tries = []
+        for start, source in (("default", None), ("neighbour", seed)):
+            if start == "neighbour" and source is None:
+                continue
+            try:
+                tries.append((start, plan(scenario, world, Options(
+                    weights=w, seed=source, reporter=reporter or Reporter()))))
+            except PlanningError as exc:
+                failure = str(exc)
+        if not tries:
+            points.append(SweepPoint(w, "none", message=failure))
             continue
+        start, p = min(tries, key=lambda sp: (not sp[1].won, sp[1].result.objective))
         seed = p.no_rules
         lock = claim(out_dir / label(w))
         try:
             write_outputs(p, out_dir / label(w), summary(p, scenario_path))
         finally:
             lock.close()
-        points.append(SweepPoint(w, p.verdict.label, objective.measure_all(p.track)))
+        points.append(SweepPoint(w, p.verdict.label, objective.measure_all(p.track),
+                                 start=start))
     return points
 
 
@@ -101,11 +113,12 @@ def write(points: list[SweepPoint], out_dir: Path, scenario_name: str) -> list[P
     csv_path = out_dir / "sweep.csv"
     with csv_path.open("w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow([*(f"w_{n}" for n in names), "verdict", *KEYS, "dominated", "message"])
+        w.writerow([*(f"w_{n}" for n in names), "verdict", *KEYS, "dominated", "start",
+                    "message"])
         for p in points:
             w.writerow([*(p.weights.get(n, 0.0) for n in names), p.verdict,
                         *(f"{p.terms[k]:.6g}" if p.terms else "" for k in KEYS),
-                        p.dominated, p.message])
+                        p.dominated, p.start, p.message])
     md = ["| " + " | ".join([*(f"w {n}" for n in names), "verdict", *KEYS, "on the front"])
           + " |", "|" + "---|" * (len(names) + len(KEYS) + 2)]
     for p in points:

@@ -20,3 +20,8 @@ def literal(text: object) -> str:
 
 def has_control(text: str) -> bool:
     return any(unicodedata.category(ch)[0] == "C" for ch in text)
+
+
+def count(n: int, noun: str) -> str:
+    """'1 radar', '2 radars'."""
+    return f"{n} {noun}" + ("" if n == 1 else "s")

@@ -11,7 +11,7 @@ radars:
     altitude_m: 0    # NOT IN PAPER: radars at ground level
     # Paper: "for a target with RCS -20 dBsm the detecting range is 35.82 km".
     # NOT IN PAPER: the Pd level of that range. We read it as Pd = P_low = 0.2
-    # (reading B of NOTES.md: the straight line then stays just below P_low, as the text
+    # (reading B of docs/reproduction.md: the straight line then stays just below P_low, as the text
     # says "just leaves from exposure"). Reading A is pd: 0.5.
     detection: {range_km: 35.82, rcs_dbsm: -20, pd: 0.2}
     pfa: 1.0e-6      # NOT IN PAPER: a common search-radar value
@@ -63,7 +63,7 @@ uav:   # Table 1 of the paper unless marked
   fuel:
     f1_per_mps2: 0.05
     f2_per_radps: 3.18
-    flow_unit: lb_per_h   # NOT IN PAPER: NOTES.md explains why lb/h fits the reported fuel
+    flow_unit: lb_per_h   # NOT IN PAPER: docs/reproduction.md explains why lb/h fits the reported fuel
 
 game:
   t_search_s: 8

@@ -1,11 +1,11 @@
 # Scenario 2 of the paper (Sec. 5.2): reconnaissance of T1 and T2 among six radars.
-# Table 2 is garbled in the paper; this follows the reading of NOTES.md. Values not given
+# Table 2 is garbled in the paper; this follows the reading given in docs/reproduction.md. Values not given
 # by the paper are marked NOT IN PAPER with the reason for the choice.
 name: paper-scenario-2
 description: Base -> T1 -> T2 -> base through a six-radar air defence (paper Sec. 5.2).
 
 # Detection reference: Table 2's "detecting range at 0 dBsm".
-# NOT IN PAPER: its Pd level. We read it as Pd = P_low = 0.2 (reading B of NOTES.md, which
+# NOT IN PAPER: its Pd level. We read it as Pd = P_low = 0.2 (reading B of docs/reproduction.md, which
 # fits the paper's 915.7 km route); reading A is pd: 0.5.
 # NOT IN PAPER: pfa (1e-6) and site altitude (ground level) for every radar.
 radars:
@@ -83,7 +83,7 @@ uav:   # Table 1 of the paper; the rest as in paper_scenario1.yaml, and NOT IN P
       - {azimuth_deg: 180, rcs_dbsm: 10, width_deg: 2}
       - {azimuth_deg: 300, rcs_dbsm: 13.01, width_deg: 2}
   fuel:
-    flow_unit: lb_per_h   # NOT IN PAPER (see NOTES.md)
+    flow_unit: lb_per_h   # NOT IN PAPER (see docs/reproduction.md)
 
 game: {t_search_s: 8, t_resp_s: 7, t_loss_s: 60, p_low: 0.2, p_high: 1.0}
 

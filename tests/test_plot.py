@@ -52,3 +52,51 @@ def test_plot_rejects_what_is_not_a_trajectory(tmp_path):
     assert result.exit_code == 2 and "not a radarplan trajectory" in result.output
     missing = runner.invoke(app, ["plot", str(tmp_path)])
     assert missing.exit_code == 2 and "--scenario" in missing.output
+
+
+def test_pdf_and_interactive_html(solved, tmp_path):
+    pdf = runner.invoke(app, ["plot", str(solved), "--format", "pdf", "-o", str(tmp_path)])
+    assert pdf.exit_code == 0, pdf.output
+    assert (tmp_path / "plan_view.pdf").read_bytes().startswith(b"%PDF")
+    pytest.importorskip("plotly")
+    html = runner.invoke(app, ["plot", str(solved), "--format", "html", "-o", str(tmp_path)])
+    assert html.exit_code == 0, html.output
+    page = (tmp_path / "plan_view.html").read_text()
+    assert "Plotly.newPlot" in page and '"R1"' in page
+
+
+def test_labels_beside_close_points_do_not_overlap():
+    # Two points 300 m apart (as T1 and R5 of Scenario 2): their labels must not overlap.
+    import matplotlib.pyplot as plt
+
+    from radarplan.plot import _Labels
+    fig, ax = plt.subplots()
+    ax.set_xlim(-50, 50)
+    ax.set_ylim(-50, 50)
+    labels = _Labels(ax)
+    labels.place("R5 (S)", (0.0, 0.0))
+    labels.place("T1", (0.3, 0.0))
+    labels.place("T1b", (0.0, 0.3))
+    a, b, c = labels.boxes
+    assert not a.overlaps(b) and not a.overlaps(c) and not b.overlaps(c)
+    plt.close(fig)
+
+
+def test_the_plan_view_draws_the_quiet_coverage_at_p_low(solved):
+    # The radar equation alone: R1's quiet aspect is the -20 dBsm base, whose p_low range
+    # is its 10 km reference point, so 1 km up the contour is the circle of radius
+    # sqrt(10^2 - 1^2) km round the site (the loudest aspect's lies beyond the figure).
+    import matplotlib.pyplot as plt
+
+    from radarplan.loader import load_scenario
+    from radarplan.plot import _coverage
+    from radarplan.world import build_world
+    s = load_scenario(ROOT / "tests" / "data" / "small_crossing.yaml")
+    fig, ax = plt.subplots()
+    _coverage(ax, build_world(s), s, (-30.0, 30.0, -10.0, 20.0), 1000.0)
+    paths = [p for c in ax.collections for p in getattr(c, "get_paths", lambda: [])()
+             if len(p.vertices) > 20]
+    radius = np.hypot(paths[-1].vertices[:, 0] - 0.0, paths[-1].vertices[:, 1] - 15.0)
+    plt.close(fig)
+    expected = np.sqrt(10.0**2 - 1.0**2)
+    assert np.median(radius) == pytest.approx(expected, rel=0.02)

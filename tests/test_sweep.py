@@ -65,3 +65,21 @@ def test_sweep_on_a_dask_cluster(tmp_path):
     with (out / "sweep.csv").open() as fh:
         rows = list(csv.DictReader(fh))
     assert [r["verdict"] for r in rows] == ["won", "won"]
+
+
+def test_a_sweep_point_is_never_worse_than_solving_it_alone(tmp_path):
+    # Each point after the first also starts from the default, as `solve` does, and keeps
+    # the better plan: so its objective is at most the single solve's.
+    import json
+    out = tmp_path / "sweep"
+    result = runner.invoke(app, ["sweep", str(ROOT / "tests" / "data" / "small_crossing.yaml"),
+                                 "--weight", "fuel=0,1", "--weight", "time=1", "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    single = tmp_path / "single"
+    solved = runner.invoke(app, ["solve", str(ROOT / "tests" / "data" / "small_crossing.yaml"),
+                                 "-o", str(single), "-q", "--no-plots", "--set",
+                                 "objective={weights: {fuel: 1, time: 1}}"])
+    assert solved.exit_code == 0, solved.output
+    alone = json.loads((single / "summary.json").read_text())["objective"]["value"]
+    swept = json.loads((out / "w_fuel1_stealth_pd0_time1" / "summary.json").read_text())
+    assert swept["objective"]["value"] <= alone + 1e-9

@@ -15,6 +15,7 @@ from radarplan.planner.session import (
     StageRecord,
 )
 from radarplan.scenario import Scenario
+from radarplan.text import count
 from radarplan.world import World
 
 __all__ = ["CandidateRecord", "Options", "Plan", "PlanningError", "Reporter", "StageRecord",
@@ -53,7 +54,7 @@ def plan(scenario: Scenario, world: World, options: Options | None = None) -> Pl
     for k, cand in enumerate(tried, start=1):
         if k > 1 and time.perf_counter() - session.started > solver.planning_budget_s:
             session.reporter.note(f"planning budget {solver.planning_budget_s:g} s spent: "
-                                  f"{len(tried) - k + 1} candidate(s) not tried")
+                                  f"{count(len(tried) - k + 1, 'candidate')} not tried")
             break
         session.reporter.stage(f"candidate {k}/{len(tried)}: {cand.label}")
         t_cand = time.perf_counter()
@@ -71,8 +72,8 @@ def plan(scenario: Scenario, world: World, options: Options | None = None) -> Pl
         if best is None or _better(candidate, best):
             best = candidate
         if candidate.won and solver.candidate_search == "until_won" and k < len(tried):
-            session.reporter.note(f"candidate {k} won: {len(tried) - k} other candidate(s) not "
-                                  "tried (solver.candidate_search: all tries them)")
+            session.reporter.note(f"candidate {k} won: {count(len(tried) - k, 'other candidate')} "
+                                  "not tried (solver.candidate_search: all tries them)")
             break
     if best is None:
         raise PlanningError(session.diagnose())

@@ -57,6 +57,8 @@ class Reporter:
 
     def note(self, text: str) -> None: ...
 
+    def finished(self, record: StageRecord) -> None: ...
+
     def stopped(self) -> bool:
         return False
 
@@ -115,6 +117,10 @@ class PlannerSession:
         self.stages: list[StageRecord] = []
         self.started = time.perf_counter()
 
+    def record(self, stage: StageRecord) -> None:
+        self.stages.append(stage)
+        self.reporter.finished(stage)
+
     # -- solving one problem -------------------------------------------------------
 
     def problem(self, schedule: Schedule, **overrides) -> ocp.Problem:
@@ -132,8 +138,8 @@ class PlannerSession:
                       max_iterations=solver.max_iterations,
                       max_wall_time_s=solver.max_wall_time_s, on_iteration=on_iteration,
                       **kwargs)
-        self.stages.append(StageRecord(label, time.perf_counter() - t0, r.stats.ipopt_s,
-                                       r.stats.build_s, r.stats.iterations, r.status.value))
+        self.record(StageRecord(label, time.perf_counter() - t0, r.stats.ipopt_s,
+                                r.stats.build_s, r.stats.iterations, r.status.value))
         if self.reporter.stopped():
             raise Interrupted(f"stopped during {label}")
         return r
@@ -199,7 +205,7 @@ class PlannerSession:
         tried = [Candidate("manual (scenario phases)", ())] if manual else search_order(
             profile, crossings, arcs, game.p_low, game.t_exposure_s, game.t_loss_s,
             budget or solver.schedule_candidates)
-        self.stages.append(StageRecord(
+        self.record(StageRecord(
             "schedule", time.perf_counter() - t0,
             detail=f"{len(crossings)} peak crossings, {len(tried[0].exposures)} exposures in "
                    f"the first of {len(tried)} candidates"))
@@ -232,8 +238,8 @@ class PlannerSession:
         verdict = judge(self.scenario, track, phases, planned_states=states,
                         planned_controls=controls,
                         waypoint_tolerance_m=self.scenario.solver.waypoint_tolerance_m)
-        self.stages.append(StageRecord("verify", time.perf_counter() - t0, status=verdict.label,
-                                       detail="; ".join(verdict.reasons)))
+        self.record(StageRecord("verify", time.perf_counter() - t0, status=verdict.label,
+                                detail="; ".join(verdict.reasons)))
         return Plan(self.scenario, self.world, schedule, result, verdict, track, phases,
                     self.weights, self.stages, [], list(continuation), rules)
 

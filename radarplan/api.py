@@ -1,0 +1,119 @@
+"""The Python API: one function in, one result out (``radarplan.solve``).
+
+    import radarplan
+    plan = radarplan.solve("scenario.yaml", overrides={"game.p_low": 0.3})
+    plan.won, plan.summary["flight"]["time_s"]
+    frame = plan.to_dataframe()          # the trajectory.csv columns (needs pandas)
+    plan.write("out/variant")            # the same result folder as `radarplan solve`
+    plan.plot("out/variant", fmt="svg")  # the figures
+
+Bad input raises ``ScenarioError`` (its ``problems`` are the CLI's lines); a scenario
+proved infeasible raises ``InfeasibleScenario``; no plan found raises ``PlanningError``.
+"""
+
+from __future__ import annotations
+
+import csv
+import io as text_io
+import json
+from pathlib import Path
+
+from radarplan import io
+from radarplan.objective import PRESETS, complete
+from radarplan.planner.feasibility import InfeasibleScenario, check
+from radarplan.planner.pipeline import Options, Plan, PlanningError, Reporter, plan
+from radarplan.world import build_world
+
+__all__ = ["InfeasibleScenario", "PlanResult", "PlanningError", "solve"]
+
+
+class PlanResult:
+    """A verified plan and everything written about it."""
+
+    def __init__(self, plan: Plan, scenario_path: Path, overrides: list[str]):
+        self.plan, self.scenario_path, self.overrides = plan, scenario_path, overrides
+        self.summary = json.loads(json.dumps(io.summary(plan, scenario_path, overrides),
+                                             default=float))
+
+    @property
+    def won(self) -> bool:
+        return self.plan.won
+
+    @property
+    def verdict(self):
+        return self.plan.verdict
+
+    def __repr__(self) -> str:
+        f = self.summary["flight"]
+        return (f"PlanResult({self.plan.scenario.name!r}: {self.plan.verdict.label}, "
+                f"{f['time_s']:.0f} s, {f['distance_km']:.1f} km, {f['fuel_kg']:.1f} kg)")
+
+    def to_dataframe(self):
+        """The trajectory as a pandas DataFrame, column for column as trajectory.csv."""
+        try:
+            import pandas as pd
+        except ImportError:
+            raise ImportError("to_dataframe needs pandas: pip install pandas") from None
+        buffer = text_io.StringIO()
+        writer = csv.writer(buffer)
+        writer.writerow(io.csv_columns([r.name for r in self.plan.scenario.radars]))
+        writer.writerows(io.trajectory_rows(self.plan))
+        buffer.seek(0)
+        return pd.read_csv(buffer)
+
+    def write(self, out_dir: str | Path, figures: bool = True) -> Path:
+        """Write the result folder (replaced whole, as by ``radarplan solve``)."""
+        out_dir = Path(out_dir)
+        lock = io.claim(out_dir)
+        try:
+            io.write_outputs(self.plan, out_dir, self.summary,
+                             extra=self._figures if figures else None)
+        finally:
+            lock.close()
+        return out_dir
+
+    def plot(self, out_dir: str | Path, fmt: str = "png", dpi: int = 150) -> list[Path]:
+        """Draw the figures (png, svg, pdf; html for one interactive page) into out_dir."""
+        from radarplan.plot import all_figures, read_trajectory
+
+        out_dir = Path(out_dir)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        csv_path = out_dir / ".trajectory-for-plot.csv"
+        with csv_path.open("w", newline="") as fh:
+            writer = csv.writer(fh)
+            writer.writerow(io.csv_columns([r.name for r in self.plan.scenario.radars]))
+            writer.writerows(io.trajectory_rows(self.plan))
+        try:
+            return all_figures(read_trajectory(csv_path), self.plan.scenario, self.plan.world,
+                               out_dir, fmt, dpi)
+        finally:
+            csv_path.unlink(missing_ok=True)
+
+    def _figures(self, folder: Path) -> None:
+        from radarplan.plot import all_figures, read_trajectory
+        all_figures(read_trajectory(folder / "trajectory.csv"), self.plan.scenario,
+                    self.plan.world, folder)
+
+
+def solve(scenario: str | Path, overrides: dict | list[str] | None = None, *,
+          objective: str | None = None, rules: bool = True,
+          reporter: Reporter | None = None) -> PlanResult:
+    """Load, check, plan and verify ``scenario`` as ``radarplan solve`` does.
+
+    ``overrides`` maps field paths to values (``{"game.p_low": 0.3}``) or is a list of
+    ``key.path=value`` strings; ``objective`` names a preset.
+    """
+    from radarplan.loader import load_scenario
+
+    path = Path(scenario)
+    if isinstance(overrides, dict):
+        overrides = [f"{k}={json.dumps(v)}" for k, v in overrides.items()]
+    overrides = list(overrides or [])
+    if objective is not None and objective not in PRESETS:
+        raise ValueError(f"unknown preset {objective!r} (choose one of {', '.join(PRESETS)})")
+    s = load_scenario(path, overrides)
+    world = build_world(s)
+    check(s, world)
+    result = plan(s, world, Options(rules=rules, reporter=reporter or Reporter(),
+                                    weights=complete(PRESETS[objective]) if objective else None))
+    return PlanResult(result, path, overrides)
