@@ -287,3 +287,36 @@ def test_relaxed_p_low_reuses_the_full_solves_nlp_with_the_bound_moved():
     assert len(rows) == tr.layouts[0].n_col
     assert np.allclose(ubg[rows] * tr.g_scale[rows], 0.49)
     assert np.allclose(tr.ubg[rows] * tr.g_scale[rows], 0.2 * 0.98)   # its own bound kept
+
+
+def test_nothing_to_avoid_skips_the_radar_stages_at_the_same_optimum(tmp_path):
+    # One radar 300 km off a 200 km leg: the no-rules plan wins, so it is the optimum with
+    # the rules too.  Forcing the radar stages (manual phases) must reach the same value.
+    far = SCENARIOS / "far_radar.yaml"
+    result, out = _solve(tmp_path, far, "--json", "--no-plots")
+    assert result.exit_code == 0, result.output
+    quick = json.loads((out / "summary.json").read_text())
+    assert [s["name"] for s in quick["solver"]["stages"]] == ["no-rules solve", "verify"]
+    assert quick["verdict"]["n_exposures"] == 0
+    forced_out = tmp_path / "forced"
+    forced = runner.invoke(app, ["solve", str(far), "-o", str(forced_out), "-q", "--no-plots",
+                                 "--set", "route.end.phases=[stealth]"])
+    assert forced.exit_code == 0, forced.output
+    full = json.loads((forced_out / "summary.json").read_text())
+    assert "sectors" in [s["name"] for s in full["solver"]["stages"]]
+    assert quick["objective"]["value"] == pytest.approx(full["objective"]["value"], rel=1e-4)
+
+
+def test_a_sectors_plan_that_meets_the_rules_is_the_full_optimum(monkeypatch):
+    # On the small crossing the sectors step already keeps every Pd limit with no end
+    # window binding, so the full step is skipped; forcing it must not find better.
+    from radarplan.planner import pipeline, session
+    scenario = load_scenario(SMALL)
+    world = build_world(scenario)
+    skipped = pipeline.plan(scenario, world)
+    assert "full rules already met: full solve skipped" in skipped.continuation
+    monkeypatch.setattr(session.PlannerSession, "meets_pd_limits", lambda *a, **k: False)
+    forced = pipeline.plan(scenario, world)
+    assert "full solve" in [s.name for s in forced.stages]
+    assert skipped.won and forced.won
+    assert skipped.result.objective <= forced.result.objective * (1 + 1e-5)

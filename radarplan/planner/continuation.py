@@ -19,11 +19,15 @@ WINDOW_S = 10.0  # the sectors step holds each phase's end within this of the sc
 
 
 def continue_to_full_rules(build: Callable[..., ocp.Problem], solve, guess, ends: list[float],
-                           p_low: float, note: Callable[[str], None]):
+                           p_low: float, note: Callable[[str], None],
+                           meets_rules: Callable[[ocp.Result], bool] | None = None):
     """(full solve result, steps taken), or (the failed result, steps) when it fails.
 
     ``build(**overrides)`` makes the candidate's problem (``p_low`` and ``end_windows``
-    overridable); ``solve(problem, guess, label, **kw)`` solves one step.
+    overridable); ``solve(problem, guess, label, **kw)`` solves one step;
+    ``meets_rules(result)`` says whether a sectors-step plan already keeps every Pd
+    limit with no end window binding: then it is the full problem's optimum too (the
+    constraints the full step adds are inactive there) and the full step is skipped.
     """
     windows = [(e - WINDOW_S, e + WINDOW_S) for e in ends]
     windows[-1] = (0.0, np.inf)
@@ -34,6 +38,9 @@ def continue_to_full_rules(build: Callable[..., ocp.Problem], solve, guess, ends
     if shaped.success:
         guess = shaped
         steps.append("quiet sectors with the schedule's timing held")
+        if meets_rules is not None and _windows_free(shaped, windows) and meets_rules(shaped):
+            steps.append("full rules already met: full solve skipped")
+            return shaped, steps
     problem = build()
     full = solve(problem, guess, "full solve")
     has_pd = any(c.name == STEALTH_PD for ph in problem.phases for c in ph.path)
@@ -50,3 +57,10 @@ def continue_to_full_rules(build: Callable[..., ocp.Problem], solve, guess, ends
     if full.success:
         steps.append(f"p_low {p_low:g}")
     return full, steps
+
+
+def _windows_free(result: ocp.Result, windows: list[tuple[float, float]],
+                  slack_s: float = 1e-3) -> bool:
+    """No phase ends on an edge of its end-time window."""
+    return all(lo + slack_s < ph.tf < hi - slack_s
+               for ph, (lo, hi) in zip(result.phases, windows, strict=True))

@@ -13,6 +13,7 @@ from radarplan.planner.session import (
     PlanningError,
     Reporter,
     StageRecord,
+    manual_phases,
 )
 from radarplan.scenario import Scenario
 from radarplan.text import count
@@ -43,6 +44,11 @@ def plan(scenario: Scenario, world: World, options: Options | None = None) -> Pl
         unruled.no_rules = no_rules
         return unruled
 
+    if manual_phases(scenario) is None:
+        free_win = session.no_rules_plan_wins(free, no_rules)
+        if free_win is not None:
+            free_win.no_rules = no_rules
+            return free_win
     source = session.stealth_route_solve(no_rules) or no_rules
     session.reporter.stage("schedule")
     profile, samples = session.profile(source)

@@ -24,6 +24,7 @@ from radarplan.planner.formulation import (
     build_problem,
     plan_controls,
     references,
+    stealth_pd_bound,
 )
 from radarplan.planner.profile import Profile, profile_of, quiet_arcs
 from radarplan.planner.schedule import (
@@ -157,6 +158,16 @@ class PlannerSession:
                                 f"({result.message})")
         return free, result
 
+    def no_rules_plan_wins(self, free: Schedule, no_rules: ocp.Result) -> Plan | None:
+        """The no-rules plan, when it already wins the game: it is then the optimum with
+        the rules too (they bind nowhere on it), and the radar stages are skipped.  A dense
+        look at its Pd decides first whether the re-simulation is worth running."""
+        t = np.arange(0.0, no_rules.phases[-1].tf, PROFILE_STEP_S)
+        if self.world.detect(no_rules.sol(t)[0]).pd_network.max() >= self.scenario.game.p_low:
+            return None
+        plan = self.verify(free, no_rules, ["no radar rule binds: the no-rules plan wins"])
+        return plan if plan.won else None
+
     def stealth_route_solve(self, no_rules: ocp.Result) -> ocp.Result | None:
         """A start that stays stealthy at the quiet aspect, when the no-rules one does not.
 
@@ -224,7 +235,24 @@ class PlannerSession:
         guess = guesses.split(schedule, t, x, u, profile.leg_ends, ends)
         return continue_to_full_rules(lambda **kw: self.problem(schedule, **kw), self.solve,
                                       guess, ends, self.scenario.game.p_low,
-                                      self.reporter.note)
+                                      self.reporter.note,
+                                      lambda r: self.meets_pd_limits(schedule, r))
+
+    def meets_pd_limits(self, schedule: Schedule, result: ocp.Result,
+                        per_interval: int = 4) -> bool:
+        """Every stealth phase below the NLP's Pd bound and every exposure below p_high,
+        with margin, at the nodes and between them (the full step's rows, and more)."""
+        game = self.scenario.game
+        for plan, ph in zip(schedule.phases, result.phases, strict=True):
+            if plan.kind == PhaseKind.FREE:
+                continue
+            t = np.linspace(ph.t0, ph.tf, per_interval * len(ph.t) + 2)
+            pd = self.world.detect(ph.state(t)).pd_network
+            limit = stealth_pd_bound(game.p_low) if plan.kind == PhaseKind.STEALTH \
+                else game.p_high
+            if pd.max() >= limit - 1e-6:
+                return False
+        return True
 
     def verify(self, schedule: Schedule, result: ocp.Result, continuation: list[str],
                rules: bool = True) -> Plan:
