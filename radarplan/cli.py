@@ -465,8 +465,10 @@ def solve(
                                                     candidate_budget=candidates, reporter=live))
     except Interrupted:
         fail(exit_code(), f"{scenario}: interrupted; nothing written")
-    except (InfeasibleScenario, PlanningError) as exc:
-        fail(EXIT_NO_PLAN, f"{scenario}: no feasible plan: {exc}")
+    except InfeasibleScenario as exc:
+        fail(EXIT_NO_PLAN, f"{scenario}: infeasible, no plan can win: {exc}")
+    except PlanningError as exc:
+        fail(EXIT_NO_PLAN, f"{scenario}: {exc}")
     except Exception as exc:  # noqa: BLE001 - one line, not a traceback, for any failure
         fail(EXIT_NO_PLAN, f"{scenario}: solver failed: {type(exc).__name__}: {exc}")
     data = summary(result, scenario, overrides)

@@ -286,8 +286,9 @@ class SolverSpec(Strict):
     # until_won: stop at the first candidate whose plan verifies as won; all: solve every
     # candidate and keep the best won plan (neighbouring schedules often reach the same plan).
     candidate_search: Literal["until_won", "all"] = "until_won"
-    # No new candidate schedule is started once planning has taken this long.
-    planning_budget_s: Seconds = 1800.0
+    # The whole planning run's budget: each solve gets what is left of it (at most
+    # max_wall_time_s); when it is spent the best verified plan so far is returned.
+    planning_budget_s: Seconds = 900.0
     waypoint_tolerance_m: Annotated[Positive, Field(le=1e6)] = 500.0
 
 

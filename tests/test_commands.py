@@ -142,7 +142,7 @@ def test_json_failure_is_json(tmp_path):
     result = runner.invoke(app, ["solve", str(SMALL), "-o", str(tmp_path / "o"), "--json",
                                  "--set", "radars.0.x_km=30", "--set", "radars.0.y_km=1"])
     data = json.loads(result.stdout)
-    assert data["exit_code"] == result.exit_code == 4 and "no feasible plan" in data["error"]
+    assert data["exit_code"] == result.exit_code == 4 and "infeasible" in data["error"]
 
 
 def _solves_under(out_dir: str) -> list[int]:

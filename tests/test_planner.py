@@ -238,12 +238,34 @@ def test_output_path_that_is_a_file(tmp_path):
     assert result.exit_code == 2 and "not a directory" in result.output
 
 
-def test_planning_budget_stops_further_candidates(tmp_path):
-    path = _scenario(tmp_path, **{"solver.schedule_candidates": 3, "solver.planning_budget_s": 0.01,
+def test_the_planning_budget_bounds_the_whole_run(tmp_path):
+    # A budget far too short: the first solve gets only what is left of it and stops;
+    # no later stage starts, and the answer says no plan was found, not that none exists.
+    import time
+    path = _scenario(tmp_path, **{"solver.schedule_candidates": 3, "solver.planning_budget_s": 0.5,
                                   "solver.candidate_search": "all"})
+    start = time.perf_counter()
     result, out = _solve(tmp_path, path, "--no-plots")
-    assert result.exit_code == 0, result.output
-    assert len(json.loads((out / "summary.json").read_text())["schedule"]["candidates"]) == 1
+    assert result.exit_code == 4, result.output
+    assert "within the budget" in result.output and "not a proof" in result.output
+    # A bound on a runaway, not a speed figure: the budget plus one NLP build.
+    assert time.perf_counter() - start < 30.0
+
+
+def test_a_stalled_solve_is_stopped_with_its_reason():
+    from radarplan.planner.session import StallWatch
+    watch = StallWatch()
+    # Halving every 100 iterations: progress, never stopped.
+    assert not any(watch.stalled({"infeasibility": 10.0 * 0.5 ** (k / 100)})
+                   for k in range(600))
+    stuck = StallWatch()
+    fired = [k for k in range(600) if stuck.stalled({"infeasibility": 0.3 + 0.01 * (k % 7),
+                                                     "worst": "leg1_stealth1 path stealth_pd"})]
+    # Flat at about 0.3 from the start: stopped at the first check, iteration 300.
+    assert fired and fired[0] == StallWatch.WARMUP - 1
+    assert "stealth_pd" in stuck.why and "no progress" in stuck.why
+    feasible = StallWatch()
+    assert not any(feasible.stalled({"infeasibility": 1e-4}) for _ in range(600))
 
 
 def test_search_stops_at_the_first_won_candidate_unless_asked_for_all(tmp_path):

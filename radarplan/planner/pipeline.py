@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 from radarplan import ocp
 from radarplan.planner.session import (
+    BudgetSpent,
     CandidateRecord,
     Plan,
     PlannerSession,
@@ -65,7 +66,11 @@ def plan(scenario: Scenario, world: World, options: Options | None = None) -> Pl
         session.reporter.stage(f"candidate {k}/{len(tried)}: {cand.label}")
         t_cand = time.perf_counter()
         schedule, ends = session.layout(cand, profile, crossings, manual, arcs)
-        result, steps = session.solve_candidate(schedule, ends, profile, samples)
+        try:
+            result, steps = session.solve_candidate(schedule, ends, profile, samples)
+        except BudgetSpent as exc:
+            session.reporter.note(str(exc))
+            break
         if not result.success:
             records.append(CandidateRecord(cand.label, schedule.describe(), "failed", None,
                                            "none", time.perf_counter() - t_cand))

@@ -47,6 +47,36 @@ class PlanningError(Exception):
     """No plan could be produced (the solver failed or the scenario is infeasible)."""
 
 
+class BudgetSpent(PlanningError):
+    """The planning budget ran out before a stage could start."""
+
+
+class StallWatch:
+    """Stops an IPOPT run that makes no progress: after WARMUP iterations, when the best
+    constraint violation of the last WINDOW iterations is no better than half the best
+    before them, while still above FEASIBLE.  Such runs were seen to go on for hundreds of
+    iterations and minutes and still fail; the continuation moves on instead."""
+
+    WARMUP, WINDOW, FEASIBLE = 300, 150, 1e-3
+
+    def __init__(self):
+        self.history: list[float] = []
+        self.fired, self.why = False, ""
+
+    def stalled(self, info: dict) -> bool:
+        self.history.append(float(info.get("infeasibility", 0.0)))
+        n = len(self.history)
+        if n < self.WARMUP or self.history[-1] <= self.FEASIBLE:
+            return False
+        before = min(self.history[:n - self.WINDOW])
+        recent = min(self.history[n - self.WINDOW:])
+        if recent > 0.5 * before:
+            self.fired = True
+            self.why = (f"no progress in {self.WINDOW} iterations (violation "
+                        f"{recent:.1e}, best before {before:.1e}): {info.get('worst', '')}")
+        return self.fired
+
+
 class Reporter:
     """Receives progress; the CLI shows it live, tests ignore it.  ``stopped()`` is how a
     caller asks the planning to stop: IPOPT stops at its next iteration and the session
@@ -128,19 +158,32 @@ class PlannerSession:
         return build_problem(self.scenario, self.world, schedule, weights=self.weights,
                              refs=self.refs, **overrides)
 
+    def remaining_s(self) -> float:
+        """What is left of the planning budget, which bounds the whole run."""
+        return self.scenario.solver.planning_budget_s - (time.perf_counter() - self.started)
+
     def solve(self, problem: ocp.Problem, guess, label: str, **kwargs) -> ocp.Result:
+        """One solve, given what is left of the budget (never more than
+        ``solver.max_wall_time_s``), stopped early when it stalls."""
         solver = self.scenario.solver
         t0 = time.perf_counter()
+        if self.remaining_s() <= 0:
+            raise BudgetSpent(f"planning budget {solver.planning_budget_s:g} s spent "
+                              f"before {label}")
+        stall = StallWatch()
+
         def on_iteration(info):
             self.reporter.iteration({**info, "stage": label})
-            return self.reporter.stopped()
+            return self.reporter.stopped() or stall.stalled(info)
 
         r = ocp.solve(problem, guess=guess, tolerance=solver.tolerance,
                       max_iterations=solver.max_iterations,
-                      max_wall_time_s=solver.max_wall_time_s, on_iteration=on_iteration,
-                      **kwargs)
+                      max_wall_time_s=min(solver.max_wall_time_s, self.remaining_s()),
+                      on_iteration=on_iteration, **kwargs)
+        status = "stalled" if stall.fired else r.status.value
         self.record(StageRecord(label, time.perf_counter() - t0, r.stats.ipopt_s,
-                                r.stats.build_s, r.stats.iterations, r.status.value))
+                                r.stats.build_s, r.stats.iterations, status,
+                                detail=stall.why if stall.fired else r.worst_constraint))
         if self.reporter.stopped():
             raise Interrupted(f"stopped during {label}")
         return r
@@ -154,8 +197,7 @@ class PlannerSession:
         result = self.solve(self.problem(free), seed or guesses.straight_line(self.scenario, free),
                             "no-rules solve")
         if not result.success:
-            raise PlanningError(f"no-rules solve failed: {result.status.value} "
-                                f"({result.message})")
+            raise PlanningError(self.diagnose())
         return free, result
 
     def no_rules_plan_wins(self, free: Schedule, no_rules: ocp.Result) -> Plan | None:
@@ -303,7 +345,10 @@ class PlannerSession:
             "converged", "acceptable", "won", "lost")]
         last = failed[-1] if failed else None
         what = f"{last.name}: {last.status}" if last else "no candidate schedule could be solved"
-        return f"no feasible plan found ({what}); see docs for what makes a scenario infeasible"
+        if last is not None and last.detail:
+            what += f", worst: {last.detail}"
+        return (f"no plan found within the budget ({what}); this is not a proof of "
+                "infeasibility (docs/planner.md says what is)")
 
 
 def manual_phases(scenario: Scenario) -> list[list[str]] | None:
