@@ -207,7 +207,9 @@ def main(argv=None) -> dict:
         results["scaling"] = scaling([2], [10])
         results["ablations"] = ablations(2, 10)[:2]
     else:
-        results["end_to_end"] = [end_to_end(ROOT / "scenarios" / "paper_scenario1.yaml",
+        results["end_to_end"] = [end_to_end(ROOT / "scenarios" / "far_radar.yaml",
+                                            args.repeat, None),
+                                 end_to_end(ROOT / "scenarios" / "paper_scenario1.yaml",
                                             args.repeat, None)]
         if not args.quick:
             # Scenario 2 takes about 5 minutes: one run, one candidate, each NLP capped at
