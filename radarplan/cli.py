@@ -392,6 +392,11 @@ class LiveReporter:
 class QuietReporter:
     """Shows nothing; stops when the user interrupts."""
 
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc): ...
+
     def stage(self, name: str) -> None: ...
 
     def iteration(self, info: dict) -> None: ...
@@ -429,7 +434,7 @@ def solve(
     plan; 2: bad input."""
     import json
 
-    from radarplan.io import OutputError, claim, summary, write_outputs
+    from radarplan.io import OutputError, claim, summary
     from radarplan.objective import complete
     from radarplan.planner.feasibility import InfeasibleScenario, check
     from radarplan.planner.pipeline import Options, PlanningError, plan
@@ -450,49 +455,61 @@ def solve(
         lock = claim(output)
     except OutputError as exc:
         fail(EXIT_BAD_INPUT, str(exc))
-    world = build_world(s)
-    weights = complete(PRESETS[objective]) if objective else None
     try:
-        check(s, world)
-        with interruptible():
-            if quiet or as_json:
+        world = build_world(s)
+        weights = complete(PRESETS[objective]) if objective else None
+        try:
+            check(s, world)
+            reporter = QuietReporter() if quiet or as_json else LiveReporter(err, verbose)
+            with interruptible(), reporter:
                 result = plan(s, world, Options(rules=not no_radar_rules, weights=weights,
-                                                candidate_budget=candidates,
-                                                reporter=QuietReporter()))
-            else:
-                with LiveReporter(err, verbose) as live:
-                    result = plan(s, world, Options(rules=not no_radar_rules, weights=weights,
-                                                    candidate_budget=candidates, reporter=live))
-    except Interrupted:
-        fail(exit_code(), f"{scenario}: interrupted; nothing written")
-    except InfeasibleScenario as exc:
-        fail(EXIT_NO_PLAN, f"{scenario}: infeasible, no plan can win: {exc}")
-    except PlanningError as exc:
-        fail(EXIT_NO_PLAN, f"{scenario}: {exc}")
-    except Exception as exc:  # noqa: BLE001 - one line, not a traceback, for any failure
-        fail(EXIT_NO_PLAN, f"{scenario}: solver failed: {type(exc).__name__}: {exc}")
-    data = summary(result, scenario, overrides)
+                                                candidate_budget=candidates, reporter=reporter))
+        except Interrupted:
+            fail(exit_code(), f"{scenario}: interrupted; nothing written")
+        except InfeasibleScenario as exc:
+            fail(EXIT_NO_PLAN, f"{scenario}: infeasible, no plan can win: {exc}")
+        except PlanningError as exc:
+            fail(EXIT_NO_PLAN, f"{scenario}: {exc}")
+        except Exception as exc:  # noqa: BLE001 - one line, not a traceback, for any failure
+            fail(EXIT_NO_PLAN, f"{scenario}: solver failed: {type(exc).__name__}: {exc}")
+        data = summary(result, scenario, overrides)
+        problems = _write_result(result, output, data, not no_plots, fail)
+    finally:
+        lock.close()
+    for problem in problems:
+        _say(err, f"{output}: {problem}")
+    _print_outcome(result, data, output, as_json, quiet, no_plots)
+    raise typer.Exit(EXIT_WON if result.verdict.won else EXIT_LOST)
+
+
+def _write_result(result, output: Path, data: dict, figures: bool, fail) -> list[str]:
+    """Write the result folder; what went wrong with the figures (they are not fatal)."""
+    from radarplan.io import write_outputs
+
     problems: list[str] = []
 
-    def figures(scratch: Path) -> None:
-        # The plan stands without its figures: a figure that fails is reported, not fatal.
+    def draw(folder: Path) -> None:
         from radarplan.plot import all_figures, read_trajectory
         try:
-            all_figures(read_trajectory(scratch / "trajectory.csv"), s, world, scratch)
+            all_figures(read_trajectory(folder / "trajectory.csv"), result.scenario,
+                        result.world, folder)
         except Exception as exc:  # noqa: BLE001
             problems.append(f"figures not drawn: {type(exc).__name__}: {exc}")
 
     try:
         with critical():
-            write_outputs(result, output, data, extra=None if no_plots else figures)
+            write_outputs(result, output, data, extra=draw if figures else None)
     except OSError as exc:
         fail(EXIT_BAD_INPUT, f"{output}: cannot write outputs ({exc.strerror or exc})")
-    finally:
-        lock.close()
-    for problem in problems:
-        _say(err, f"{output}: {problem}")
+    return problems
+
+
+def _print_outcome(result, data: dict, output: Path, as_json: bool, quiet: bool,
+                   no_plots: bool) -> None:
+    import json
+
     v = result.verdict
-    line = (f"{s.name}: {v.label} - {data['flight']['time_s']:.0f} s, "
+    line = (f"{result.scenario.name}: {v.label} - {data['flight']['time_s']:.0f} s, "
             f"{data['flight']['distance_km']:.1f} km, {data['flight']['fuel_kg']:.1f} kg, "
             f"{count(v.n_exposures, 'exposure')} (longest {v.max_exposure_s:.1f} s)")
     if as_json:
@@ -505,9 +522,7 @@ def solve(
         for reason in v.reasons:
             _say(out, f"  lost: {reason}")
         _say(out, line)
-        _say(out, f"wrote {output / 'trajectory.csv'}, {output / 'summary.json'}"
-                  + ("" if no_plots else " and the figures"))
-    raise typer.Exit(EXIT_WON if v.won else EXIT_LOST)
+        _say(out, f"wrote {output}" + ("" if no_plots else " with the figures"))
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -8,6 +8,7 @@ figures draw.  A new radar effect (horizon, terrain) changes this module only.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -94,6 +95,15 @@ class World:
     def coverage_radius_m(self, radar: int, pd: float, rcs_m2: float) -> float:
         """Slant range inside which radar ``radar`` alone sees Pd above ``pd``."""
         return self.radars[radar].range_for_pd(pd, rcs_m2)
+
+    def surely_covered_m(self, radar: int, pd: float, rcs_m2: float,
+                         altitudes_m: tuple[float, float]) -> float:
+        """Horizontal distance from the site within which radar ``radar`` sees Pd above
+        ``pd`` at every altitude in the range: what the infeasibility proofs may rely on."""
+        r = self.radars[radar]
+        slant = r.range_for_pd(pd, rcs_m2)
+        dh = max(abs(altitudes_m[0] - r.h_m), abs(altitudes_m[1] - r.h_m))
+        return math.sqrt(max(slant * slant - dh * dh, 0.0))
 
     def _build_detection(self, rcs: RcsModel, active: frozenset[int] | None) -> ca.Function:
         s = ca.SX.sym("state", N_STATE)

@@ -2,6 +2,7 @@
 
 import json
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -193,3 +194,26 @@ def test_ctrl_c_stops_a_solve_promptly_and_writes_nothing(tmp_path):
     assert not (out / "trajectory.csv").exists()
     # A bound on a hang, not a speed figure: before the watcher this took up to 16 s.
     assert waited < 10.0
+
+
+def test_progress_is_timestamped_lines_when_not_a_terminal(tmp_path):
+    result = runner.invoke(app, ["solve", str(SCENARIOS / "far_radar.yaml"), "-o",
+                                 str(tmp_path / "o"), "--no-plots"])
+    assert result.exit_code == 0, result.output
+    lines = result.output.splitlines()
+    stamped = [ln for ln in lines if re.match(r"^\[ *\d+\.\d s\] ", ln)]
+    assert any("stage 1: no-rules solve" in ln for ln in stamped), lines
+    assert any(re.search(r"done: no-rules solve in \d+\.\d s, \d+ iterations, converged", ln)
+               for ln in stamped), lines
+
+
+def test_a_file_name_with_emoji_codes_prints_as_written(tmp_path):
+    path = tmp_path / "b:smile:1.yaml"
+    path.write_text("name: x\n")
+    result = runner.invoke(app, ["validate", str(path)])
+    assert result.exit_code == 2
+    assert result.output.startswith(f"{path}: route: required field is missing")
+
+
+def test_short_help_option():
+    assert runner.invoke(app, ["solve", "-h"]).exit_code == 0

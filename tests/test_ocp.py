@@ -342,3 +342,33 @@ def test_refine_problem_says_when_nothing_changes():
     assert ocp.refine_problem(r.problem, r, ocp.Refinement(tolerance=1e-3)) is None
     finer = ocp.refine_problem(r.problem, r, ocp.Refinement(tolerance=1e-3), {"lq": [0.25]})
     assert finer.phases[0].mesh.breaks == (0.0, 0.5, 1.0)
+
+
+def goddard(mesh):
+    # The Goddard rocket in the COPS normalisation (h0 = m0 = g0 = 1): maximise the final
+    # altitude; drag Dc v^2 exp(-hc (h - 1)), gravity 1/h^2, burn to 60 % of the mass.
+    hc, mc, c, dc, t_max = 500.0, 0.6, 0.5, 310.0, 3.5
+
+    def dyn(x, u, t, p):
+        drag = dc * x[1] ** 2 * ca.exp(-hc * (x[0] - 1.0))
+        return ca.vertcat(x[1], (u[0] - drag) / x[2] - 1.0 / x[0] ** 2, -u[0] / c)
+
+    return ocp.Problem([ocp.Phase(
+        "ascent", ["h", "v", "m"], ["T"], dyn,
+        state_bounds={"h": (1.0, 2.0), "v": (0.0, 1.0), "m": (mc, 1.0)},
+        control_bounds={"T": (0.0, t_max)}, initial={"h": 1.0, "v": 0.0, "m": 1.0},
+        final={"m": mc}, t0=0.0, tf=(0.05, 1.0), mayer=lambda e, p: -e.xf[0], mesh=mesh)])
+
+
+@pytest.mark.parametrize("method", ocp.METHODS)
+def test_goddard_rocket_refines_to_the_published_altitude(method):
+    # COPS (Dolan, More, Munson 2004) reports h_f = 1.01283.  The bang-singular-bang thrust
+    # makes refinement work near the switches; it must converge, and no worse than a
+    # uniform 10 x 10 mesh with fewer nodes.
+    uniform = ocp.solve(goddard(ocp.Mesh.uniform(10, 10)), method, tolerance=1e-10)
+    hp = ocp.solve(goddard(ocp.Mesh.uniform(4, 6)), method, tolerance=1e-10,
+                   refine=ocp.Refinement(tolerance=1e-6, max_rounds=12))
+    assert hp.success and hp.mesh_converged
+    assert -hp.objective == pytest.approx(1.01283, rel=1e-5)
+    assert -hp.objective == pytest.approx(-uniform.objective, rel=1e-6)
+    assert sum(hp.stats.rounds[-1].nodes["ascent"]) < 100

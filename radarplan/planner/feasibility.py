@@ -56,12 +56,11 @@ def _check_route_points_near_radars(scenario: Scenario, world: World) -> None:
     quietest = float(db_to_linear(quietest_rcs_dbsm(world.rcs)))
     for k, point in enumerate(points):
         for r, (spec, radar) in enumerate(zip(scenario.radars, world.radars, strict=True)):
-            # Inside this slant range the radar alone sees even the quietest aspect.
-            radius = world.coverage_radius_m(r, game.p_low, quietest)
-            h = point.altitude_m if point.altitude_m is not None else uav.altitude_max_m
-            dh = max(abs(h - radar.h_m), abs(uav.altitude_max_m - radar.h_m)) \
-                if point.altitude_m is None else abs(h - radar.h_m)
-            horizontal = math.sqrt(max(radius**2 - dh**2, 0.0))
+            # Within this distance the radar alone sees even the quietest aspect, at any
+            # altitude the point allows.
+            heights = (point.altitude_m,) * 2 if point.altitude_m is not None else \
+                (uav.altitude_min_m, uav.altitude_max_m)
+            horizontal = world.surely_covered_m(r, game.p_low, quietest, heights)
             d = math.hypot(point.x_km * 1e3 - radar.x_m, point.y_km * 1e3 - radar.y_m)
             if d >= horizontal:
                 continue
