@@ -212,7 +212,7 @@ def test_a_file_name_with_emoji_codes_prints_as_written(tmp_path):
     path.write_text("name: x\n")
     result = runner.invoke(app, ["validate", str(path)])
     assert result.exit_code == 2
-    assert result.output.startswith(f"{path}: route: required field is missing")
+    assert result.output.startswith(f"{path}:1:1: route: required field is missing")
 
 
 def test_short_help_option():
