@@ -61,14 +61,17 @@ class StallWatch:
 
     def __init__(self):
         self.history: list[float] = []
+        self.before = float("inf")   # best violation before the current window
         self.fired, self.why = False, ""
 
     def stalled(self, info: dict) -> bool:
         self.history.append(float(info.get("infeasibility", 0.0)))
         n = len(self.history)
+        if n > self.WINDOW:
+            self.before = min(self.before, self.history[n - self.WINDOW - 1])
         if n < self.WARMUP or self.history[-1] <= self.FEASIBLE:
             return False
-        before = min(self.history[:n - self.WINDOW])
+        before = self.before
         recent = min(self.history[n - self.WINDOW:])
         if recent > 0.5 * before:
             self.fired = True
