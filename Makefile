@@ -2,7 +2,7 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 
-.PHONY: venv test demo lint clean bench bench-quick reproduce
+.PHONY: venv test demo lint clean bench bench-quick reproduce corpus
 
 venv: $(BIN)/radarplan
 
@@ -31,6 +31,10 @@ bench: venv
 bench-quick: venv
 	$(BIN)/python benchmarks/run.py --quick
 	$(BIN)/python benchmarks/figure.py
+
+# The generated robustness corpus, each scenario within its planning budget (long).
+corpus: venv
+	$(BIN)/python benchmarks/corpus.py --count 40 --budget-s 180 --jobs 2
 
 # Every run of docs/reproduction.md (long: Scenario 2 included), then the paper's claims.
 reproduce: venv
