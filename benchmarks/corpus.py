@@ -165,7 +165,13 @@ def main(argv=None) -> dict:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", type=Path, default=ROOT / "out" / "corpus")
     ap.add_argument("--only-write", action="store_true")
+    ap.add_argument("--redraw", action="store_true",
+                    help="rewrite docs/robustness.md from benchmarks/corpus.json")
     args = ap.parse_args(argv)
+    if args.redraw:
+        result = json.loads((ROOT / "benchmarks" / "corpus.json").read_text())
+        _write_doc(result)
+        return result
     rng = np.random.default_rng(args.seed)
     folder = args.out / "scenarios"
     folder.mkdir(parents=True, exist_ok=True)
@@ -187,6 +193,7 @@ def main(argv=None) -> dict:
                     str(args.budget_s + 60), "--set", f"solver.planning_budget_s={args.budget_s}"],
                    cwd=ROOT, check=False)
     rows = []
+    here = f"{ROOT}/"   # the table speaks of paths inside the checkout only
     with (args.out / "runs" / "summary.csv").open() as fh:
         for r in csv.DictReader(fh):
             stem = Path(r["scenario"]).stem
@@ -195,7 +202,8 @@ def main(argv=None) -> dict:
             rows.append({"scenario": stem, "kind": kind, "verdict": r["verdict"],
                          "exit_status": r["exit_status"], "wall_s": float(r["solve_wall_s"]),
                          "distance_km": dist, "grid_bound_km": bound,
-                         "winnable_by_grid": bound is not None, "message": r["message"]})
+                         "winnable_by_grid": bound is not None,
+                         "message": r["message"].replace(here, "")})
     result = {"seed": args.seed, "budget_s": args.budget_s, "count": args.count,
               "wall_s": time.perf_counter() - t0, "rows": rows}
     (ROOT / "benchmarks" / "corpus.json").write_text(json.dumps(result, indent=2) + "\n")
