@@ -46,3 +46,63 @@ def test_grid_bound_is_none_when_a_point_sits_in_coverage():
                 "route": {"start": {"x_km": -100, "y_km": 0}, "end": {"x_km": 0, "y_km": 0}}}
     assert corpus.grid_bound_km(scenario, None) is None
     assert np.isfinite(corpus.grid_bound_km({**scenario, "radars": []}, None))
+
+
+def _recomputed_pd(frame, scenario, table):
+    """Network Pd from the CSV's positions and heading, by the test's own radar equation
+    and RCS interpolation (scipy's periodic spline for tables)."""
+    from scipy.interpolate import CubicSpline
+    if table is not None:
+        az, db = np.array(table).T
+        rcs_db = CubicSpline(az, db, bc_type="periodic")
+    else:
+        from radarplan.models.rcs import Peak, PeaksRcs
+        rcs_db = PeaksRcs(-20.0, (Peak(60, 13.01, 2), Peak(180, 10, 2), Peak(300, 13.01, 2))).dbsm_at
+    x, y = frame["x_km"].to_numpy() * 1e3, frame["y_km"].to_numpy() * 1e3
+    h, heading = frame["h_m"].to_numpy(), np.radians(frame["heading_deg"].to_numpy())
+    miss = np.ones(len(frame))
+    for r in scenario["radars"]:
+        rx, ry = r["x_km"] * 1e3, r["y_km"] * 1e3
+        azimuth = np.degrees(heading - np.arctan2(ry - y, rx - x)) % 360.0
+        sigma = 10 ** (rcs_db(azimuth) / 10)
+        snr0 = math.log(1e-6) / math.log(0.2) - 1
+        r2 = (x - rx) ** 2 + (y - ry) ** 2 + h**2
+        snr = snr0 * ((r["detection"]["range_km"] * 1e3) ** 2 / r2) ** 2 * sigma / 0.01
+        miss *= 1 - np.exp(math.log(1e-6) / (1 + snr))
+    return 1 - miss
+
+
+@pytest.mark.parametrize("name", ["corpus-00-layout", "corpus-08-table-spikes",
+                                  "corpus-09-table-no-quiet"])
+def test_fast_corpus_cases_win_and_keep_the_rules_recomputed_from_the_csv(tmp_path, name):
+    import csv as csv_module
+
+    import yaml
+    from typer.testing import CliRunner
+
+    from radarplan.cli import app
+    pd = pytest.importorskip("pandas")
+    corpus.main(["--count", "11", "--only-write", "--out", str(tmp_path)])
+    path = tmp_path / "scenarios" / f"{name}.yaml"
+    scenario = yaml.safe_load(path.read_text())
+    table = None
+    if "uav" in scenario and "rcs" in scenario["uav"]:
+        with (path.parent / scenario["uav"]["rcs"]["file"]).open() as fh:
+            table = [(float(a), float(v)) for a, v in list(csv_module.reader(fh))[1:]]
+    out = tmp_path / "out"
+    result = CliRunner().invoke(app, ["solve", str(path), "-o", str(out), "-q", "--no-plots"])
+    assert result.exit_code == 0, result.output
+    frame = pd.read_csv(out / "trajectory.csv")
+    pd_net = _recomputed_pd(frame, scenario, table)
+    assert pd_net == pytest.approx(frame["pd_network"].to_numpy(), abs=2e-3)
+    t = frame["time_s"].to_numpy()
+    above = pd_net > 0.2
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], above.astype(int), [0]])))
+    tracks = []
+    for a, b in zip(edges[::2], edges[1::2], strict=True):
+        start, end = t[max(a - 1, 0)], t[min(b, t.size - 1)]
+        if tracks and start - tracks[-1][1] < 60.0:
+            tracks[-1][1] = end
+        else:
+            tracks.append([start, end])
+    assert max((b - a for a, b in tracks), default=0.0) <= 15.0 + 0.2
