@@ -268,6 +268,28 @@ def test_a_stalled_solve_is_stopped_with_its_reason():
     assert not any(feasible.stalled({"infeasibility": 1e-4}) for _ in range(600))
 
 
+def test_a_solve_whose_iterations_slow_to_seconds_is_stopped():
+    from radarplan.planner.session import StallWatch
+    now = [0.0]
+
+    def clock():
+        return now[0]
+
+    watch = StallWatch(clock)
+    fired = None
+    for k in range(200):
+        now[0] += 0.1 if k < 60 else 8.0       # 0.1 s per iteration, then 8 s
+        if watch.stalled({"infeasibility": 0.21, "worst": "link y"}):
+            fired = k
+            break
+    assert fired == 60 + StallWatch.SLOW_RUN - 1
+    assert "slowed to 8.0 s" in watch.why
+    steady = StallWatch(clock)
+    for k in range(200):
+        now[0] += 3.0                           # slow from the start: not a change
+        assert not steady.stalled({"infeasibility": 0.5 * 0.99 ** k})
+
+
 def test_search_stops_at_the_first_won_candidate_unless_asked_for_all(tmp_path):
     # The small scenario's proposal wins; it has two neighbours (windows shifted either way).
     def tried(sub, **changes):

@@ -52,32 +52,52 @@ class BudgetSpent(PlanningError):
 
 
 class StallWatch:
-    """Stops an IPOPT run that makes no progress: after WARMUP iterations, when the best
-    constraint violation of the last WINDOW iterations is no better than half the best
-    before them, while still above FEASIBLE.  Such runs were seen to go on for hundreds of
-    iterations and minutes and still fail; the continuation moves on instead."""
+    """Stops an IPOPT run that makes no progress.  By count: after WARMUP iterations, when
+    the best constraint violation of the last WINDOW iterations is no better than half the
+    best before them, while still above FEASIBLE.  By time: when the last SLOW_RUN
+    iterations each took over SLOW_FACTOR times the median of the run's first ones (and
+    over SLOW_MIN_S) without halving the violation, as MUMPS does when the KKT system turns
+    nearly singular (a 470 km loop went from 0.1 s to 8 s per iteration).  Such runs were
+    seen to go on for minutes and still fail; the continuation moves on instead."""
 
     WARMUP, WINDOW, FEASIBLE = 300, 150, 1e-3
+    SLOW_RUN, SLOW_FACTOR, SLOW_MIN_S, BASELINE = 5, 20.0, 2.0, 30
 
-    def __init__(self):
+    def __init__(self, clock=time.perf_counter):
+        self.clock, self.last = clock, clock()
         self.history: list[float] = []
-        self.before = float("inf")   # best violation before the current window
+        self.steps: list[float] = []     # wall time of each iteration
+        self.before = float("inf")       # best violation before the current window
         self.fired, self.why = False, ""
 
     def stalled(self, info: dict) -> bool:
+        now = self.clock()
+        self.steps.append(now - self.last)
+        self.last = now
         self.history.append(float(info.get("infeasibility", 0.0)))
         n = len(self.history)
         if n > self.WINDOW:
             self.before = min(self.before, self.history[n - self.WINDOW - 1])
-        if n < self.WARMUP or self.history[-1] <= self.FEASIBLE:
+        if self.history[-1] <= self.FEASIBLE:
             return False
-        before = self.before
-        recent = min(self.history[n - self.WINDOW:])
-        if recent > 0.5 * before:
-            self.fired = True
-            self.why = (f"no progress in {self.WINDOW} iterations (violation "
-                        f"{recent:.1e}, best before {before:.1e}): {info.get('worst', '')}")
-        return self.fired
+        if n >= self.WARMUP:
+            recent = min(self.history[n - self.WINDOW:])
+            if recent > 0.5 * self.before:
+                return self._fire(f"no progress in {self.WINDOW} iterations (violation "
+                                  f"{recent:.1e}, best before {self.before:.1e})", info)
+        if n > self.BASELINE + self.SLOW_RUN:
+            typical = float(np.median(self.steps[1:self.BASELINE]))
+            slow = self.steps[-self.SLOW_RUN:]
+            earlier = min(self.history[:-self.SLOW_RUN])
+            if min(slow) > max(self.SLOW_FACTOR * typical, self.SLOW_MIN_S) and \
+                    min(self.history[-self.SLOW_RUN:]) > 0.5 * earlier:
+                return self._fire(f"iterations slowed to {min(slow):.1f} s each (from "
+                                  f"{typical:.2f} s) with no progress", info)
+        return False
+
+    def _fire(self, why: str, info: dict) -> bool:
+        self.fired, self.why = True, f"{why}: {info.get('worst', '')}"
+        return True
 
 
 class Reporter:
