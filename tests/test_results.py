@@ -1,6 +1,5 @@
 """A result folder: written whole, standing on its own, readable by other tools."""
 
-import fcntl
 import json
 from importlib import metadata
 from pathlib import Path
@@ -112,4 +111,3 @@ def test_claim_refuses_a_file(tmp_path):
     target.write_text("x")
     with pytest.raises(OutputError, match="not a directory"):
         claim(target)
-    assert fcntl  # the lock is POSIX flock

@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
+from functools import lru_cache
 
 import casadi as ca
 import numpy as np
@@ -40,9 +41,8 @@ class RcsModel:
         raise NotImplementedError
 
     def function(self) -> ca.Function:
-        c, s = ca.SX.sym("cos_az"), ca.SX.sym("sin_az")
-        return ca.Function("rcs_dbsm", [c, s], [self.dbsm(c, s)], ["cos_az", "sin_az"],
-                           ["rcs_dbsm"])
+        """(cos az, sin az) -> dBsm, built once per model (sampling asks for it often)."""
+        return _rcs_function(self)
 
     def dbsm_at(self, azimuth_deg) -> np.ndarray:
         """RCS in dBsm at azimuths in degrees (numpy in, numpy out)."""
@@ -131,6 +131,13 @@ class PeaksRcs(RcsModel):
             cos_d = cos_az * ca_ + sin_az * sa
             total = total + excess * self.peak_shape(cos_d, peak.width_deg)
         return 10.0 * ca.log10(total) if not _numeric(total) else 10.0 * np.log10(total)
+
+
+@lru_cache(maxsize=64)
+def _rcs_function(model: RcsModel) -> ca.Function:
+    c, s = ca.SX.sym("cos_az"), ca.SX.sym("sin_az")
+    return ca.Function("rcs_dbsm", [c, s], [model.dbsm(c, s)], ["cos_az", "sin_az"],
+                       ["rcs_dbsm"])
 
 
 def quiet_rcs(rcs: RcsModel) -> RcsModel:
