@@ -13,7 +13,6 @@ proved infeasible raises ``InfeasibleScenario``; no plan found raises ``Planning
 
 from __future__ import annotations
 
-import csv
 import io as text_io
 import json
 from pathlib import Path
@@ -54,45 +53,30 @@ class PlanResult:
             import pandas as pd
         except ImportError:
             raise ImportError("to_dataframe needs pandas: pip install pandas") from None
-        buffer = text_io.StringIO()
-        writer = csv.writer(buffer)
-        writer.writerow(io.csv_columns([r.name for r in self.plan.scenario.radars]))
-        writer.writerows(io.trajectory_rows(self.plan))
-        buffer.seek(0)
-        return pd.read_csv(buffer)
+        return pd.read_csv(text_io.StringIO(self._csv_text()))
 
     def write(self, out_dir: str | Path, figures: bool = True) -> Path:
         """Write the result folder (replaced whole, as by ``radarplan solve``)."""
+        from radarplan.plot import figures_of
+
         out_dir = Path(out_dir)
-        lock = io.claim(out_dir)
-        try:
-            io.write_outputs(self.plan, out_dir, self.summary,
-                             extra=self._figures if figures else None)
-        finally:
-            lock.close()
+        draw = (lambda folder: figures_of(folder, self.plan.scenario, self.plan.world)) \
+            if figures else None
+        io.write_result(self.plan, out_dir, self.summary, extra=draw)
         return out_dir
 
     def plot(self, out_dir: str | Path, fmt: str = "png", dpi: int = 150) -> list[Path]:
         """Draw the figures (png, svg, pdf; html for one interactive page) into out_dir."""
-        from radarplan.plot import all_figures, read_trajectory
+        from radarplan.plot import all_figures, parse_trajectory
 
-        out_dir = Path(out_dir)
-        out_dir.mkdir(parents=True, exist_ok=True)
-        csv_path = out_dir / ".trajectory-for-plot.csv"
-        with csv_path.open("w", newline="") as fh:
-            writer = csv.writer(fh)
-            writer.writerow(io.csv_columns([r.name for r in self.plan.scenario.radars]))
-            writer.writerows(io.trajectory_rows(self.plan))
-        try:
-            return all_figures(read_trajectory(csv_path), self.plan.scenario, self.plan.world,
-                               out_dir, fmt, dpi)
-        finally:
-            csv_path.unlink(missing_ok=True)
+        trajectory = parse_trajectory(text_io.StringIO(self._csv_text()), "trajectory")
+        return all_figures(trajectory, self.plan.scenario, self.plan.world, Path(out_dir),
+                           fmt, dpi)
 
-    def _figures(self, folder: Path) -> None:
-        from radarplan.plot import all_figures, read_trajectory
-        all_figures(read_trajectory(folder / "trajectory.csv"), self.plan.scenario,
-                    self.plan.world, folder)
+    def _csv_text(self) -> str:
+        buffer = text_io.StringIO()
+        io.write_trajectory(self.plan, buffer)
+        return buffer.getvalue()
 
 
 def solve(scenario: str | Path, overrides: dict | list[str] | None = None, *,

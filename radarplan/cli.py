@@ -489,10 +489,9 @@ def _write_result(result, output: Path, data: dict, figures: bool, fail) -> list
     problems: list[str] = []
 
     def draw(folder: Path) -> None:
-        from radarplan.plot import all_figures, read_trajectory
+        from radarplan.plot import figures_of
         try:
-            all_figures(read_trajectory(folder / "trajectory.csv"), result.scenario,
-                        result.world, folder)
+            figures_of(folder, result.scenario, result.world)
         except Exception as exc:  # noqa: BLE001
             problems.append(f"figures not drawn: {type(exc).__name__}: {exc}")
 

@@ -20,11 +20,13 @@ import sys
 import threading
 from collections.abc import Callable
 
+from radarplan.exit_codes import ExitCode
+
 STOP = threading.Event()
 _received: list[int] = []   # the exit code of the signal that set STOP
 _critical = threading.Lock()
 GRACE_S = 1.5
-EXIT_BY_SIGNAL = {signal.SIGINT: 130, signal.SIGTERM: 143}
+EXIT_BY_SIGNAL = {signal.SIGINT: ExitCode.INTERRUPTED, signal.SIGTERM: 128 + signal.SIGTERM}
 
 
 class Interrupted(Exception):

@@ -46,6 +46,13 @@ def csv_columns(radar_names: list[str]) -> list[str]:
     return base + ["fuel_kg", "distance_km"]
 
 
+def write_trajectory(plan: Plan, fh) -> None:
+    """trajectory.csv's header and rows into an open text stream."""
+    writer = csv.writer(fh)
+    writer.writerow(csv_columns([r.name for r in plan.scenario.radars]))
+    writer.writerows(trajectory_rows(plan))
+
+
 def trajectory_rows(plan: Plan):
     """The rows of trajectory.csv, formatted, on its uniform clock."""
     track: Track = plan.track
@@ -203,9 +210,7 @@ def write_outputs(plan: Plan, out_dir: Path, summary_data: dict, extra=None) -> 
     old = parent / f".{out_dir.name}.radarplan-{os.getpid()}-old"
     try:
         with (new / "trajectory.csv").open("w", newline="") as fh:
-            writer = csv.writer(fh)
-            writer.writerow(csv_columns([r.name for r in plan.scenario.radars]))
-            writer.writerows(trajectory_rows(plan))
+            write_trajectory(plan, fh)
         (new / "scenario.resolved.yaml").write_text(
             "# The scenario as planned (defaults filled, overrides applied); radarplan plot "
             "and replan read it.\n" + yaml.safe_dump(resolved_scenario(plan.scenario),
@@ -224,3 +229,12 @@ def write_outputs(plan: Plan, out_dir: Path, summary_data: dict, extra=None) -> 
     finally:
         shutil.rmtree(new, ignore_errors=True)
         shutil.rmtree(old, ignore_errors=True)
+
+
+def write_result(plan: Plan, out_dir: Path, summary_data: dict, extra=None) -> list[Path]:
+    """``claim`` then ``write_outputs``: the result folder of one finished plan."""
+    lock = claim(out_dir)
+    try:
+        return write_outputs(plan, out_dir, summary_data, extra)
+    finally:
+        lock.close()

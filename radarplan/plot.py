@@ -54,15 +54,21 @@ def read_trajectory(path: Path) -> Trajectory:
     """A trajectory.csv, checked whole: every row complete, every number a number."""
     try:
         with path.open(newline="", encoding="utf-8") as fh:
-            reader = csv.DictReader(fh)
-            header = list(reader.fieldnames or [])
-            rows = list(reader)
+            return parse_trajectory(fh, path)
+    except OSError as exc:
+        raise PlotError(f"{path}: cannot be read ({exc.strerror})") from None
+
+
+def parse_trajectory(fh, path) -> Trajectory:
+    """The trajectory in an open text stream; ``path`` names it in errors."""
+    try:
+        reader = csv.DictReader(fh)
+        header = list(reader.fieldnames or [])
+        rows = list(reader)
     except UnicodeDecodeError:
         raise PlotError(f"{path}: not a text CSV file") from None
     except csv.Error as exc:
         raise PlotError(f"{path}: not a readable CSV ({exc})") from None
-    except OSError as exc:
-        raise PlotError(f"{path}: cannot be read ({exc.strerror})") from None
     missing = [c for c in REQUIRED if c not in header]
     if missing or not rows:
         raise PlotError(f"{path}: not a radarplan trajectory (missing "
@@ -427,6 +433,13 @@ def interactive_html(tr: Trajectory, scenario: Scenario, out_dir: Path) -> Path:
     path = out_dir / "plan_view.html"
     fig.write_html(path, include_plotlyjs=True, full_html=True)
     return path
+
+
+def figures_of(folder: Path, scenario: Scenario, world: World, fmt: str = "png",
+               dpi: int = 150) -> list[Path]:
+    """Every figure of the result folder's trajectory.csv, drawn into that folder."""
+    return all_figures(read_trajectory(folder / "trajectory.csv"), scenario, world, folder,
+                       fmt, dpi)
 
 
 def all_figures(tr: Trajectory, scenario: Scenario, world: World, out_dir: Path,

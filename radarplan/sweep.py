@@ -70,7 +70,7 @@ def run_sequential(scenario_path: Path, scenario: Scenario, world: World,
     (won first, then the lower objective): a neighbour's start alone can settle in a worse
     local optimum than the one ``radarplan solve`` finds."""
     from radarplan import objective
-    from radarplan.io import claim, summary, write_outputs
+    from radarplan.io import summary, write_result
     from radarplan.planner.pipeline import Options, PlanningError, Reporter, plan
 
     points, seed = [], None
@@ -89,11 +89,7 @@ def run_sequential(scenario_path: Path, scenario: Scenario, world: World,
             continue
         start, p = min(tries, key=lambda sp: (not sp[1].won, sp[1].result.objective))
         seed = p.no_rules
-        lock = claim(out_dir / label(w))
-        try:
-            write_outputs(p, out_dir / label(w), summary(p, scenario_path))
-        finally:
-            lock.close()
+        write_result(p, out_dir / label(w), summary(p, scenario_path))
         points.append(SweepPoint(w, p.verdict.label, objective.measure_all(p.track),
                                  start=start))
     return points

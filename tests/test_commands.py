@@ -118,12 +118,11 @@ def test_plot_into_a_file_is_refused(result_dir, tmp_path):
 def test_output_that_is_a_file_is_refused_before_any_solve(tmp_path, command):
     target = tmp_path / "a-file"
     target.write_text("x")
-    start = time.perf_counter()
     result = runner.invoke(app, [*command, "-o", str(target)])
+    # Refused before planning: one line, and no stage was started.
     _one_line_error(result, "exists and is not a directory")
+    assert "stage" not in result.output
     assert target.read_text() == "x"
-    # Refused before planning: no solve ran (a solve of this scenario takes seconds).
-    assert time.perf_counter() - start < 5.0
 
 
 def test_output_at_the_root_is_refused(tmp_path):
