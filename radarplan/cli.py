@@ -23,6 +23,7 @@ app = typer.Typer(no_args_is_help=True, pretty_exceptions_enable=False, rich_mar
                   help="Plan trajectories that win the radar game.")
 Preset = enum.Enum("Preset", {name: name for name in PRESETS}, type=str)
 FigureFormat = enum.Enum("FigureFormat", {f: f for f in ("png", "svg", "pdf", "html")}, type=str)
+MapFormat = enum.Enum("MapFormat", {f: f for f in ("kml", "geojson", "czml")}, type=str)
 # Neither console interprets markup, emoji codes or highlighting: what they print includes
 # user text (names, descriptions, file names), which must appear as written.
 out = Console(markup=False, emoji=False, highlight=False, soft_wrap=True)
@@ -135,12 +136,30 @@ def plot(
     dpi: int = typer.Option(150, "--dpi", min=20, max=1200),
 ):
     """Draw the plan view, detection, profile, 3-D and RCS figures of a result."""
-    import json
-
-    from radarplan.plot import PlotError, all_figures, check_result, read_trajectory
+    from radarplan.plot import PlotError, all_figures
     from radarplan.world import build_world
 
     fmt = FigureFormat(fmt).value
+    csv_path, s, trajectory = _open_result(result, scenario)
+    try:
+        paths = all_figures(trajectory, s, build_world(s), output or csv_path.parent, fmt, dpi)
+    except PlotError as exc:
+        _say(err, str(exc))
+        raise typer.Exit(EXIT_BAD_INPUT) from None
+    except OSError as exc:
+        _say(err, f"{output or csv_path.parent}: cannot write the figures "
+                  f"({exc.strerror or exc})")
+        raise typer.Exit(EXIT_BAD_INPUT) from None
+    for p in paths:
+        _say(out, f"wrote {p}")
+
+
+def _open_result(result: Path, scenario: Path | None):
+    """A result's trajectory and scenario, checked against its summary (or exit 2)."""
+    import json
+
+    from radarplan.plot import PlotError, check_result, read_trajectory
+
     csv_path = result / "trajectory.csv" if result.is_dir() else result
     summary_path = csv_path.parent / "summary.json"
     summary = None
@@ -167,16 +186,68 @@ def plot(
     try:
         trajectory = read_trajectory(csv_path)
         check_result(trajectory, csv_path, summary, s, scenario if named else None)
-        paths = all_figures(trajectory, s, build_world(s), output or csv_path.parent, fmt, dpi)
     except PlotError as exc:
         _say(err, str(exc))
         raise typer.Exit(EXIT_BAD_INPUT) from None
-    except OSError as exc:
-        _say(err, f"{output or csv_path.parent}: cannot write the figures "
-                  f"({exc.strerror or exc})")
+    return csv_path, s, trajectory
+
+
+@app.command()
+def export(
+    result: Path = typer.Argument(..., help="A solve output directory (or its trajectory.csv)."),
+    fmt: MapFormat = typer.Option(..., "--format", help="kml (Google Earth), geojson (QGIS) "
+                                                        "or czml (Cesium)."),
+    output: Path = typer.Option(..., "-o", "--output", help="The file to write."),
+    start_utc: str = typer.Option(None, "--start-utc",
+                                  help="UTC time of take-off, ISO 8601 (default: when the "
+                                       "plan was made, from summary.json)."),
+    altitudes: str = typer.Option(None, "--altitudes-m",
+                                  help="Coverage polygons at these altitudes, comma "
+                                       "separated (default: the flight's lowest, median and "
+                                       "highest)."),
+):
+    """Write a result as a map: track, exposures, route, radars and coverage polygons."""
+    import json
+    from datetime import UTC, datetime
+
+    from radarplan.export import ExportError, mission_of, write
+    from radarplan.world import build_world
+
+    csv_path, s, trajectory = _open_result(result, None)
+    when = start_utc
+    if when is None:
+        try:
+            when = json.loads((csv_path.parent / "summary.json").read_text())["created_utc"]
+        except (OSError, ValueError, KeyError, TypeError):
+            when = "2000-01-01T00:00:00+00:00"
+    try:
+        start = datetime.fromisoformat(when.replace("Z", "+00:00"))
+    except ValueError:
+        _say(err, f"--start-utc: not an ISO 8601 time ({literal(when)})")
         raise typer.Exit(EXIT_BAD_INPUT) from None
-    for p in paths:
-        _say(out, f"wrote {p}")
+    start = start.replace(tzinfo=UTC) if start.tzinfo is None else start.astimezone(UTC)
+    levels = None
+    if altitudes is not None:
+        try:
+            levels = [float(v) for v in altitudes.split(",") if v.strip()]
+            if not levels or not all(-1e3 <= v <= 1e5 for v in levels):
+                raise ValueError
+        except ValueError:
+            _say(err, f"--altitudes-m: needs numbers in metres, comma separated "
+                      f"(got {literal(altitudes)})")
+            raise typer.Exit(EXIT_BAD_INPUT) from None
+    try:
+        mission = mission_of(trajectory, s, build_world(s), start, levels)
+        tmp = output.with_name(f".{output.name}.radarplan-new")
+        write(mission, MapFormat(fmt).value, tmp)
+        os.replace(tmp, output)
+    except ExportError as exc:
+        _say(err, f"{csv_path.parent}: {exc}")
+        raise typer.Exit(EXIT_BAD_INPUT) from None
+    except OSError as exc:
+        _say(err, f"{output}: cannot write ({exc.strerror or exc})")
+        raise typer.Exit(EXIT_BAD_INPUT) from None
+    _say(out, f"wrote {output}")
 
 
 @app.command()
@@ -521,7 +592,8 @@ def _print_outcome(result, data: dict, output: Path, as_json: bool, quiet: bool,
         for reason in v.reasons:
             _say(out, f"  lost: {reason}")
         _say(out, line)
-        _say(out, f"wrote {output}" + ("" if no_plots else " with the figures"))
+        drawn = not no_plots and any(output.glob("plan_view.*"))
+        _say(out, f"wrote {output}" + (" with the figures" if drawn else ""))
 
 
 if __name__ == "__main__":  # pragma: no cover

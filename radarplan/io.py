@@ -24,13 +24,16 @@ import numpy as np
 import yaml
 
 from radarplan import __version__, objective
+from radarplan.dem_file import write_ascii_grid
 from radarplan.planner.pipeline import Plan
 from radarplan.scenario import Scenario, TableRcsSpec
 from radarplan.verify import Track
 
 CSV_RATE_HZ = 10.0
 SCHEMA_VERSION = 2   # of summary.json; 2: named objective terms, inputs, files, overrides
-RESULT_FILES = ("trajectory.csv", "summary.json", "scenario.resolved.yaml")
+RESULT_FILES = ("trajectory.csv", "summary.json", "scenario.resolved.yaml", "terrain.asc")
+# The DEM as planned on, in the scenario's frame, beside the resolved scenario.
+TERRAIN_FILE = "terrain.asc"
 FIGURE_SUFFIXES = (".png", ".svg", ".pdf", ".html")
 
 
@@ -38,9 +41,11 @@ class OutputError(Exception):
     """The result folder cannot be claimed or written."""
 
 
-def csv_columns(radar_names: list[str]) -> list[str]:
-    base = ["time_s", "phase", "phase_kind", "leg", "x_km", "y_km", "h_m", "v_mps",
-            "heading_deg", "gamma_deg", "n_x_g", "n_y_g", "n_h_g", "pd_network"]
+def csv_columns(radar_names: list[str], geodetic: bool = False,
+                terrain: bool = False) -> list[str]:
+    base = ["time_s", "phase", "phase_kind", "leg", "x_km", "y_km",
+            *(["lat_deg", "lon_deg"] if geodetic else []), "h_m", *(["agl_m"] if terrain else []),
+            "v_mps", "heading_deg", "gamma_deg", "n_x_g", "n_y_g", "n_h_g", "pd_network"]
     for name in radar_names:
         base += [f"pd_{name}", f"rcs_dbsm_{name}", f"azimuth_deg_{name}"]
     return base + ["fuel_kg", "distance_km"]
@@ -49,7 +54,9 @@ def csv_columns(radar_names: list[str]) -> list[str]:
 def write_trajectory(plan: Plan, fh) -> None:
     """trajectory.csv's header and rows into an open text stream."""
     writer = csv.writer(fh)
-    writer.writerow(csv_columns([r.name for r in plan.scenario.radars]))
+    s = plan.scenario
+    writer.writerow(csv_columns([r.name for r in s.radars], s.origin is not None,
+                                s.world.terrain is not None))
     writer.writerows(trajectory_rows(plan))
 
 
@@ -57,11 +64,23 @@ def trajectory_rows(plan: Plan):
     """The rows of trajectory.csv, formatted, on its uniform clock."""
     track: Track = plan.track
     names = plan.schedule.names()
-    for i in _csv_samples(track.t):
+    samples = _csv_samples(track.t)
+    xs = track.x[:, samples]
+    s = plan.scenario
+    lat = lon = agl = None
+    if s.origin is not None:
+        from radarplan.models.geodesy import LocalFrame  # pyproj: 0.1 s to import
+        frame = LocalFrame(s.origin.lat_deg, s.origin.lon_deg, s.origin.alt_m)
+        lat, lon = frame.to_geodetic(xs[0], xs[1])
+    if s.world.terrain is not None:
+        agl = xs[2] - s.world.terrain._dem.ground(xs[0], xs[1])
+    for n, i in enumerate(samples):
         k = int(track.phase_index[i])
         x = track.x[:, i]
         row = [f"{track.t[i]:.1f}", names[k], plan.phases[k].kind, plan.phases[k].leg + 1,
-               f"{x[0] / 1e3:.6f}", f"{x[1] / 1e3:.6f}", f"{x[2]:.3f}", f"{x[3]:.4f}",
+               f"{x[0] / 1e3:.6f}", f"{x[1] / 1e3:.6f}",
+               *([f"{lat[n]:.8f}", f"{lon[n]:.8f}"] if lat is not None else []), f"{x[2]:.3f}",
+               *([f"{agl[n]:.3f}"] if agl is not None else []), f"{x[3]:.4f}",
                f"{np.degrees(x[4]):.5f}", f"{np.degrees(x[5]):.5f}",
                *(f"{v:.5f}" for v in track.u[:, i]), f"{track.pd_network[i]:.6g}"]
         for r in range(track.pd.shape[0]):
@@ -84,6 +103,9 @@ def summary(plan: Plan, scenario_path: Path, overrides: list[str] | None = None)
     rcs = plan.scenario.uav.rcs
     if isinstance(rcs, TableRcsSpec) and rcs.file is not None:
         inputs["rcs_table"] = {"file": rcs.file, "sha256": rcs._sha256}
+    terrain = plan.scenario.world.terrain
+    if terrain is not None:
+        inputs["terrain"] = {"file": terrain.file, "sha256": terrain._sha256}
     return {
         "schema_version": SCHEMA_VERSION,
         "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
@@ -126,6 +148,13 @@ def resolved_scenario(scenario: Scenario) -> dict:
     if isinstance(rcs, TableRcsSpec):
         data["uav"]["rcs"] = {"model": "table", "azimuth_deg": list(rcs._azimuth_deg),
                               "rcs_dbsm": list(rcs._rcs_dbsm)}
+    if scenario.world.terrain is not None:
+        data["world"]["terrain"] = {"file": TERRAIN_FILE}
+    # Places given as lat/lon are kept as the x/y they became (exact; the origin stays).
+    for item in [*data["radars"], data["route"]["start"], *data["route"]["waypoints"],
+                 data["route"]["end"]]:
+        for key in ("lat_deg", "lon_deg"):
+            item.pop(key, None)
     return data
 
 
@@ -211,13 +240,17 @@ def write_outputs(plan: Plan, out_dir: Path, summary_data: dict, extra=None) -> 
     try:
         with (new / "trajectory.csv").open("w", newline="") as fh:
             write_trajectory(plan, fh)
+        terrain = plan.scenario.world.terrain
+        if terrain is not None:
+            write_ascii_grid(terrain._dem, new / TERRAIN_FILE)
         (new / "scenario.resolved.yaml").write_text(
             "# The scenario as planned (defaults filled, overrides applied); radarplan plot "
             "and replan read it.\n" + yaml.safe_dump(resolved_scenario(plan.scenario),
                                                       sort_keys=False))
         # The summary vouches for the files beside it (plot refuses a changed one).
         files = {name: {"sha256": _sha256(new / name)}
-                 for name in ("trajectory.csv", "scenario.resolved.yaml")}
+                 for name in ("trajectory.csv", "scenario.resolved.yaml", TERRAIN_FILE)
+                 if (new / name).exists()}
         summary_data = {**summary_data, "files": files}
         (new / "summary.json").write_text(json.dumps(summary_data, indent=2, default=float))
         if extra is not None:

@@ -18,6 +18,7 @@ from typing import Any
 import yaml
 from pydantic import BaseModel, ValidationError
 
+from radarplan.dem_file import MAX_DEM_BYTES, DemProblem, read_dem
 from radarplan.scenario import (
     DBSM_MAX,
     DBSM_MIN,
@@ -26,6 +27,7 @@ from radarplan.scenario import (
     Scenario,
     TableRcsSpec,
     cross_checks,
+    route_locs,
 )
 from radarplan.text import literal
 from radarplan.yaml_reader import YamlProblem, compose, non_text_keys, read_limited
@@ -86,8 +88,13 @@ def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Scena
     issues = cross_checks(scenario)
     if isinstance(scenario.uav.rcs, TableRcsSpec) and not issues:
         issues += _load_rcs_table(scenario.uav.rcs, path.parent)
+    if scenario.world.terrain is not None and not issues:
+        issues += _load_terrain(scenario, path.parent)
     if issues:
         raise ScenarioError([where.problem(loc, msg) for loc, msg in issues])
+    for radar in scenario.radars:
+        if radar.altitude_m is None:   # no terrain: sites at sea level
+            radar.altitude_m = 0.0
     return scenario
 
 
@@ -309,7 +316,7 @@ MAX_TABLE_BYTES = 4 << 20
 MAX_TABLE_ROWS = 100_000
 
 
-def confined_file(base_dir: Path, name: str) -> Path | str:
+def confined_file(base_dir: Path, name: str, max_bytes: int = MAX_TABLE_BYTES) -> Path | str:
     """The file ``name`` inside ``base_dir`` (links resolved first), or why not: data files
     a scenario names must lie in the scenario's folder or below it."""
     base = base_dir.resolve()
@@ -320,8 +327,8 @@ def confined_file(base_dir: Path, name: str) -> Path | str:
         return f"{name!r} not found"
     if not path.is_file():
         return f"{name!r} is not a regular file"
-    if path.stat().st_size > MAX_TABLE_BYTES:
-        return f"{name!r} is too large (more than {MAX_TABLE_BYTES} bytes)"
+    if path.stat().st_size > max_bytes:
+        return f"{name!r} is too large (more than {max_bytes} bytes)"
     return path
 
 
@@ -393,3 +400,42 @@ def _check_table(spec: TableRcsSpec, loc: Loc, name: str, rows: list[tuple[int, 
                       f"({values[-1]:g} vs {values[0]:g}); the pattern is periodic")]
     spec._azimuth_deg, spec._rcs_dbsm = azimuths, values
     return []
+
+
+def _load_terrain(scenario: Scenario, base_dir: Path) -> list[tuple[Loc, str]]:
+    """Read the DEM; check it covers the route and radar sites; put sites on the ground."""
+    spec = scenario.world.terrain
+    loc: Loc = ("world", "terrain", "file")
+    path = confined_file(base_dir, spec.file, MAX_DEM_BYTES)
+    if isinstance(path, str):
+        return [(loc, f"DEM {path}")]
+    frame = None
+    if scenario.origin is not None:
+        from radarplan.models.geodesy import LocalFrame  # pyproj: 0.1 s to import
+        o = scenario.origin
+        frame = LocalFrame(o.lat_deg, o.lon_deg, o.alt_m)
+    try:
+        dem = read_dem(path, spec.file, frame)
+    except DemProblem as exc:
+        return [(loc, str(exc))]
+    out = []
+    for where, point in route_locs(scenario):
+        x, y = point.x_km * 1e3, point.y_km * 1e3
+        if not dem.contains(x, y, margin_m=dem.step_m):
+            out.append((loc, f"{spec.file}: does not cover route point {point.name!r} "
+                             f"({point.x_km:g}, {point.y_km:g}) km"))
+            continue
+        floor = float(dem.ground(x, y)) + scenario.uav.min_agl_m
+        if point.altitude_m is not None and point.altitude_m < floor:
+            out.append(((*where, "altitude_m"),
+                        f"{point.altitude_m:g} m is below the ground plus min_agl_m there "
+                        f"({floor:.0f} m, from {spec.file})"))
+    for radar in scenario.radars:
+        if radar.altitude_m is None:
+            inside = dem.contains(radar.x_km * 1e3, radar.y_km * 1e3)
+            radar.altitude_m = float(dem.ground(radar.x_km * 1e3, radar.y_km * 1e3)) \
+                if inside else 0.0
+    if not out:
+        spec._dem = dem
+        spec._sha256 = hashlib.sha256(path.read_bytes()).hexdigest()
+    return out

@@ -174,6 +174,7 @@ def plan_view(tr: Trajectory, scenario: Scenario, world: World, out_dir: Path,
     xs = [p.x_km for p in pts] + [r.x_km for r in scenario.radars] + list(x)
     ys = [p.y_km for p in pts] + [r.y_km for r in scenario.radars] + list(y)
     altitude = float(np.median(tr["h_m"]))
+    _terrain(ax, world)
     everywhere = _coverage(ax, world, scenario, (min(xs), max(xs), min(ys), max(ys)), altitude)
     _lines_of_sight(ax, tr, scenario, fig)
     for kind, sl in kind_segments(tr):
@@ -205,6 +206,19 @@ def plan_view(tr: Trajectory, scenario: Scenario, world: World, out_dir: Path,
     return _save(fig, out_dir, "plan_view", fmt, dpi)
 
 
+def _terrain(ax, world: World) -> None:
+    """Ground contours every few hundred metres, under everything else."""
+    dem = world.terrain
+    if dem is None or np.ptp(dem.z) <= 0:
+        return
+    step = max(50.0, float(np.ptp(dem.z)) / 8.0)
+    step = min(m * 10 ** e for e in range(1, 5) for m in (1, 2, 5) if m * 10 ** e >= step)
+    levels = np.arange(np.ceil(dem.z.min() / step) * step, dem.z.max(), step)
+    ax.contour(dem.xs / 1e3, dem.ys / 1e3, dem.z.T, levels=levels, colors="sienna",
+               linewidths=0.5, alpha=0.6, zorder=0)
+    ax.plot([], [], color="sienna", lw=0.5, label=f"ground, every {step:g} m")
+
+
 def _coverage(ax, world: World, scenario: Scenario, extent, altitude_m: float) -> bool:
     """Where the network sees the aircraft with Pd above p_low, at the quietest and at the
     loudest aspect, at the flight's median altitude: the coverage that decides the game."""
@@ -214,16 +228,13 @@ def _coverage(ax, world: World, scenario: Scenario, extent, altitude_m: float) -
     # Square, since the axes are equal: the contours reach every edge of the figure.
     half = 0.65 * max(x_hi - x_lo, y_hi - y_lo, 10.0)
     cx, cy = 0.5 * (x_lo + x_hi), 0.5 * (y_lo + y_hi)
-    gx, gy = np.meshgrid(np.linspace(cx - half, cx + half, 240),
-                         np.linspace(cy - half, cy + half, 240))
-    states = np.zeros((6, gx.size))
-    states[0], states[1], states[2] = gx.ravel() * 1e3, gy.ravel() * 1e3, altitude_m
+    box_m = tuple(1e3 * v for v in (cx - half, cx + half, cy - half, cy + half))
     levels = world.rcs.dbsm_at(np.arange(0.0, 360.0, 0.1))
     p_low = scenario.game.p_low
     loud_everywhere = False
     for dbsm, style in ((levels.min(), "-"), (levels.max(), ":")):
-        pd = 1.0 - np.prod(1.0 - world.pd_at_rcs(states, float(db_to_linear(dbsm))), axis=0)
-        pd = pd.reshape(gx.shape)
+        gx, gy, pd = world.network_pd_grid(box_m, altitude_m, float(db_to_linear(dbsm)))
+        gx, gy = gx / 1e3, gy / 1e3
         if style == "-":
             ax.contourf(gx, gy, pd, levels=[p_low, 1.0], colors=["0.85"], alpha=0.6, zorder=0)
         loud_everywhere = style == ":" and bool(pd.min() > p_low)

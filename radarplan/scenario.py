@@ -91,6 +91,9 @@ Cubic = Annotated[list[Coefficient], Field(min_length=4, max_length=4)]
 Dbsm = Annotated[Number, Field(ge=DBSM_MIN, le=DBSM_MAX)]
 Name = Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.\-]+$")]
 Label = Annotated[str, Field(max_length=64), AfterValidator(_plain_text)]
+Latitude = Annotated[Number, Field(ge=-90.0, le=90.0)]
+Longitude = Annotated[Number, Field(ge=-180.0, le=180.0)]
+FileName = Annotated[str, Field(min_length=1, max_length=255), AfterValidator(_plain_text)]
 
 
 class Strict(BaseModel):
@@ -105,21 +108,41 @@ class DetectionReference(Strict):
     pd: Probability
 
 
-class RadarSpec(Strict):
+class Placed(Strict):
+    """A place given in the local frame (x_km, y_km) or on the globe (lat_deg, lon_deg,
+    which need the scenario's origin); the loader fills x_km/y_km from lat/lon."""
+
+    x_km: Km | None = None
+    y_km: Km | None = None
+    lat_deg: Latitude | None = None
+    lon_deg: Longitude | None = None
+    _geodetic: bool = PrivateAttr(default=False)
+
+
+class Origin(Strict):
+    """The local frame's origin (x = y = 0); altitudes stay above mean sea level."""
+
+    lat_deg: Latitude
+    lon_deg: Longitude
+    alt_m: Altitude = 0.0
+
+
+DEFAULT_ANTENNA_HEIGHT_M = 10.0
+
+
+class RadarSpec(Placed):
     name: Name
     band: Label = ""
-    x_km: Km
-    y_km: Km
-    altitude_m: Altitude = 0.0
+    # The site's ground altitude: from the terrain when left out (sea level without one).
+    altitude_m: Altitude | None = None
+    antenna_height_m: Annotated[NonNegative, Field(le=10_000.0)] = DEFAULT_ANTENNA_HEIGHT_M
     detection: DetectionReference
     pfa: Probability = 1e-6
     role: Label | None = None
 
 
-class StartPoint(Strict):
+class StartPoint(Placed):
     name: Name = "start"
-    x_km: Km
-    y_km: Km
     altitude_m: Altitude
     speed_mps: Speed | None = None
     heading_deg: Angle | None = None
@@ -137,10 +160,8 @@ class PhaseKind(enum.StrEnum):
 ManualPhaseKind = Literal["stealth", "exposure"]
 
 
-class Waypoint(Strict):
+class Waypoint(Placed):
     name: Name
-    x_km: Km
-    y_km: Km
     altitude_m: Altitude | None = None
     # The phases of the leg that ends here, in order; overrides the scheduler.
     phases: Annotated[list[ManualPhaseKind], Field(max_length=50)] | None = None
@@ -244,6 +265,8 @@ class UavSpec(Strict):
     altitude_max_m: Altitude = 6000.0
     gamma_min_deg: Annotated[Number, Field(ge=-89.0, le=89.0)] = -30.0
     gamma_max_deg: Annotated[Number, Field(ge=-89.0, le=89.0)] = 30.0
+    # Terrain clearance, held where the world has terrain.
+    min_agl_m: Annotated[NonNegative, Field(le=10_000.0)] = 100.0
     rcs: Annotated[Annotated[PeaksRcsSpec, Tag("peaks")] | Annotated[TableRcsSpec, Tag("table")],
                    Discriminator(_rcs_model)] = Field(default_factory=PeaksRcsSpec)
     fuel: FuelSpec = Field(default_factory=FuelSpec)
@@ -292,9 +315,27 @@ class SolverSpec(Strict):
     waypoint_tolerance_m: Annotated[Positive, Field(le=1e6)] = 500.0
 
 
+class TerrainSpec(Strict):
+    """A DEM beside the scenario: an ESRI ASCII grid (.asc, metres in the scenario's
+    frame) or a GeoTIFF (.tif, any CRS, reprojected to the frame; needs the origin)."""
+
+    file: FileName
+    _dem: object = PrivateAttr(default=None)      # radarplan.models.terrain.Dem
+    _sha256: str | None = PrivateAttr(default=None)
+
+
+class WorldSpec(Strict):
+    earth: Literal["sphere", "flat"] = "sphere"
+    # Effective Earth radius factor: 4/3 is standard atmospheric refraction.
+    earth_k: Annotated[Number, Field(ge=0.5, le=10.0)] = 4.0 / 3.0
+    terrain: TerrainSpec | None = None
+
+
 class Scenario(Strict):
     name: Name
     description: Annotated[str, Field(max_length=2000), AfterValidator(_plain_text)] = ""
+    origin: Origin | None = None
+    world: WorldSpec = Field(default_factory=WorldSpec)
     radars: Annotated[list[RadarSpec], Field(max_length=MAX_RADARS)] = []
     route: Route
     uav: UavSpec = Field(default_factory=UavSpec)
@@ -308,7 +349,9 @@ Loc = tuple[str | int, ...]
 
 def cross_checks(s: Scenario) -> list[tuple[Loc, str]]:
     """Problems that involve several fields, each with the location it concerns."""
-    problems: list[tuple[Loc, str]] = []
+    problems = _place(s)
+    if problems:
+        return problems
     problems += _check_bounds(s)
     problems += _check_names(s)
     problems += _check_route(s)
@@ -340,6 +383,44 @@ def cross_checks(s: Scenario) -> list[tuple[Loc, str]]:
     return problems
 
 
+def _place(s: Scenario) -> list[tuple[Loc, str]]:
+    """Each place given one way, x/y or lat/lon; lat/lon ones put in the local frame."""
+    out: list[tuple[Loc, str]] = []
+    located = [(("radars", i), r) for i, r in enumerate(s.radars)] + list(route_locs(s))
+    frame = None
+    for loc, p in located:
+        local = (p.x_km is not None, p.y_km is not None)
+        globe = (p.lat_deg is not None, p.lon_deg is not None)
+        if any(local) and any(globe):
+            out.append(((*loc, "lat_deg" if globe[0] else "lon_deg"),
+                        "give x_km/y_km or lat_deg/lon_deg, not both"))
+        elif not any(local) and not any(globe):
+            out.append((loc, "needs a place: x_km and y_km, or lat_deg and lon_deg"))
+        elif any(local) and not all(local):
+            out.append(((*loc, "y_km" if local[0] else "x_km"), "required field is missing "
+                        "(x_km and y_km go together)"))
+        elif any(globe) and not all(globe):
+            out.append(((*loc, "lon_deg" if globe[0] else "lat_deg"), "required field is "
+                        "missing (lat_deg and lon_deg go together)"))
+        elif all(globe):
+            if s.origin is None:
+                out.append(((*loc, "lat_deg"), "lat_deg/lon_deg need the scenario's origin "
+                                               "(origin: {lat_deg: ..., lon_deg: ...})"))
+                continue
+            if frame is None:
+                from radarplan.models.geodesy import LocalFrame  # pyproj: 0.1 s to import
+                frame = LocalFrame(s.origin.lat_deg, s.origin.lon_deg, s.origin.alt_m)
+            x, y = frame.to_local(p.lat_deg, p.lon_deg)
+            if not (math.isfinite(x) and math.isfinite(y)) or \
+                    max(abs(float(x)), abs(float(y))) > MAX_EXTENT_KM * 1e3:
+                out.append(((*loc, "lat_deg"), f"lies more than {MAX_EXTENT_KM:g} km from "
+                                               "the origin"))
+                continue
+            p.x_km, p.y_km = float(x) / 1e3, float(y) / 1e3
+            p._geodetic = True
+    return out
+
+
 def _check_bounds(s: Scenario) -> list[tuple[Loc, str]]:
     u = s.uav
     pairs = [("speed_min_mps", "speed_max_mps"), ("n_x_min", "n_x_max"),
@@ -365,7 +446,7 @@ def _check_bounds(s: Scenario) -> list[tuple[Loc, str]]:
         out.append((("route", "start", "speed_mps"),
                     f"must lie within the uav speed bounds {u.speed_min_mps:g}.."
                     f"{u.speed_max_mps:g} m/s (got {start.speed_mps:g})"))
-    for loc, point in _route_locs(s):
+    for loc, point in route_locs(s):
         if point.altitude_m is not None and not (
                 u.altitude_min_m <= point.altitude_m <= u.altitude_max_m):
             out.append(((*loc, "altitude_m"),
@@ -374,7 +455,7 @@ def _check_bounds(s: Scenario) -> list[tuple[Loc, str]]:
     return out
 
 
-def _route_locs(s: Scenario):
+def route_locs(s: Scenario):
     yield ("route", "start"), s.route.start
     for i, w in enumerate(s.route.waypoints):
         yield ("route", "waypoints", i), w
@@ -393,7 +474,7 @@ def _check_names(s: Scenario) -> list[tuple[Loc, str]]:
                         f"duplicate radar name {r.name!r} (also radars[{seen[r.name]}])"))
         seen.setdefault(r.name, i)
     names: dict[str, Loc] = {}
-    for loc, point in _route_locs(s):
+    for loc, point in route_locs(s):
         # The end may share the start's name and place (a return to base).
         if point.name in names and not (loc == ("route", "end") and
                                         names[point.name] == ("route", "start")):
@@ -404,7 +485,7 @@ def _check_names(s: Scenario) -> list[tuple[Loc, str]]:
 
 def _check_route(s: Scenario) -> list[tuple[Loc, str]]:
     out = []
-    located = list(_route_locs(s))
+    located = list(route_locs(s))
     for (_, a), (loc_b, b) in zip(located, located[1:], strict=False):
         if math.hypot(b.x_km - a.x_km, b.y_km - a.y_km) < SAME_POINT_KM:
             out.append(((*loc_b, "x_km"),
@@ -424,7 +505,7 @@ def _check_route(s: Scenario) -> list[tuple[Loc, str]]:
 
 def _check_manual_phases(s: Scenario) -> list[tuple[Loc, str]]:
     out = []
-    legs = [(loc, p) for loc, p in _route_locs(s) if loc != ("route", "start")]
+    legs = [(loc, p) for loc, p in route_locs(s) if loc != ("route", "start")]
     previous = None
     for loc, point in legs:
         kinds = point.phases

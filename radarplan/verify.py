@@ -30,6 +30,9 @@ CHEB_DEGREE = 40
 # States may leave their bounds by this fraction of the bounded range before the check
 # fails: collocation holds bounds at the nodes, and the re-simulation strays a little.
 BOUND_SLACK = 0.005
+# Terrain clearance may dip this fraction below min_agl_m between nodes (the NLP holds it
+# at the nodes, over a ground spline that errs high).
+AGL_SLACK = 0.1
 
 
 @dataclass(frozen=True)
@@ -287,4 +290,11 @@ def _bound_problems(scenario: Scenario, track: Track) -> list[str]:
         if values.min() < lo - slack or values.max() > hi + slack:
             out.append(f"{name} leaves its bounds {lo:g}..{hi:g} {unit} "
                        f"(flown {values.min():.4g}..{values.max():.4g})")
+    terrain = scenario.world.terrain
+    if terrain is not None and terrain._dem is not None:
+        agl = track.x[2] - terrain._dem.ground(track.x[0], track.x[1])
+        k = int(np.argmin(agl))
+        if agl[k] < (1.0 - AGL_SLACK) * u.min_agl_m:
+            out.append(f"terrain clearance {agl[k]:.0f} m at t = {track.t[k]:.1f} s, below "
+                       f"min_agl_m {u.min_agl_m:g} m")
     return out

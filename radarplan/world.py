@@ -3,7 +3,13 @@
 Everything that asks what the radars see at a state goes through ``World``: the NLP's
 symbolic detection Function, numeric detection along sampled states, the worst-aspect
 detection the scheduler needs, and the coverage radii the feasibility proofs and the
-figures draw.  A new radar effect (horizon, terrain) changes this module only.
+figures draw.  A new radar effect changes this module only.
+
+The Earth (flat, or a sphere of effective radius k R_e) and the terrain hide the aircraft
+from a radar below its lowest visible altitude.  The NLP sees a smooth visibility factor
+on each radar's Pd (``models.earth.visibility_factor`` of the clearance above a spline of
+that altitude); every numeric answer (the verifier's, the figures', the feasibility
+proofs') uses the exact mask: the horizon formula, or a ray marched over the DEM.
 """
 
 from __future__ import annotations
@@ -16,12 +22,18 @@ import casadi as ca
 import numpy as np
 
 from radarplan.models.aircraft import N_STATE
+from radarplan.models.earth import Earth, visibility_factor
 from radarplan.models.fuel import FuelModel
-from radarplan.models.geometry import relative_aspect, slant_range_sq
+from radarplan.models.geometry import relative_aspect
 from radarplan.models.numeric import evaluate
 from radarplan.models.radar import Radar, db_to_linear, network_pd
 from radarplan.models.rcs import Peak, PeaksRcs, RcsModel, TableRcs, loudest_rcs_m2
+from radarplan.models.terrain import Dem
 from radarplan.scenario import PeaksRcsSpec, Scenario
+
+# Floor fields and the NLP's ground spline are sampled on at most this many points a
+# side (the exact checks march the DEM at its own resolution).
+SPLINE_POINTS = 240
 
 
 class Detection(NamedTuple):
@@ -42,14 +54,23 @@ class World:
     radars: tuple[Radar, ...]
     rcs: RcsModel
     fuel: FuelModel
+    earth: Earth = Earth()
+    terrain: Dem | None = None
     _functions: dict = field(default_factory=dict, compare=False, repr=False)
 
+    @property
+    def masks(self) -> bool:
+        """Whether anything can hide the aircraft from a radar."""
+        return self.terrain is not None or not self.earth.flat
+
     def detection_function(self, rcs: RcsModel | None = None,
-                           active: frozenset[int] | None = None) -> ca.Function:
+                           active: frozenset[int] | None = None,
+                           smooth_mask: bool = True) -> ca.Function:
         """state -> the five ``Detection`` outputs, built once per RCS model (and set of
         modelled radars) and kept: planning asks for it at every stage.  Radars left out
-        of ``active`` see Pd 0 (see ``within_reach``)."""
-        key = (rcs or self.rcs, active)
+        of ``active`` see Pd 0 (see ``within_reach``).  Without ``smooth_mask`` nothing
+        hides the aircraft (the numeric paths apply the exact mask themselves)."""
+        key = (rcs or self.rcs, active, smooth_mask and self.masks)
         # Peaks models compare by value, so equal models (quiet_rcs) share one Function.
         if key not in self._functions:
             self._functions[key] = self._build_detection(*key)
@@ -75,22 +96,97 @@ class World:
                active: frozenset[int] | None = None) -> Detection:
         """Detection at states ``x``: a CasADi column, or a (6, n) numpy array (then the
         per-radar outputs are (radars, n) arrays and the network Pd an (n,) array)."""
-        fn = self.detection_function(rcs, active)
         if isinstance(x, (ca.SX, ca.MX)):
-            return Detection(*fn(x))
+            return Detection(*self.detection_function(rcs, active)(x))
         x = np.asarray(x, dtype=float)
         n = 1 if x.ndim == 1 else x.shape[1]
-        net, *rest = evaluate(fn, x)
+        net, pd, *rest = evaluate(self.detection_function(rcs, active, smooth_mask=False), x)
         shape = (len(self.radars), n)
-        return Detection(np.atleast_1d(net), *(np.reshape(r, shape) for r in rest))
+        pd = np.reshape(pd, shape)
+        if self.masks and self.radars:
+            pd = pd * self.visible(np.reshape(x, (N_STATE, n)), pd)
+            net = network_pd(pd)
+        return Detection(np.atleast_1d(net), pd, *(np.reshape(r, shape) for r in rest))
+
+    def visible(self, x: np.ndarray, pd: np.ndarray | None = None) -> np.ndarray:
+        """(radars, n) exact line of sight from each radar to states ``x``.  Given the
+        unmasked ``pd``, rays are marched only where a radar's Pd exceeds twice its Pfa
+        (elsewhere hiding changes nothing the game counts)."""
+        x = np.atleast_2d(np.asarray(x, dtype=float))
+        out = np.ones((len(self.radars), x.shape[1]), dtype=bool)
+        for k, r in enumerate(self.radars):
+            idx = np.arange(x.shape[1]) if pd is None else np.flatnonzero(pd[k] > 2 * r.pfa)
+            if idx.size:
+                out[k, idx] = x[2, idx] >= self._floor_m(k, x[0, idx], x[1, idx])
+        return out
+
+    def _floor_m(self, k: int, px, py) -> np.ndarray:
+        """Exact lowest visible altitude from radar ``k`` at (px, py)."""
+        r = self.radars[k]
+        if self.terrain is not None:
+            return self.terrain.los_floor(self.earth, (r.x_m, r.y_m, r.h_m), px, py)
+        return self.earth.visible_floor_m((px - r.x_m) ** 2 + (py - r.y_m) ** 2, r.h_m)
 
     def pd_at_rcs(self, x: np.ndarray, rcs_m2: float) -> np.ndarray:
         """(radars, n) Pd of each radar if it saw an RCS of ``rcs_m2`` at states ``x``."""
         x = np.atleast_2d(np.asarray(x, dtype=float))
         if not self.radars:
             return np.zeros((0, x.shape[1]))
-        return np.vstack([r.pd(slant_range_sq(x[0], x[1], x[2], r.x_m, r.y_m, r.h_m), rcs_m2)
-                          for r in self.radars])
+        pd = np.vstack([r.pd(self._slant_range_sq(r, x[0], x[1], x[2]), rcs_m2)
+                        for r in self.radars])
+        return pd * self.visible(x, pd) if self.masks else pd
+
+    def _slant_range_sq(self, r: Radar, x, y, h):
+        return self.earth.slant_range_sq((x - r.x_m) ** 2 + (y - r.y_m) ** 2, r.h_m, h)
+
+    def network_pd_grid(self, extent_m: tuple[float, float, float, float], altitude_m: float,
+                        rcs_m2: float, n: int = 240):
+        """(gx, gy, network Pd) on an n x n grid over the extent (x_lo, x_hi, y_lo, y_hi)
+        at one altitude, every radar seeing an RCS of ``rcs_m2``: what coverage is drawn
+        from, in the figures and the map exports."""
+        x_lo, x_hi, y_lo, y_hi = extent_m
+        gx, gy = np.meshgrid(np.linspace(x_lo, x_hi, n), np.linspace(y_lo, y_hi, n),
+                             indexing="ij")
+        states = np.zeros((N_STATE, gx.size))
+        states[0], states[1], states[2] = gx.ravel(), gy.ravel(), altitude_m
+        return gx, gy, network_pd(self.pd_at_rcs(states, rcs_m2)).reshape(gx.shape)
+
+    def ground_m(self, x, y) -> np.ndarray:
+        """Ground altitude under (x, y): the DEM's, or sea level."""
+        return self.terrain.ground(x, y) if self.terrain is not None else 0.0 * np.asarray(x)
+
+    def ground_spline(self) -> ca.Function:
+        """The NLP's smooth ground, at or above the DEM (see models.terrain)."""
+        xs, ys, stride = self._spline_grid()
+        dem = self.terrain
+        if "ground" in dem._splines:
+            return dem._splines["ground"]
+        from scipy.ndimage import maximum_filter  # 0.35 s to import; terrain only
+        # Every DEM point between the spline's samples counts: the block's highest.
+        pooled = maximum_filter(dem.z, size=stride, mode="nearest")[::stride, ::stride]
+        return dem.spline("ground", pooled, xs, ys)
+
+    def _spline_grid(self):
+        dem = self.terrain
+        stride = max(1, math.ceil(max(dem.z.shape) / SPLINE_POINTS))
+        return dem.xs[::stride], dem.ys[::stride], stride
+
+    def _visibility(self, k: int, s) -> ca.SX:
+        """The NLP's smooth visibility factor of radar ``k`` at state ``s``."""
+        r = self.radars[k]
+        if self.terrain is None:
+            floor = self.earth.visible_floor_m((s[0] - r.x_m) ** 2 + (s[1] - r.y_m) ** 2, r.h_m)
+        else:
+            xs, ys, _ = self._spline_grid()
+            gx, gy = np.meshgrid(xs, ys, indexing="ij")
+            name = f"floor_{k}"
+            field_m = None if name in self.terrain._splines else self.terrain.los_floor(
+                self.earth, (r.x_m, r.y_m, r.h_m), gx, gy).reshape(gx.shape)
+            # Next to the site no ray sample lies between: the ground bounds the floor.
+            if field_m is not None:
+                field_m = np.maximum(field_m, self.terrain.ground(gx, gy))
+            floor = self.terrain.spline(name, field_m, xs, ys)(ca.vertcat(s[0], s[1]))
+        return visibility_factor(s[2] - floor)
 
     def coverage_radius_m(self, radar: int, pd: float, rcs_m2: float) -> float:
         """Slant range inside which radar ``radar`` alone sees Pd above ``pd``."""
@@ -101,11 +197,22 @@ class World:
         """Horizontal distance from the site within which radar ``radar`` sees Pd above
         ``pd`` at every altitude in the range: what the infeasibility proofs may rely on."""
         r = self.radars[radar]
+        if self.terrain is not None:
+            return 0.0   # a valley may hide the aircraft anywhere: nothing is sure
         slant = r.range_for_pd(pd, rcs_m2)
         dh = max(abs(altitudes_m[0] - r.h_m), abs(altitudes_m[1] - r.h_m))
-        return math.sqrt(max(slant * slant - dh * dh, 0.0))
+        flat = math.sqrt(max(slant * slant - dh * dh, 0.0))
+        if self.earth.flat:
+            return flat
+        # The sphere stretches ground distance by at most sqrt((R + h1)(R + h2)) / R, and
+        # hides what lies past the horizon of the lowest altitude.
+        big = self.earth.radius_m
+        stretch = math.sqrt((big + max(r.h_m, 0.0)) * (big + max(altitudes_m[1], 0.0))) / big
+        horizon = float(self.earth.horizon_m(r.h_m) + self.earth.horizon_m(altitudes_m[0]))
+        return min(flat / stretch, horizon)
 
-    def _build_detection(self, rcs: RcsModel, active: frozenset[int] | None) -> ca.Function:
+    def _build_detection(self, rcs: RcsModel, active: frozenset[int] | None,
+                         masked: bool) -> ca.Function:
         s = ca.SX.sym("state", N_STATE)
         pds, rcs_db, cos_list, sin_list = [], [], [], []
         for k, r in enumerate(self.radars):
@@ -115,8 +222,8 @@ class World:
                 rcs_db.append(ca.SX(0.0))
             else:
                 db = rcs.dbsm(c, sn)
-                pds.append(r.pd(slant_range_sq(s[0], s[1], s[2], r.x_m, r.y_m, r.h_m),
-                                10.0 ** (db / 10.0)))
+                pd = r.pd(self._slant_range_sq(r, s[0], s[1], s[2]), 10.0 ** (db / 10.0))
+                pds.append(pd * self._visibility(k, s) if masked else pd)
                 rcs_db.append(db)
             cos_list.append(c)
             sin_list.append(sn)
@@ -133,7 +240,8 @@ def _col(items):
 
 def build_world(scenario: Scenario) -> World:
     radars = tuple(
-        Radar(name=r.name, x_m=r.x_km * 1e3, y_m=r.y_km * 1e3, h_m=r.altitude_m,
+        Radar(name=r.name, x_m=r.x_km * 1e3, y_m=r.y_km * 1e3,
+              h_m=(r.altitude_m or 0.0) + r.antenna_height_m,
               ref_range_m=r.detection.range_km * 1e3,
               ref_rcs_m2=float(db_to_linear(r.detection.rcs_dbsm)),
               ref_pd=r.detection.pd, pfa=r.pfa)
@@ -141,7 +249,10 @@ def build_world(scenario: Scenario) -> World:
     f = scenario.uav.fuel
     fuel = FuelModel(f.f1_per_mps2, f.f2_per_radps, tuple(f.k1), tuple(f.k2), tuple(f.k3),
                      f.flow_unit, f.abs_smoothing_radps)
-    return World(radars, build_rcs(scenario), fuel)
+    w = scenario.world
+    earth = Earth() if w.earth == "flat" else Earth.sphere(w.earth_k)
+    terrain = w.terrain._dem if w.terrain is not None else None
+    return World(radars, build_rcs(scenario), fuel, earth, terrain)
 
 
 def build_rcs(scenario: Scenario) -> RcsModel:

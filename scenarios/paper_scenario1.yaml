@@ -3,12 +3,17 @@
 name: paper-scenario-1
 description: Cross from A to B between radars R1 and R2 (paper Sec. 5.1, Fig. 5).
 
+# NOT IN PAPER: the paper's radar equation knows no horizon or terrain; its scenarios are
+# planned on a flat Earth, with each antenna at its site's altitude.
+world: {earth: flat}
+
 radars:
   - name: R1
     band: X          # NOT IN PAPER: the RCS model is given "for X bands"
     x_km: 0
     y_km: 40
     altitude_m: 0    # NOT IN PAPER: radars at ground level
+    antenna_height_m: 0
     # Paper: "for a target with RCS -20 dBsm the detecting range is 35.82 km".
     # NOT IN PAPER: the Pd level of that range. We read it as Pd = P_low = 0.2
     # (reading B of docs/reproduction.md: the straight line then stays just below P_low, as the text
@@ -20,6 +25,7 @@ radars:
     x_km: 0
     y_km: -40
     altitude_m: 0
+    antenna_height_m: 0
     detection: {range_km: 35.82, rcs_dbsm: -20, pd: 0.2}
     pfa: 1.0e-6
 

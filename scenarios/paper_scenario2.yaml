@@ -8,36 +8,45 @@ description: Base -> T1 -> T2 -> base through a six-radar air defence (paper Sec
 # NOT IN PAPER: its Pd level. We read it as Pd = P_low = 0.2 (reading B of docs/reproduction.md, which
 # fits the paper's 915.7 km route); reading A is pd: 0.5.
 # NOT IN PAPER: pfa (1e-6) and site altitude (ground level) for every radar.
+# NOT IN PAPER: the paper's radar equation knows no horizon or terrain; its scenarios are
+# planned on a flat Earth, with each antenna at its site's altitude.
+world: {earth: flat}
+
 radars:
   - name: R1
     band: L
     x_km: 136
     y_km: 192
     detection: {range_km: 268, rcs_dbsm: 0, pd: 0.2}
+    antenna_height_m: 0
     role: long-range surveillance, warns R4 and R6
   - name: R2
     band: S
     x_km: 280
     y_km: 160
     detection: {range_km: 225, rcs_dbsm: 0, pd: 0.2}
+    antenna_height_m: 0
     role: long-range surveillance, warns R3 and R5
   - name: R3
     band: Ku
     x_km: 240
     y_km: 120
     detection: {range_km: 120, rcs_dbsm: 0, pd: 0.2}
+    antenna_height_m: 0
     role: medium-range fire control, guards R2
   - name: R4
     band: Ku
     x_km: 120
     y_km: 136
     detection: {range_km: 120, rcs_dbsm: 0, pd: 0.2}
+    antenna_height_m: 0
     role: medium-range fire control, guards R1
   - name: R5
     band: X
     x_km: 264
     y_km: 256
     detection: {range_km: 52, rcs_dbsm: 0, pd: 0.2}
+    antenna_height_m: 0
     role: short-range fire control, guards T1
   - name: R6
     band: X
@@ -46,6 +55,7 @@ radars:
     x_km: 184
     y_km: 304
     detection: {range_km: 52, rcs_dbsm: 0, pd: 0.2}
+    antenna_height_m: 0
     role: short-range fire control, guards T2
 
 route:

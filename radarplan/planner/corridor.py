@@ -3,10 +3,17 @@
 When the straight warm start runs through base-level coverage for longer than an exposure
 may last, the NLP has to move the path a long way, and IPOPT wanders.  A shortest path on
 a grid whose cells are blocked where the network Pd of the base RCS (no peaks) exceeds
-p_low gives it a feasible start instead.  Dijkstra runs in scipy's compiled graph code.
+p_low gives it a feasible start instead.  Where the world can hide the aircraft (the
+horizon, terrain) or altitude changes the slant range enough to matter, the grid has a few
+altitude layers, terrain-following above the ground plus min_agl_m, joined where the climb
+between neighbouring cells is within the flight-path angle limits: low under the horizon,
+behind a ridge, or higher where a gap between radars opens.  Dijkstra runs in scipy's
+compiled graph code.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from scipy.sparse import coo_matrix
@@ -20,68 +27,119 @@ from radarplan.world import World
 # Knight moves as well as king moves: 16 directions, so grid paths are not stair-cased.
 _MOVES = ((1, 0), (0, 1), (1, 1), (1, -1), (2, 1), (1, 2), (2, -1), (1, -2))
 _SMOOTHING_PASSES = 20
+# Heights of the layers above the lowest one (m); the start altitude is one more.
+_LAYER_OFFSETS_M = (0.0, 400.0, 1200.0, 3000.0)
 
 
 def stealth_path(scenario: Scenario, world: World, cell_m: float = 2000.0,
                  margin_m: float = 150e3) -> list[np.ndarray] | None:
-    """Per leg, the (2, n) polyline of the shortest route through cells where the quiet
-    network Pd is at most p_low; None when some leg has no such route."""
+    """Per leg, the (3, n) polyline (x, y, h) of the shortest route through grid points
+    where the quiet network Pd is at most p_low; None when some leg has no such route."""
     pts = np.array(scenario.route.points_m())
-    xs = np.arange(pts[:, 0].min() - margin_m, pts[:, 0].max() + margin_m + cell_m, cell_m)
-    ys = np.arange(pts[:, 1].min() - margin_m, pts[:, 1].max() + margin_m + cell_m, cell_m)
+    lo = pts.min(axis=0) - margin_m
+    hi = pts.max(axis=0) + margin_m
+    if world.terrain is not None:   # the aircraft stays over the DEM
+        e, step = world.terrain.extent, world.terrain.step_m
+        lo = np.maximum(lo, [e[0] + step, e[2] + step])
+        hi = np.minimum(hi, [e[1] - step, e[3] - step])
+    xs = np.arange(lo[0], hi[0] + cell_m, cell_m)
+    ys = np.arange(lo[1], hi[1] + cell_m, cell_m)
     gx, gy = np.meshgrid(xs, ys, indexing="ij")
-    state = np.zeros((N_STATE, gx.size))
-    state[0], state[1] = gx.ravel(), gy.ravel()
-    state[2] = scenario.route.start.altitude_m
+    heights = _layers(scenario, world, gx, gy)                    # (layers, nx, ny)
+    state = np.zeros((N_STATE, heights.size))
+    state[0] = np.broadcast_to(gx, heights.shape).ravel()
+    state[1] = np.broadcast_to(gy, heights.shape).ravel()
+    state[2] = heights.ravel()
     state[3] = scenario.uav.speed_min_mps
-    free = world.detect(state, quiet_rcs(world.rcs)).pd_network <= scenario.game.p_low
-    graph = _grid_graph(free.reshape(gx.shape), cell_m)
-    ny = ys.size
+    free = (world.detect(state, quiet_rcs(world.rcs)).pd_network <= scenario.game.p_low)
+    free = free.reshape(heights.shape)
+    climb = math.tan(math.radians(min(scenario.uav.gamma_max_deg, -scenario.uav.gamma_min_deg)))
+    graph = _grid_graph(free, heights, cell_m, climb)
+    n_cells, ny = gx.size, ys.size
     legs = []
+    cell_a = _nearest(xs, ys, pts[0])
+    starts = [cell_a + _start_layer(heights, cell_a, scenario) * n_cells]
     for a, b in zip(pts[:-1], pts[1:], strict=True):
-        ia = int(np.argmin(np.abs(xs - a[0]))) * ny + int(np.argmin(np.abs(ys - a[1])))
-        ib = int(np.argmin(np.abs(xs - b[0]))) * ny + int(np.argmin(np.abs(ys - b[1])))
-        dist, pred = dijkstra(graph, directed=False, indices=ia, return_predecessors=True)
-        if not np.isfinite(dist[ib]):
+        cell_b = _nearest(xs, ys, b)
+        dist, pred, source = dijkstra(graph, directed=False, indices=starts,
+                                      return_predecessors=True, min_only=True)
+        best = min((cell_b + layer * n_cells for layer in range(heights.shape[0])),
+                   key=lambda n: dist[n])
+        if not np.isfinite(dist[best]):
             return None
-        cells = [ib]
-        while cells[-1] != ia:
-            cells.append(int(pred[cells[-1]]))
-        poly = np.array([[xs[c // ny], ys[c % ny]] for c in reversed(cells)])
-        poly[0], poly[-1] = a, b
+        nodes = [best]
+        while nodes[-1] != source[best]:
+            nodes.append(int(pred[nodes[-1]]))
+        nodes.reverse()
+        poly = np.array([[xs[(n % n_cells) // ny], ys[(n % n_cells) % ny], heights.flat[n]]
+                         for n in nodes])
+        poly[0, :2], poly[-1, :2] = a, b
         for _ in range(_SMOOTHING_PASSES):
             poly[1:-1] = 0.5 * poly[1:-1] + 0.25 * (poly[:-2] + poly[2:])
         legs.append(poly.T)
+        starts = [best]   # the next leg climbs on from where this one arrived
     return legs
 
 
-def _grid_graph(free: np.ndarray, cell_m: float):
-    nx, ny = free.shape
+def _nearest(xs: np.ndarray, ys: np.ndarray, point) -> int:
+    return int(np.argmin(np.abs(xs - point[0]))) * ys.size + int(np.argmin(np.abs(ys - point[1])))
+
+
+def _layers(scenario: Scenario, world: World, gx, gy) -> np.ndarray:
+    """Altitudes of the grid's layers at each point: one layer at the start altitude
+    where nothing can hide the aircraft (a flat Earth, no terrain), else a few
+    terrain-following ones, the start altitude's among them."""
+    u = scenario.uav
+    start = scenario.route.start.altitude_m
+    if not world.masks:
+        return np.full((1, *gx.shape), start)
+    ground = world.ground_m(gx, gy) + (u.min_agl_m if world.terrain is not None else 0.0)
+    lowest = np.maximum(ground, u.altitude_min_m) + 0.05 * (u.altitude_max_m - u.altitude_min_m)
+    offsets = sorted({*_LAYER_OFFSETS_M, max(start - float(np.median(lowest)), 0.0)})
+    top = u.altitude_max_m - 0.05 * (u.altitude_max_m - u.altitude_min_m)
+    return np.stack([np.minimum(lowest + dz, top) for dz in offsets])
+
+
+def _start_layer(heights: np.ndarray, cell: int, scenario: Scenario) -> int:
+    column = heights.reshape(heights.shape[0], -1)[:, cell]
+    return int(np.argmin(np.abs(column - scenario.route.start.altitude_m)))
+
+
+def _grid_graph(free: np.ndarray, heights: np.ndarray, cell_m: float, climb: float):
+    """Edges between free grid points: the 16 moves within a layer and, between
+    neighbouring layers, the same moves where the climb is within ``climb`` (tan gamma)."""
+    layers, nx, ny = free.shape
     idx = np.arange(free.size).reshape(free.shape)
+    flat_free, flat_h = free.ravel(), heights.ravel()
     rows, cols, weights = [], [], []
     for dx, dy in _MOVES:
         sx, tx = (slice(0, nx - dx), slice(dx, nx))
         sy, ty = (slice(0, ny - dy), slice(dy, ny)) if dy >= 0 else (slice(-dy, ny),
                                                                        slice(0, ny + dy))
-        a, b = idx[sx, sy].ravel(), idx[tx, ty].ravel()
-        ok = free.ravel()[a] & free.ravel()[b]
-        rows.append(a[ok])
-        cols.append(b[ok])
-        weights.append(np.full(int(ok.sum()), cell_m * np.hypot(dx, dy)))
+        run = cell_m * math.hypot(dx, dy)
+        for la, lb in [(k, k) for k in range(layers)] + \
+                [(k, k + 1) for k in range(layers - 1)] + [(k + 1, k) for k in range(layers - 1)]:
+            a, b = idx[la, sx, sy].ravel(), idx[lb, tx, ty].ravel()
+            rise = np.abs(flat_h[b] - flat_h[a])
+            ok = flat_free[a] & flat_free[b] & (rise <= climb * run)
+            rows.append(a[ok])
+            cols.append(b[ok])
+            weights.append(np.hypot(run, rise[ok]))
     return coo_matrix((np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))),
                       shape=(free.size, free.size)).tocsr()
 
 
-def sampled(legs: list[np.ndarray], altitude_m: float, speed_mps: float):
-    """Times, states and leg end times of flying the polylines level at one speed."""
+def sampled(legs: list[np.ndarray], speed_mps: float):
+    """Times, states and leg end times of flying the (x, y, h) polylines at one speed."""
     times, states, ends, t0 = [], [], [], 0.0
     for poly in legs:
-        seg = np.hypot(*np.diff(poly, axis=1))
+        seg = np.hypot(*np.diff(poly[:2], axis=1))
         t = t0 + np.concatenate([[0.0], np.cumsum(seg)]) / speed_mps
         heading = np.arctan2(np.diff(poly[1]), np.diff(poly[0]))
         heading = np.append(heading, heading[-1])
-        x = np.vstack([poly[0], poly[1], np.full(t.size, altitude_m), np.full(t.size, speed_mps),
-                       heading, np.zeros(t.size)])
+        gamma = np.arctan2(np.diff(poly[2]), np.maximum(seg, 1e-9))
+        gamma = np.append(gamma, gamma[-1])
+        x = np.vstack([poly[0], poly[1], poly[2], np.full(t.size, speed_mps), heading, gamma])
         times.append(t if not times else t[1:])
         states.append(x if not states else x[:, 1:])
         t0 = t[-1]

@@ -92,9 +92,17 @@ def state_bounds(scenario: Scenario) -> dict[str, tuple[float, float]]:
         d = BOUND_MARGIN * (hi - lo)
         return lo + d, hi - d
 
+    x_lo, x_hi = pts[:, 0].min() - margin, pts[:, 0].max() + margin
+    y_lo, y_hi = pts[:, 1].min() - margin, pts[:, 1].max() + margin
+    terrain = scenario.world.terrain
+    if terrain is not None and terrain._dem is not None:
+        # Off the DEM nothing is known of the ground: the aircraft stays a cell inside it.
+        e, step = terrain._dem.extent, terrain._dem.step_m
+        x_lo, x_hi = max(x_lo, e[0] + step), min(x_hi, e[1] - step)
+        y_lo, y_hi = max(y_lo, e[2] + step), min(y_hi, e[3] - step)
     return {
-        "x": (pts[:, 0].min() - margin, pts[:, 0].max() + margin),
-        "y": (pts[:, 1].min() - margin, pts[:, 1].max() + margin),
+        "x": (x_lo, x_hi),
+        "y": (y_lo, y_hi),
         "h": inner(u.altitude_min_m, u.altitude_max_m),
         "v": inner(u.speed_min_mps, u.speed_max_mps),
         "gamma": inner(math.radians(u.gamma_min_deg), math.radians(u.gamma_max_deg)),
@@ -182,7 +190,8 @@ def build_problem(scenario: Scenario, world: World, schedule: Schedule, *,
         initial = _start_conditions(scenario) if i == 0 else {}
         final = _leg_end_conditions(scenario, plan.leg) if last_of_leg[plan.leg] == i else {}
         intervals, duration = _timing(scenario, plan, i in single_interior, interval_s, t_max)
-        path = _path_constraints(plan, models, game, p_low, network_pd)
+        path = _path_constraints(plan, models, game, p_low, network_pd) + \
+            _terrain_clearance(scenario, world)
         role = objective.PhaseRole(is_last=i == len(schedule.phases) - 1,
                                    counts_pd=plan.kind in counted, n_pd_phases=n_pd)
         phases.append(ocp.Phase(
@@ -251,6 +260,16 @@ def _path_constraints(plan: PhasePlan, models: _Models, game, p_low: float,
     elif plan.kind == PhaseKind.EXPOSURE and game.p_high < 1.0:
         path.append(ocp.PathConstraint(network_pd, -np.inf, game.p_high, "exposure_pd"))
     return path
+
+
+def _terrain_clearance(scenario: Scenario, world: World) -> list[ocp.PathConstraint]:
+    if world.terrain is None:
+        return []
+    ground = world.ground_spline()
+
+    def agl(x, u, t, p):
+        return x[2] - ground(ca.vertcat(x[0], x[1]))
+    return [ocp.PathConstraint(agl, scenario.uav.min_agl_m, np.inf, "terrain_clearance")]
 
 
 def stealth_pd_bound(p_low: float) -> float:

@@ -252,7 +252,7 @@ class PlannerSession:
             self.reporter.note("no stealthy grid route: scheduling on the no-rules solve")
             return None
         speed = 0.5 * (scenario.uav.speed_min_mps + scenario.uav.speed_max_mps)
-        t_g, x_g, ends = sampled(legs, scenario.route.start.altitude_m, speed)
+        t_g, x_g, ends = sampled(legs, speed)
         u_g = plan_controls(np.vstack([np.zeros_like(t_g), np.zeros_like(t_g),
                                        np.ones_like(t_g)]))
         starts = [0.0, *ends[:-1]]

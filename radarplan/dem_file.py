@@ -1,0 +1,188 @@
+"""A scenario's DEM file: an ESRI ASCII grid in the scenario's frame, or a GeoTIFF.
+
+Every problem is one line naming the file (never quoting it).  A DEM must be complete
+(no NaN or no-data cells) over the area it covers, and cover every route point and radar
+site it is asked about; a GeoTIFF is warped onto a regular grid of the scenario's local
+frame (rasterio, bilinear), keeping the largest rectangle the source fills.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from radarplan.models.terrain import Dem
+
+MAX_DEM_BYTES = 256 << 20
+MAX_DEM_CELLS = 16_000_000
+_ASC_KEYS = ("ncols", "nrows", "xllcorner", "yllcorner", "xllcenter", "yllcenter", "cellsize",
+             "dx", "dy", "nodata_value")
+
+
+class DemProblem(Exception):
+    """One line saying what is wrong with the DEM file."""
+
+
+def read_dem(path: Path, name: str, frame=None) -> Dem:
+    """The DEM in ``path`` (shown to the user as ``name``); ``frame`` is the scenario's
+    LocalFrame, needed for a GeoTIFF."""
+    if path.stat().st_size > MAX_DEM_BYTES:
+        raise DemProblem(f"{name}: larger than {MAX_DEM_BYTES >> 20} MB")
+    if path.suffix.lower() in (".tif", ".tiff"):
+        if frame is None:
+            raise DemProblem(f"{name}: a GeoTIFF needs the scenario's origin to be placed "
+                             "(origin: {lat_deg: ..., lon_deg: ...})")
+        return _read_geotiff(path, name, frame)
+    if path.suffix.lower() == ".asc":
+        return _read_ascii_grid(path, name)
+    raise DemProblem(f"{name}: unknown DEM format (expected .asc or .tif)")
+
+
+def _read_ascii_grid(path: Path, name: str) -> Dem:
+    """ESRI ASCII grid: a header of ``key value`` lines, then rows from north to south."""
+    header: dict[str, float] = {}
+    try:
+        with path.open(encoding="utf-8") as fh:
+            line_no = 0
+            for line in fh:
+                line_no += 1
+                parts = line.split()
+                if not parts:
+                    continue
+                key = parts[0].lower()
+                if key not in _ASC_KEYS:
+                    break
+                if len(parts) != 2:
+                    raise DemProblem(f"{name}:{line_no}: header lines are 'key value'")
+                try:
+                    header[key] = float(parts[1])
+                except ValueError:
+                    raise DemProblem(f"{name}:{line_no}: {key} is not a number") from None
+            else:
+                parts = []
+            body = parts + fh.read().split()
+    except UnicodeDecodeError:
+        raise DemProblem(f"{name}: not a UTF-8 text file") from None
+    except OSError as exc:
+        raise DemProblem(f"{name}: cannot be read ({exc.strerror})") from None
+    for key in ("ncols", "nrows"):
+        if key not in header:
+            raise DemProblem(f"{name}: the header lacks {key}")
+    ncols, nrows = header["ncols"], header["nrows"]
+    if ncols != int(ncols) or nrows != int(nrows) or ncols < 2 or nrows < 2:
+        raise DemProblem(f"{name}: ncols and nrows must be whole numbers of at least 2")
+    ncols, nrows = int(ncols), int(nrows)
+    if ncols * nrows > MAX_DEM_CELLS:
+        raise DemProblem(f"{name}: more than {MAX_DEM_CELLS} cells")
+    dx = header.get("dx", header.get("cellsize"))
+    dy = header.get("dy", header.get("cellsize"))
+    if dx is None or dy is None or not (dx > 0 and dy > 0) or not math.isfinite(dx + dy):
+        raise DemProblem(f"{name}: cellsize (or dx and dy) must be given and positive")
+    if "xllcenter" in header and "yllcenter" in header:
+        x0, y0 = header["xllcenter"], header["yllcenter"]
+    elif "xllcorner" in header and "yllcorner" in header:
+        x0, y0 = header["xllcorner"] + dx / 2, header["yllcorner"] + dy / 2
+    else:
+        raise DemProblem(f"{name}: the header needs xllcorner/yllcorner or xllcenter/yllcenter")
+    if len(body) != ncols * nrows:
+        raise DemProblem(f"{name}: {len(body)} values for {nrows} rows of {ncols}")
+    try:
+        z = np.array(body, dtype=float).reshape(nrows, ncols)
+    except ValueError:
+        raise DemProblem(f"{name}: a value is not a number") from None
+    nodata = header.get("nodata_value")
+    holes = ~np.isfinite(z) | ((z == nodata) if nodata is not None else False)
+    if holes.any():
+        raise DemProblem(f"{name}: {int(holes.sum())} cells have no data (NaN or "
+                         "nodata_value); fill them before planning")
+    # Rows run north to south; the Dem indexes x first, y from the south.
+    return _checked(Dem(x0, y0, dx, dy, z[::-1].T.copy()), name)
+
+
+def _read_geotiff(path: Path, name: str, frame) -> Dem:
+    try:
+        import rasterio
+        from rasterio.warp import Resampling, calculate_default_transform, reproject
+    except ImportError:
+        raise DemProblem(f"{name}: reading GeoTIFF needs rasterio "
+                         "(pip install 'radarplan[geo]')") from None
+    try:
+        with rasterio.open(path) as src:
+            if src.crs is None:
+                raise DemProblem(f"{name}: the GeoTIFF has no CRS; its cells cannot be placed")
+            if src.width * src.height > MAX_DEM_CELLS:
+                raise DemProblem(f"{name}: more than {MAX_DEM_CELLS} cells")
+            data = src.read(1, masked=True).astype(float)
+            if np.ma.count_masked(data) or not np.isfinite(data.filled(0.0)).all():
+                holes = int(np.ma.count_masked(data) + (~np.isfinite(data.filled(0.0))).sum())
+                raise DemProblem(f"{name}: {holes} cells have no data (NaN or nodata); "
+                                 "fill them before planning")
+            dst_crs = frame.crs
+            transform, width, height = calculate_default_transform(
+                src.crs, dst_crs, src.width, src.height, *src.bounds)
+            if width * height > MAX_DEM_CELLS:
+                raise DemProblem(f"{name}: more than {MAX_DEM_CELLS} cells in the local frame")
+            out = np.full((height, width), np.nan)
+            reproject(data.filled(np.nan), out, src_transform=src.transform, src_crs=src.crs,
+                      dst_transform=transform, dst_crs=dst_crs, src_nodata=np.nan,
+                      dst_nodata=np.nan, resampling=Resampling.bilinear)
+    except DemProblem:
+        raise
+    except Exception as exc:  # rasterio raises its own classes for every unreadable file
+        raise DemProblem(f"{name}: not a readable GeoTIFF ({type(exc).__name__})") from None
+    out = _largest_filled(out)
+    if out is None:
+        raise DemProblem(f"{name}: nothing of it lies in the scenario's frame")
+    rows, cols, z = out
+    dx, dy = transform.a, -transform.e
+    if abs(transform.b) > 1e-9 or abs(transform.d) > 1e-9 or dx <= 0 or dy <= 0:
+        raise DemProblem(f"{name}: the warped grid is rotated; cannot use it")
+    # Cell centres: the transform maps (col + 0.5, row + 0.5) to x, y (rows from the north).
+    x0 = transform.c + (cols.start + 0.5) * dx
+    y_top = transform.f - (rows.start + 0.5) * dy
+    y0 = y_top - (z.shape[0] - 1) * dy
+    return _checked(Dem(x0, y0, dx, dy, z[::-1].T.copy()), name)
+
+
+def _largest_filled(z: np.ndarray):
+    """Rows and columns of a rectangle free of NaN, trimmed from the edges inwards (a
+    warped footprint's empty corners); None when nothing is left."""
+    r0, r1, c0, c1 = 0, z.shape[0], 0, z.shape[1]
+    while r1 - r0 >= 2 and c1 - c0 >= 2:
+        block = np.isnan(z[r0:r1, c0:c1])
+        if not block.any():
+            return slice(r0, r1), slice(c0, c1), z[r0:r1, c0:c1]
+        edges = {"top": block[0].mean(), "bottom": block[-1].mean(),
+                 "left": block[:, 0].mean(), "right": block[:, -1].mean()}
+        worst = max(edges, key=edges.get)
+        if edges[worst] == 0.0:   # a hole inside, not an edge to trim
+            return None
+        if worst == "top":
+            r0 += 1
+        elif worst == "bottom":
+            r1 -= 1
+        elif worst == "left":
+            c0 += 1
+        else:
+            c1 -= 1
+    return None
+
+
+def _checked(dem: Dem, name: str) -> Dem:
+    if not np.isfinite(dem.z).all() or np.abs(dem.z).max() > 20_000.0:
+        raise DemProblem(f"{name}: altitudes must be finite and within 20 km of sea level")
+    return dem
+
+
+def write_ascii_grid(dem: Dem, path: Path) -> None:
+    """The DEM as an ESRI ASCII grid in the scenario's frame (what a result folder keeps)."""
+    nx, ny = dem.z.shape
+    lines = [f"ncols {nx}", f"nrows {ny}", f"xllcenter {dem.x0!r}", f"yllcenter {dem.y0!r}"]
+    lines += [f"cellsize {dem.dx!r}"] if dem.dx == dem.dy else [f"dx {dem.dx!r}", f"dy {dem.dy!r}"]
+    lines += [" ".join(f"{v:.2f}" for v in dem.z[:, j]) for j in range(ny - 1, -1, -1)]
+    path.write_text("\n".join(lines) + "\n")
+
+
+__all__ = ["DemProblem", "read_dem", "write_ascii_grid"]
