@@ -355,3 +355,36 @@ def test_export_needs_an_origin(tmp_path):
     lines = [ln for ln in r.output.splitlines() if ln.strip()]
     assert r.exit_code == 2 and len(lines) == 1 and "has no origin" in lines[0]
     assert not (tmp_path / "x").exists()
+
+
+def _own_network_pd(x, y, h, radars, range_m=5000.0, antenna_m=10.0):
+    """Network Pd of the high-gap fence at -20 dBsm (its RCS has no peaks), by the test's
+    own Swerling I radar equation on the 4/3-Earth sphere (law of cosines)."""
+    snr0 = math.log(1e-6) / math.log(0.2) - 1
+    miss = np.ones(np.shape(x))
+    for rx, ry in radars:
+        r1, r2 = K_R + antenna_m, K_R + h
+        theta = np.hypot(x - rx, y - ry) / K_R
+        slant_sq = (r2 - r1) ** 2 + 4 * r1 * r2 * np.sin(theta / 2) ** 2
+        snr = snr0 * (range_m**2 / slant_sq) ** 2
+        miss = miss * (1 - np.exp(math.log(1e-6) / (1 + snr)))
+    return 1 - miss
+
+
+def test_the_planner_climbs_through_a_gap_that_is_open_only_high(tmp_path):
+    fence = [(0.0, y * 1e3) for y in range(-30, 31, 10)]
+    # The gap the route points at is covered low for longer than an exposure may last.
+    low = _own_network_pd(np.linspace(-3e3, 3e3, 601), 5e3, 500.0, fence)
+    assert (low > 0.2).sum() * 10.0 / 231.0 > 15.0     # metres covered / top speed > t_exp
+    out = tmp_path / "gap"
+    r = runner.invoke(app, ["solve", str(SCENARIOS.parent / "tests" / "data" / "high_gap.yaml"),
+                            "-o", str(out), "--quiet", "--no-plots"])
+    assert r.exit_code == 0, r.output
+    tr = _csv(out / "trajectory.csv")
+    assert tr["distance_km"][-1] < 125.0                 # through the gap, not round (135)
+    at_fence = np.argmin(np.abs(tr["x_km"]))
+    assert tr["h_m"][at_fence] > 2000.0
+    assert abs(tr["y_km"][at_fence] - 5.0) < 2.0
+    pd = _own_network_pd(tr["x_km"] * 1e3, tr["y_km"] * 1e3, tr["h_m"], fence)
+    above = np.flatnonzero(pd > 0.2 * 1.02)
+    assert above.size == 0 or (tr["time_s"][above[-1]] - tr["time_s"][above[0]]) <= 15.0
