@@ -150,6 +150,7 @@ def resolved_scenario(scenario: Scenario) -> dict:
                               "rcs_dbsm": list(rcs._rcs_dbsm)}
     if scenario.world.terrain is not None:
         data["world"]["terrain"] = {"file": TERRAIN_FILE}
+    data["radar_files"] = []   # their radars are in radars, read once
     # Places given as lat/lon are kept as the x/y they became (exact; the origin stays).
     for item in [*data["radars"], data["route"]["start"], *data["route"]["waypoints"],
                  data["route"]["end"]]:

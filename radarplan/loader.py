@@ -22,6 +22,7 @@ from radarplan.dem_file import MAX_DEM_BYTES, DemProblem, read_dem
 from radarplan.scenario import (
     DBSM_MAX,
     DBSM_MIN,
+    MAX_RADARS,
     UNION_FIELDS,
     Loc,
     Scenario,
@@ -42,7 +43,8 @@ class Problem:
     message: str
 
     def __str__(self) -> str:
-        where = self.file if self.line is None else f"{self.file}:{self.line}:{self.column}"
+        where = self.file if self.line is None else f"{self.file}:{self.line}" + (
+            "" if self.column is None else f":{self.column}")
         text = f"{where}: {self.field}: {self.message}" if self.field else f"{where}: {self.message}"
         return literal(text)
 
@@ -85,6 +87,10 @@ def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Scena
                              for err in _without_typo_twins(exc.errors())]) from None
     except RecursionError:
         raise ScenarioError([Problem(file, None, None, "", "nested too deeply")]) from None
+    if scenario.radar_files:
+        sites = _load_radar_files(scenario, path.parent, where)
+        if sites:
+            raise ScenarioError(sites)
     issues = cross_checks(scenario)
     if isinstance(scenario.uav.rcs, TableRcsSpec) and not issues:
         issues += _load_rcs_table(scenario.uav.rcs, path.parent)
@@ -104,8 +110,12 @@ class _Locator:
     def __init__(self, root: yaml.Node, file: str):
         self.root, self.file = root, file
         self.overrides: list[tuple[Loc, str]] = []
+        self.sites: dict[int, tuple[str, int | None]] = {}   # radars read from files
 
     def problem(self, loc: Loc, message: str, at_key: bool = False) -> Problem:
+        if len(loc) >= 2 and loc[0] == "radars" and loc[1] in self.sites:
+            name, line = self.sites[loc[1]]
+            return Problem(name, line, None, _format_loc(loc[2:]), message)
         for path, item in self.overrides:
             if tuple(str(p) for p in loc[:len(path)]) == path:
                 return Problem(f"{self.file}: --set {item}", None, None, _format_loc(loc),
@@ -439,3 +449,32 @@ def _load_terrain(scenario: Scenario, base_dir: Path) -> list[tuple[Loc, str]]:
         spec._dem = dem
         spec._sha256 = hashlib.sha256(path.read_bytes()).hexdigest()
     return out
+
+
+def _load_radar_files(scenario: Scenario, base_dir: Path, where: _Locator) -> list[Problem]:
+    """Append the radars of every ``radar_files`` entry; problems name file and row."""
+    from radarplan.radar_sites import SiteProblem, read_sites
+
+    problems = []
+    for i, entry in enumerate(scenario.radar_files):
+        loc: Loc = ("radar_files", i, "file")
+        path = confined_file(base_dir, entry.file)
+        if isinstance(path, str):
+            problems.append(where.problem(loc, f"radar sites {path}"))
+            continue
+        try:
+            sites = read_sites(path, entry.file, entry.defaults.model_dump(exclude_none=True))
+        except SiteProblem as exc:
+            if exc.feature:
+                problems.append(Problem(entry.file, None, None, exc.field,
+                                        f"feature {exc.line}: {exc.message}"))
+            else:
+                problems.append(Problem(entry.file, exc.line, None, exc.field, exc.message))
+            continue
+        for line, radar in sites:
+            where.sites[len(scenario.radars)] = (entry.file, line)
+            scenario.radars.append(radar)
+    if not problems and len(scenario.radars) > MAX_RADARS:
+        problems.append(where.problem(("radar_files",), f"{len(scenario.radars)} radars in "
+                                      f"all; at most {MAX_RADARS}"))
+    return problems

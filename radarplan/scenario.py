@@ -141,6 +141,30 @@ class RadarSpec(Placed):
     role: Label | None = None
 
 
+class DetectionDefaults(Strict):
+    range_km: Annotated[Positive, Field(le=MAX_EXTENT_KM)] | None = None
+    rcs_dbsm: Dbsm | None = None
+    pd: Probability | None = None
+
+
+class RadarDefaults(Strict):
+    """What a radar file's rows leave out."""
+
+    band: Label | None = None
+    altitude_m: Altitude | None = None
+    antenna_height_m: Annotated[NonNegative, Field(le=10_000.0)] | None = None
+    pfa: Probability | None = None
+    role: Label | None = None
+    detection: DetectionDefaults | None = None
+
+
+class RadarFile(Strict):
+    """Radar sites from a CSV or GeoJSON file beside the scenario (radarplan.radar_sites)."""
+
+    file: FileName
+    defaults: RadarDefaults = Field(default_factory=RadarDefaults)
+
+
 class StartPoint(Placed):
     name: Name = "start"
     altitude_m: Altitude
@@ -337,6 +361,7 @@ class Scenario(Strict):
     origin: Origin | None = None
     world: WorldSpec = Field(default_factory=WorldSpec)
     radars: Annotated[list[RadarSpec], Field(max_length=MAX_RADARS)] = []
+    radar_files: Annotated[list[RadarFile], Field(max_length=20)] = []
     route: Route
     uav: UavSpec = Field(default_factory=UavSpec)
     game: GameSpec = Field(default_factory=GameSpec)

@@ -185,7 +185,8 @@ class World:
             # Next to the site no ray sample lies between: the ground bounds the floor.
             if field_m is not None:
                 field_m = np.maximum(field_m, self.terrain.ground(gx, gy))
-            floor = self.terrain.spline(name, field_m, xs, ys)(ca.vertcat(s[0], s[1]))
+            floor = self.terrain.spline(name, field_m, xs, ys, err="low")(
+                ca.vertcat(s[0], s[1]))
         return visibility_factor(s[2] - floor)
 
     def coverage_radius_m(self, radar: int, pd: float, rcs_m2: float) -> float:

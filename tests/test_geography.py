@@ -388,3 +388,75 @@ def test_the_planner_climbs_through_a_gap_that_is_open_only_high(tmp_path):
     pd = _own_network_pd(tr["x_km"] * 1e3, tr["y_km"] * 1e3, tr["h_m"], fence)
     above = np.flatnonzero(pd > 0.2 * 1.02)
     assert above.size == 0 or (tr["time_s"][above[-1]] - tr["time_s"][above[0]]) <= 15.0
+
+
+SITES = """
+name: sites
+origin: {lat_deg: 46.0, lon_deg: 8.0}
+radar_files:
+  - file: sites.csv
+    defaults: {detection: {rcs_dbsm: -20, pd: 0.2}, antenna_height_m: 20}
+  - file: sites.geojson
+    defaults: {detection: {rcs_dbsm: -20, pd: 0.2}}
+route:
+  start: {name: A, lat_deg: 46.1, lon_deg: 7.3, altitude_m: 800}
+  end: {name: B, lat_deg: 46.2, lon_deg: 8.9}
+"""
+
+
+def _sites(tmp_path, csv_text, features=None):
+    (tmp_path / "sites.csv").write_text(csv_text)
+    feats = features if features is not None else [
+        {"type": "Feature", "geometry": {"type": "Point", "coordinates": [7.9, 45.6, 300.0]},
+         "properties": {"name": "G1", "range_km": 30}}]
+    (tmp_path / "sites.geojson").write_text(json.dumps({"type": "FeatureCollection",
+                                                        "features": feats}))
+    return _scenario(tmp_path, SITES)
+
+
+def test_radar_sites_come_from_csv_and_geojson(tmp_path):
+    from radarplan.models.geodesy import geodesic_m
+
+    s = load_scenario(_sites(tmp_path, "name,lat_deg,lon_deg,range_km,band\n"
+                                       "S1,45.8,8.2,40,S\nS2,46.3,8.4,35,X\n"))
+    names = [r.name for r in s.radars]
+    assert names == ["S1", "S2", "G1"]
+    for r, (lat, lon) in zip(s.radars, [(45.8, 8.2), (46.3, 8.4), (45.6, 7.9)], strict=True):
+        assert math.hypot(r.x_km, r.y_km) * 1e3 == pytest.approx(
+            geodesic_m(46.0, 8.0, lat, lon), abs=1e-3)
+    assert s.radars[0].antenna_height_m == 20.0 and s.radars[2].altitude_m == 300.0
+    assert s.radars[1].detection.range_km == 35.0 and s.radars[1].band == "X"
+
+
+@pytest.mark.parametrize("csv_text, features, expected", [
+    ("name,lat_deg,lon_deg,range_km\nS1,45.8,8.2,forty\n", None,
+     "sites.csv:2: range_km: must be a number"),
+    ("name,lat_deg,lon_deg,range_km\nS1,45.8,8.2,40\nS1,46.3,8.4,35\n", None,
+     "sites.csv:3: name: duplicate radar name 'S1'"),
+    ("name,lat_deg,lon_deg\nS1,45.8,8.2\n", None, "sites.csv:2: range_km: missing"),
+    ("name,lat_deg,lon_deg,range_km\nS1,45.8,8.2,40\n",
+     [{"type": "Feature", "geometry": {"type": "LineString", "coordinates": []}}],
+     "sites.geojson: feature 1: needs a Point geometry"),
+])
+def test_bad_radar_sites_name_file_and_row(tmp_path, csv_text, features, expected):
+    with pytest.raises(ScenarioError) as exc:
+        load_scenario(_sites(tmp_path, csv_text, features))
+    assert str(exc.value).startswith(expected), str(exc.value)
+    assert len(exc.value.problems) == 1
+
+
+def test_the_nlp_never_hides_what_the_exact_mask_sees():
+    import casadi as ca
+
+    world = build_world(load_scenario(RIDGE))
+    rng = np.random.default_rng(3)
+    n = 4000
+    x = np.zeros((6, n))
+    x[0], x[1], x[3] = rng.uniform(-68e3, 68e3, n), rng.uniform(-58e3, 58e3, n), 200.0
+    x[2] = world.ground_m(x[0], x[1]) + rng.uniform(50.0, 3000.0, n)
+    seen = world.visible(x)[0]
+    s = ca.SX.sym("s", 6)
+    smooth = np.array(ca.Function("v", [s], [world._visibility(0, s)])(x)).ravel()
+    assert seen.sum() > 500 and (~seen).sum() > 500
+    assert smooth[seen].min() > 0.99
+    assert np.median(smooth[~seen]) < 0.01

@@ -2,8 +2,8 @@
 
 Two views of it: the exact one the verifier uses (bilinear ground, lines of sight marched
 over the grid at its resolution) and a smooth one for the NLP (cubic B-splines of the
-ground and of each radar's lowest visible altitude, raised to the highest of each cell's
-neighbours first, so that between grid points the spline errs high: the NLP keeps more
+ground, raised to the highest of each point's neighbours first, and of each radar's lowest
+visible altitude, lowered to the lowest of them: between grid points the NLP keeps more
 clearance and fears more radars than the exact check does).
 """
 
@@ -91,14 +91,17 @@ class Dem:
         return out
 
     def spline(self, name: str, values: np.ndarray | None, xs: np.ndarray,
-               ys: np.ndarray) -> ca.Function:
-        """A cubic B-spline of ``values`` on the grid (xs, ys), raised to each point's
-        highest neighbour (see the module docstring); built once per name."""
+               ys: np.ndarray, err: str = "high") -> ca.Function:
+        """A cubic B-spline of ``values`` on the grid (xs, ys), first raised to each
+        point's highest neighbour (``err="high"``: the ground) or lowered to its lowest
+        (``"low"``: the lowest visible altitude), so that between grid points it errs on
+        the safe side; built once per name."""
         if name not in self._splines:
-            from scipy.ndimage import maximum_filter  # 0.35 s to import; terrain only
-            raised = maximum_filter(values, size=3, mode="nearest")
+            from scipy.ndimage import maximum_filter, minimum_filter  # 0.35 s: terrain only
+            pick = maximum_filter if err == "high" else minimum_filter
+            safe = pick(values, size=3, mode="nearest")
             self._splines[name] = ca.interpolant(name, "bspline", [xs, ys],
-                                                 raised.ravel(order="F"))
+                                                 safe.ravel(order="F"))
         return self._splines[name]
 
 
