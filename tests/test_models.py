@@ -191,3 +191,30 @@ def test_a_pd_at_or_below_pfa_is_reached_only_at_infinite_range():
     assert r.range_for_pd(1e-2, 1.0) == math.inf
     assert 50e3 < r.range_for_pd(0.011, 1.0) < math.inf
     assert r.range_for_pd(1.0, 1.0) == 0.0
+
+
+def test_a_table_without_its_peaks_keeps_broad_lobes_and_shaves_narrow_spikes():
+    from radarplan.models.rcs import TableRcs, quiet_rcs
+    from radarplan.planner.profile import quiet_arcs
+
+    # A broad lobe (sin^2, 10 dB at the beams, 180 deg wide) plus a narrow Gaussian spike
+    # of +20 dB at 90 deg: the opening over 30 deg keeps the lobe and drops the spike.  An
+    # opening never rises above the curve and flattens a lobe's top by its fall over half
+    # the window: 10 sin^2(75 deg) is 0.67 dB below the beam (and the re-fitted spline
+    # wiggles by under 0.1 dB).
+    az = np.arange(0.0, 361.0, 1.0)
+    lobe = -25.0 + 10.0 * np.sin(np.radians(az)) ** 2
+    spike = 20.0 * np.exp(-0.5 * ((az - 90.0) / 1.5) ** 2)
+    table = TableRcs(az, lobe + spike)
+    quiet = quiet_rcs(table)
+    fine = np.arange(0.0, 360.0, 0.5)
+    truth = -25.0 + 10.0 * np.sin(np.radians(fine)) ** 2
+    assert np.all(quiet.dbsm_at(fine) <= table.dbsm_at(fine) + 0.1)
+    assert np.max(np.abs(quiet.dbsm_at(fine) - truth)) < 0.8
+    assert table.dbsm_at([90.0])[0] - quiet.dbsm_at([90.0])[0] > 19.0
+    # Only the spike is a peak: one quiet arc round everything else.
+    arcs = quiet_arcs(table)
+    assert len(arcs) == 1
+    centre, half = arcs[0]
+    assert math.degrees(centre) % 360.0 == pytest.approx(270.0, abs=1.0)
+    assert math.degrees(half) == pytest.approx(180.0 - 5.0, abs=2.0)

@@ -140,12 +140,17 @@ def _rcs_function(model: RcsModel) -> ca.Function:
                        ["rcs_dbsm"])
 
 
+# A table's peaks are its features narrower than this: what a turn can sweep between two
+# collocation nodes (a 4 g turn at 230 m/s turns about 10 deg/s).
+TABLE_PEAK_WIDTH_DEG = 30.0
+
+
 def quiet_rcs(rcs: RcsModel) -> RcsModel:
-    """The model without its peaks, raised by what their skirts add everywhere (a table
-    is used as it is)."""
+    """The model without its peaks: a peaks model raised by what their skirts add
+    everywhere; a table with its narrow features shaved off (``TableRcs.without_peaks``)."""
     if isinstance(rcs, PeaksRcs):
         return replace(rcs.without_peaks(), base_dbsm=rcs.base_dbsm + rcs.skirt_floor_db())
-    return rcs
+    return rcs.without_peaks()
 
 
 def loudest_rcs_m2(rcs: RcsModel, step_deg: float = 0.05) -> float:
@@ -177,6 +182,18 @@ class TableRcs(RcsModel):
     def dbsm(self, cos_az, sin_az):
         az_deg = ca.atan2(sin_az, cos_az) * (180.0 / math.pi)
         return self._spline(az_deg)
+
+    def without_peaks(self, width_deg: float = TABLE_PEAK_WIDTH_DEG,
+                      step_deg: float = 0.5) -> TableRcs:
+        """The table's morphological opening over ``width_deg`` (a running minimum, then
+        a running maximum, round the circle): every feature narrower than that shaved
+        off, broad lobes kept as they are."""
+        from scipy.ndimage import maximum_filter1d, minimum_filter1d
+        az = np.arange(0.0, 360.0, step_deg)
+        size = max(int(round(width_deg / step_deg)), 1)
+        opened = maximum_filter1d(minimum_filter1d(self.dbsm_at(az), size, mode="wrap"),
+                                  size, mode="wrap")
+        return TableRcs(np.append(az, 360.0), np.append(opened, opened[0]))
 
 
 def _numeric(value) -> bool:

@@ -27,7 +27,11 @@ def quiet_arcs(rcs: RcsModel, step_deg: float = 0.05) -> list[tuple[float, float
 
     For a peaks model a point is quiet where the peaks add less than 1 dB more than they
     add at the quietest azimuth (0 dB for narrow Gaussian peaks; Lorentzian skirts never
-    fall that low); for a table, where the RCS is within 3 dB of its median.
+    fall that low).  For a table, the peaks are what rises more than 3 dB above the
+    table's morphological opening over TABLE_PEAK_WIDTH_DEG (the curve with every feature
+    narrower than that shaved off): narrow spikes, which a turn can sweep between two
+    nodes, get sectors; broad lobes (a loud beam) are left to the Pd constraint at the
+    nodes, which samples them well.
     """
     az = np.arange(0.0, 360.0, step_deg)
     if isinstance(rcs, PeaksRcs):
@@ -35,7 +39,7 @@ def quiet_arcs(rcs: RcsModel, step_deg: float = 0.05) -> list[tuple[float, float
         quiet = excess < excess.min() + 1.0
     else:
         level = rcs.dbsm_at(az)
-        quiet = level < np.median(level) + 3.0
+        quiet = level - quiet_rcs(rcs).dbsm_at(az) < 3.0
     if quiet.all():
         return [(0.0, math.pi)]
     first_loud = int(np.flatnonzero(~quiet)[0])

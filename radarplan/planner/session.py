@@ -194,16 +194,22 @@ class PlannerSession:
             raise BudgetSpent(f"planning budget {solver.planning_budget_s:g} s spent "
                               f"before {label}")
         stall = StallWatch()
+        over = []
 
         def on_iteration(info):
             self.reporter.iteration({**info, "stage": label})
+            # IPOPT's own wall limit is fixed when its NLP is built, so it neither counts
+            # the build nor shrinks for a re-used NLP: the budget is checked here too.
+            if self.remaining_s() <= 0:
+                over.append(True)
+                return True
             return self.reporter.stopped() or stall.stalled(info)
 
         r = ocp.solve(problem, guess=guess, tolerance=solver.tolerance,
                       max_iterations=solver.max_iterations,
                       max_wall_time_s=min(solver.max_wall_time_s, self.remaining_s()),
                       on_iteration=on_iteration, **kwargs)
-        status = "stalled" if stall.fired else r.status.value
+        status = "stalled" if stall.fired else "time_limit" if over else r.status.value
         self.record(StageRecord(label, time.perf_counter() - t0, r.stats.ipopt_s,
                                 r.stats.build_s, r.stats.iterations, status,
                                 detail=stall.why if stall.fired else r.worst_constraint))
