@@ -221,7 +221,10 @@ def _write_doc(result: dict) -> None:
     lines = ["# Robustness on a generated corpus", "",
              f"`make corpus` (`benchmarks/corpus.py`, seed {result['seed']}): "
              f"{result['count']} scenarios, planning budget {result['budget_s']:g} s each, "
-             "solved by `radarplan batch`; JSON in `benchmarks/corpus.json`.", "",
+             "solved by `radarplan batch`; JSON in `benchmarks/corpus.json`. The grid check "
+             "is on a flat Earth with antennas at ground level; the scenarios are planned on "
+             "the default 4/3 Earth with 10 m antennas, whose horizon only hides more and "
+             "whose slant ranges differ by under 0.1 % at these ranges.", "",
              f"- decided within the budget (won, lost with reasons, or no plan with its "
              f"diagnosis): {len(decided)} of {len(rows)}",
              f"- won where the grid check finds a never-exposed route at the quiet aspect: "

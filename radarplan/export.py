@@ -2,8 +2,8 @@
 
 Every format carries the same content, gathered once in a ``Mission``: the time-tagged
 track, its exposure stretches (Pd above p_low), the route points, the radars, and each
-radar network's coverage at p_low and the quiet aspect as polygons at a few altitudes,
-drawn from the world's exact detection (horizon and terrain included).  Positions are
+radar's coverage (its own Pd above p_low at the quietest aspect) as polygons at a few
+altitudes, drawn from the world's exact detection (horizon and terrain included).  Positions are
 WGS84 longitude, latitude and altitude above mean sea level.
 """
 
@@ -46,7 +46,8 @@ class Mission:
     exposures: list[tuple[int, int]]                     # sample index ranges
     route: list[tuple[str, float, float, float]]        # name, lon, lat, alt
     radars: list[tuple[str, float, float, float]]
-    coverage: dict[float, list[list[Ring]]] = field(default_factory=dict)  # alt -> polygons
+    # (radar, altitude) -> polygons, each its outer ring then its holes
+    coverage: dict[tuple[str, float], list[list[Ring]]] = field(default_factory=dict)
 
     def when(self, t_s: float) -> datetime:
         return self.start_utc + timedelta(seconds=float(t_s))
@@ -76,36 +77,42 @@ def mission_of(tr: Trajectory, scenario: Scenario, world: World, start_utc: date
         radars.append((spec.name, float(rlon), float(rlat), float(r.h_m)))
     if altitudes_m is None:
         altitudes_m = sorted({round(float(v), -1) for v in np.percentile(h, [0, 50, 100])})
-    coverage = {a: _coverage(world, scenario, frame, x, y, a) for a in altitudes_m}
+    coverage = {}
+    for a in altitudes_m:
+        for name, polygons in _coverage(world, scenario, frame, x, y, a).items():
+            coverage[(name, a)] = polygons
     return Mission(scenario.name, start_utc, tr.t, lon, lat, h, exposures, route, radars,
                    coverage)
 
 
 def _coverage(world: World, scenario: Scenario, frame: LocalFrame, x, y,
-              altitude_m: float) -> list[list[Ring]]:
-    """Polygons (outer ring, then holes) where the network sees the quietest aspect with
-    Pd above p_low, at one altitude, over the flight and the radars' surroundings."""
+              altitude_m: float) -> dict[str, list[list[Ring]]]:
+    """Per radar, polygons (outer ring, then holes) where it sees the quietest aspect
+    with Pd above p_low, at one altitude, over the flight and the radars' surroundings."""
     import contourpy
 
     if not world.radars:
-        return []
+        return {}
     xs = np.concatenate([x, [r.x_m for r in world.radars]])
     ys = np.concatenate([y, [r.y_m for r in world.radars]])
     half = 0.65 * max(np.ptp(xs), np.ptp(ys), 1e4)
     cx, cy = 0.5 * (xs.min() + xs.max()), 0.5 * (ys.min() + ys.max())
     quiet = float(db_to_linear(quietest_rcs_dbsm(world.rcs)))
     gx, gy, pd = world.network_pd_grid((cx - half, cx + half, cy - half, cy + half),
-                                       altitude_m, quiet)
-    gen = contourpy.contour_generator(gx, gy, pd, fill_type="OuterOffset")
-    polygons = []
-    for points, offsets in zip(*gen.filled(scenario.game.p_low, 2.0), strict=True):
-        rings = []
-        for a, b in zip(offsets[:-1], offsets[1:], strict=True):
-            lat, lon = frame.to_geodetic(points[a:b, 0], points[a:b, 1])
-            rings.append([(float(lo), float(la), float(altitude_m)) for lo, la in
-                          zip(lon, lat, strict=True)])
-        polygons.append(rings)
-    return polygons
+                                       altitude_m, quiet, each=True)
+    out = {}
+    for spec, radar_pd in zip(scenario.radars, pd, strict=True):
+        gen = contourpy.contour_generator(gx, gy, radar_pd, fill_type="OuterOffset")
+        polygons = []
+        for points, offsets in zip(*gen.filled(scenario.game.p_low, 2.0), strict=True):
+            rings = []
+            for a, b in zip(offsets[:-1], offsets[1:], strict=True):
+                lat, lon = frame.to_geodetic(points[a:b, 0], points[a:b, 1])
+                rings.append([(float(lo), float(la), float(altitude_m)) for lo, la in
+                              zip(lon, lat, strict=True)])
+            polygons.append(rings)
+        out[spec.name] = polygons
+    return out
 
 
 def write(mission: Mission, fmt: str, path: Path) -> None:
@@ -139,8 +146,9 @@ def _kml(m: Mission, path: Path) -> None:
         point = kml.newpoint(name=f"radar {name}", coords=[(lon, lat, alt)],
                              altitudemode=absolute)
         point.style.iconstyle.color = simplekml.Color.rgb(*GREY)
-    for alt, polygons in m.coverage.items():
-        folder = kml.newfolder(name=f"coverage at {alt:.0f} m (Pd > p_low, quiet aspect)")
+    for (radar, alt), polygons in m.coverage.items():
+        folder = kml.newfolder(name=f"{radar}: coverage at {alt:.0f} m (Pd > p_low, quietest "
+                                    "aspect)")
         for rings in polygons:
             poly = folder.newpolygon(outerboundaryis=rings[0], innerboundaryis=rings[1:],
                                      altitudemode=absolute)
@@ -170,12 +178,13 @@ def _geojson(m: Mission, path: Path) -> None:
             features.append({"type": "Feature",
                              "geometry": {"type": "Point", "coordinates": [lon, lat, alt]},
                              "properties": {"kind": kind, "name": name}})
-    for alt, polygons in m.coverage.items():
+    for (radar, alt), polygons in m.coverage.items():
         for rings in polygons:
             coords = [[list(p) for p in _closed(r)] for r in rings]
             features.append({"type": "Feature",
                              "geometry": {"type": "Polygon", "coordinates": coords},
-                             "properties": {"kind": "coverage", "altitude_m": alt}})
+                             "properties": {"kind": "coverage", "radar": radar,
+                                            "altitude_m": alt}})
     path.write_text(json.dumps({"type": "FeatureCollection", "features": features}))
 
 
@@ -235,7 +244,7 @@ def _czml(m: Mission, path: Path) -> None:
                                   position=Position(cartographicDegrees=[lon, lat, alt]),
                                   point=Point(pixelSize=10 if kind == "radar" else 7),
                                   label=Label(text=name)))
-    for alt, polygons in m.coverage.items():
+    for (radar, alt), polygons in m.coverage.items():
         for j, rings in enumerate(polygons):
             outer = [v for p in rings[0] for v in p]
             holes = [[v for p in r for v in p] for r in rings[1:]]
@@ -244,8 +253,8 @@ def _czml(m: Mission, path: Path) -> None:
                               if holes else None,
                               material=Material(solidColor=colour(RED, 60)),
                               perPositionHeight=True)
-            packets.append(Packet(id=f"coverage-{alt:.0f}m-{j}",
-                                  name=f"coverage at {alt:.0f} m", polygon=polygon))
+            packets.append(Packet(id=f"coverage-{radar}-{alt:.0f}m-{j}",
+                                  name=f"{radar}: coverage at {alt:.0f} m", polygon=polygon))
     path.write_text(Document(packets=packets).dumps())
 
 

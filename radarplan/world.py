@@ -140,16 +140,20 @@ class World:
         return self.earth.slant_range_sq((x - r.x_m) ** 2 + (y - r.y_m) ** 2, r.h_m, h)
 
     def network_pd_grid(self, extent_m: tuple[float, float, float, float], altitude_m: float,
-                        rcs_m2: float, n: int = 240):
+                        rcs_m2: float, n: int = 240, each: bool = False):
         """(gx, gy, network Pd) on an n x n grid over the extent (x_lo, x_hi, y_lo, y_hi)
         at one altitude, every radar seeing an RCS of ``rcs_m2``: what coverage is drawn
-        from, in the figures and the map exports."""
+        from, in the figures and the map exports.  With ``each``, every radar's own Pd
+        instead, (radars, n, n)."""
         x_lo, x_hi, y_lo, y_hi = extent_m
         gx, gy = np.meshgrid(np.linspace(x_lo, x_hi, n), np.linspace(y_lo, y_hi, n),
                              indexing="ij")
         states = np.zeros((N_STATE, gx.size))
         states[0], states[1], states[2] = gx.ravel(), gy.ravel(), altitude_m
-        return gx, gy, network_pd(self.pd_at_rcs(states, rcs_m2)).reshape(gx.shape)
+        pd = self.pd_at_rcs(states, rcs_m2)
+        if each:
+            return gx, gy, pd.reshape(len(self.radars), *gx.shape)
+        return gx, gy, network_pd(pd).reshape(gx.shape)
 
     def ground_m(self, x, y) -> np.ndarray:
         """Ground altitude under (x, y): the DEM's, or sea level."""

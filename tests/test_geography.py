@@ -338,12 +338,44 @@ def test_ridge_exports_parse_back(ridge_result, tmp_path):
     assert flight["properties"]["time_s"] == pytest.approx(list(tr["time_s"]))
     assert {f["properties"]["kind"] for f in gj["features"]} >= {"route_point", "radar",
                                                                   "coverage"}
+    assert {f["properties"].get("radar") for f in gj["features"]
+            if f["properties"]["kind"] == "coverage"} == {"SR1"}
     cz = json.loads(files["czml"].read_text())
     packet = next(p for p in cz if p["id"] == "flight")
     samples = packet["position"]["cartographicDegrees"]
     assert len(samples) == 4 * n
     assert samples[-4] == pytest.approx(tr["time_s"][-1] - tr["time_s"][0])
     assert packet["availability"].startswith("2026-06-01T12:00:00")
+
+
+def test_exported_coverage_is_the_radar_equations_disc(tmp_path):
+    # Flat Earth, one radar whose reference point is Pd = p_low at -20 dBsm (the paper
+    # RCS's quietest level, its peaks' skirts adding under 0.01 dB): at altitude h its
+    # coverage is the disc of radius sqrt(R0^2 - (h - h_radar)^2).
+    from radarplan.models.geodesy import geodesic_m
+
+    small = SCENARIOS.parent / "tests" / "data" / "small_crossing.yaml"
+    out = tmp_path / "out"
+    r = runner.invoke(app, ["solve", str(small), "-o", str(out), "-q", "--no-plots",
+                            "--set", "origin={lat_deg: 46.0, lon_deg: 8.0}",
+                            "--set", "world.earth=flat"])
+    assert r.exit_code == 0, r.output
+    path = tmp_path / "c.geojson"
+    r = runner.invoke(app, ["export", str(out), "--format", "geojson", "-o", str(path),
+                            "--altitudes-m", "1000,6000"])
+    assert r.exit_code == 0, r.output
+    features = json.loads(path.read_text())["features"]
+    site = next(f for f in features if f["properties"]["kind"] == "radar")
+    lon0, lat0, h0 = site["geometry"]["coordinates"]
+    assert h0 == pytest.approx(10.0)     # the default antenna on a sea-level site
+    for alt in (1000.0, 6000.0):
+        rings = [f["geometry"]["coordinates"][0] for f in features
+                 if f["properties"]["kind"] == "coverage" and f["properties"]["altitude_m"] == alt]
+        assert len(rings) == 1 and rings[0][0] == rings[0][-1]
+        radius = [geodesic_m(lat0, lon0, lat, lon) for lon, lat, _ in rings[0]]
+        expected = math.sqrt(10e3**2 - (alt - h0) ** 2)
+        assert np.median(radius) == pytest.approx(expected, rel=0.01)
+        assert max(radius) < 1.03 * expected and min(radius) > 0.97 * expected
 
 
 def test_export_needs_an_origin(tmp_path):
