@@ -364,3 +364,12 @@ def test_a_sectors_plan_that_meets_the_rules_is_the_full_optimum(monkeypatch):
     assert "full solve" in [s.name for s in forced.stages]
     assert skipped.won and forced.won
     assert skipped.result.objective <= forced.result.objective * (1 + 1e-5)
+
+
+def test_a_solve_that_is_feasible_and_only_optimising_is_not_called_stalled():
+    from radarplan.planner.session import StallWatch
+    # Feasible to 1e-5 from early on, the violation wobbling as the objective improves:
+    # no window can "halve the best before", yet nothing is stuck.
+    watch = StallWatch()
+    assert not any(watch.stalled({"infeasibility": 1e-5 * (2 + (k % 5)) if k > 20 else 1.0})
+                   for k in range(900))

@@ -82,7 +82,9 @@ class StallWatch:
             return False
         if n >= self.WARMUP:
             recent = min(self.history[n - self.WINDOW:])
-            if recent > 0.5 * self.before:
+            # Feasible iterates in the window: IPOPT is at work on the objective, whatever
+            # the violation does from one iteration to the next.
+            if recent > max(0.5 * self.before, self.FEASIBLE):
                 return self._fire(f"no progress in {self.WINDOW} iterations (violation "
                                   f"{recent:.1e}, best before {self.before:.1e})", info)
         if n > self.BASELINE + self.SLOW_RUN:
@@ -90,7 +92,7 @@ class StallWatch:
             slow = self.steps[-self.SLOW_RUN:]
             earlier = min(self.history[:-self.SLOW_RUN])
             if min(slow) > max(self.SLOW_FACTOR * typical, self.SLOW_MIN_S) and \
-                    min(self.history[-self.SLOW_RUN:]) > 0.5 * earlier:
+                    min(self.history[-self.SLOW_RUN:]) > max(0.5 * earlier, self.FEASIBLE):
                 return self._fire(f"iterations slowed to {min(slow):.1f} s each (from "
                                   f"{typical:.2f} s) with no progress", info)
         return False
