@@ -140,7 +140,7 @@ def plot(
     from radarplan.world import build_world
 
     fmt = FigureFormat(fmt).value
-    csv_path, s, trajectory = _open_result(result, scenario)
+    csv_path, s, trajectory, _ = _open_result(result, scenario)
     try:
         paths = all_figures(trajectory, s, build_world(s), output or csv_path.parent, fmt, dpi)
     except PlotError as exc:
@@ -155,7 +155,8 @@ def plot(
 
 
 def _open_result(result: Path, scenario: Path | None):
-    """A result's trajectory and scenario, checked against its summary (or exit 2)."""
+    """A result's trajectory, scenario and summary (None without one), checked against
+    each other (or exit 2)."""
     import json
 
     from radarplan.plot import PlotError, check_result, read_trajectory
@@ -189,7 +190,7 @@ def _open_result(result: Path, scenario: Path | None):
     except PlotError as exc:
         _say(err, str(exc))
         raise typer.Exit(EXIT_BAD_INPUT) from None
-    return csv_path, s, trajectory
+    return csv_path, s, trajectory, summary
 
 
 @app.command()
@@ -207,19 +208,13 @@ def export(
                                        "highest)."),
 ):
     """Write a result as a map: track, exposures, route, radars and coverage polygons."""
-    import json
     from datetime import UTC, datetime
 
     from radarplan.export import ExportError, mission_of, write
     from radarplan.world import build_world
 
-    csv_path, s, trajectory = _open_result(result, None)
-    when = start_utc
-    if when is None:
-        try:
-            when = json.loads((csv_path.parent / "summary.json").read_text())["created_utc"]
-        except (OSError, ValueError, KeyError, TypeError):
-            when = "2000-01-01T00:00:00+00:00"
+    csv_path, s, trajectory, summary = _open_result(result, None)
+    when = start_utc or str((summary or {}).get("created_utc") or "2000-01-01T00:00:00+00:00")
     try:
         start = datetime.fromisoformat(when.replace("Z", "+00:00"))
     except ValueError:

@@ -42,31 +42,28 @@ def read_dem(path: Path, name: str, frame=None) -> Dem:
 
 def _read_ascii_grid(path: Path, name: str) -> Dem:
     """ESRI ASCII grid: a header of ``key value`` lines, then rows from north to south."""
-    header: dict[str, float] = {}
     try:
-        with path.open(encoding="utf-8") as fh:
-            line_no = 0
-            for line in fh:
-                line_no += 1
-                parts = line.split()
-                if not parts:
-                    continue
-                key = parts[0].lower()
-                if key not in _ASC_KEYS:
-                    break
-                if len(parts) != 2:
-                    raise DemProblem(f"{name}:{line_no}: header lines are 'key value'")
-                try:
-                    header[key] = float(parts[1])
-                except ValueError:
-                    raise DemProblem(f"{name}:{line_no}: {key} is not a number") from None
-            else:
-                parts = []
-            body = parts + fh.read().split()
+        lines = path.read_text(encoding="utf-8").splitlines()
     except UnicodeDecodeError:
         raise DemProblem(f"{name}: not a UTF-8 text file") from None
     except OSError as exc:
         raise DemProblem(f"{name}: cannot be read ({exc.strerror})") from None
+    header: dict[str, float] = {}
+    first = 0   # the first line of values
+    for line_no, line in enumerate(lines, start=1):
+        parts = line.split()
+        if parts and parts[0].lower() not in _ASC_KEYS:
+            break
+        first = line_no
+        if not parts:
+            continue
+        if len(parts) != 2:
+            raise DemProblem(f"{name}:{line_no}: header lines are 'key value'")
+        try:
+            header[parts[0].lower()] = float(parts[1])
+        except ValueError:
+            raise DemProblem(f"{name}:{line_no}: {parts[0]} is not a number") from None
+    body = " ".join(lines[first:]).split()
     for key in ("ncols", "nrows"):
         if key not in header:
             raise DemProblem(f"{name}: the header lacks {key}")

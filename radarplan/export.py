@@ -58,8 +58,7 @@ def mission_of(tr: Trajectory, scenario: Scenario, world: World, start_utc: date
     if scenario.origin is None:
         raise ExportError(f"scenario {scenario.name!r} has no origin: map formats need one "
                           "(origin: {lat_deg: ..., lon_deg: ...})")
-    o = scenario.origin
-    frame = LocalFrame(o.lat_deg, o.lon_deg, o.alt_m)
+    frame = scenario.origin.frame()
     x, y, h = tr["x_km"] * 1e3, tr["y_km"] * 1e3, tr["h_m"]
     lat, lon = frame.to_geodetic(x, y)
     above = exposure_intervals(tr.t, tr["pd_network"], scenario.game.p_low)

@@ -69,9 +69,7 @@ def trajectory_rows(plan: Plan):
     s = plan.scenario
     lat = lon = agl = None
     if s.origin is not None:
-        from radarplan.models.geodesy import LocalFrame  # pyproj: 0.1 s to import
-        frame = LocalFrame(s.origin.lat_deg, s.origin.lon_deg, s.origin.alt_m)
-        lat, lon = frame.to_geodetic(xs[0], xs[1])
+        lat, lon = s.origin.frame().to_geodetic(xs[0], xs[1])
     if s.world.terrain is not None:
         agl = xs[2] - s.world.terrain._dem.ground(xs[0], xs[1])
     for n, i in enumerate(samples):

@@ -419,11 +419,7 @@ def _load_terrain(scenario: Scenario, base_dir: Path) -> list[tuple[Loc, str]]:
     path = confined_file(base_dir, spec.file, MAX_DEM_BYTES)
     if isinstance(path, str):
         return [(loc, f"DEM {path}")]
-    frame = None
-    if scenario.origin is not None:
-        from radarplan.models.geodesy import LocalFrame  # pyproj: 0.1 s to import
-        o = scenario.origin
-        frame = LocalFrame(o.lat_deg, o.lon_deg, o.alt_m)
+    frame = scenario.origin.frame() if scenario.origin is not None else None
     try:
         dem = read_dem(path, spec.file, frame)
     except DemProblem as exc:

@@ -126,6 +126,11 @@ class Origin(Strict):
     lon_deg: Longitude
     alt_m: Altitude = 0.0
 
+    def frame(self):
+        """The local frame (radarplan.models.geodesy.LocalFrame) centred here."""
+        from radarplan.models.geodesy import LocalFrame  # pyproj: 0.1 s to import
+        return LocalFrame(self.lat_deg, self.lon_deg, self.alt_m)
+
 
 DEFAULT_ANTENNA_HEIGHT_M = 10.0
 
@@ -433,8 +438,7 @@ def _place(s: Scenario) -> list[tuple[Loc, str]]:
                                                "(origin: {lat_deg: ..., lon_deg: ...})"))
                 continue
             if frame is None:
-                from radarplan.models.geodesy import LocalFrame  # pyproj: 0.1 s to import
-                frame = LocalFrame(s.origin.lat_deg, s.origin.lon_deg, s.origin.alt_m)
+                frame = s.origin.frame()
             x, y = frame.to_local(p.lat_deg, p.lon_deg)
             if not (math.isfinite(x) and math.isfinite(y)) or \
                     max(abs(float(x)), abs(float(y))) > MAX_EXTENT_KM * 1e3:

@@ -163,11 +163,11 @@ class World:
         """The NLP's smooth ground, at or above the DEM (see models.terrain)."""
         xs, ys, stride = self._spline_grid()
         dem = self.terrain
-        if "ground" in dem._splines:
-            return dem._splines["ground"]
-        from scipy.ndimage import maximum_filter  # 0.35 s to import; terrain only
-        # Every DEM point between the spline's samples counts: the block's highest.
-        pooled = maximum_filter(dem.z, size=stride, mode="nearest")[::stride, ::stride]
+
+        def pooled():
+            from scipy.ndimage import maximum_filter  # 0.35 s to import; terrain only
+            # Every DEM point between the spline's samples counts: the block's highest.
+            return maximum_filter(dem.z, size=stride, mode="nearest")[::stride, ::stride]
         return dem.spline("ground", pooled, xs, ys)
 
     def _spline_grid(self):
@@ -182,14 +182,13 @@ class World:
             floor = self.earth.visible_floor_m((s[0] - r.x_m) ** 2 + (s[1] - r.y_m) ** 2, r.h_m)
         else:
             xs, ys, _ = self._spline_grid()
-            gx, gy = np.meshgrid(xs, ys, indexing="ij")
-            name = f"floor_{k}"
-            field_m = None if name in self.terrain._splines else self.terrain.los_floor(
-                self.earth, (r.x_m, r.y_m, r.h_m), gx, gy).reshape(gx.shape)
-            # Next to the site no ray sample lies between: the ground bounds the floor.
-            if field_m is not None:
-                field_m = np.maximum(field_m, self.terrain.ground(gx, gy))
-            floor = self.terrain.spline(name, field_m, xs, ys, err="low")(
+
+            def floor_field():
+                gx, gy = np.meshgrid(xs, ys, indexing="ij")
+                field_m = self._floor_m(k, gx, gy).reshape(gx.shape)
+                # Next to the site no ray sample lies between: the ground bounds it.
+                return np.maximum(field_m, self.terrain.ground(gx, gy))
+            floor = self.terrain.spline(f"floor_{k}", floor_field, xs, ys, err="low")(
                 ca.vertcat(s[0], s[1]))
         return visibility_factor(s[2] - floor)
 

@@ -57,15 +57,8 @@ class Earth:
         return dh2 + stretch * ground_sq * (1.0 - t2 / 12.0 + t2 * t2 / 360.0)
 
     def horizon_m(self, height_m):
-        """Ground distance to the horizon seen from ``height_m`` above the surface."""
-        if self.flat:
-            return math.inf if not isinstance(height_m, np.ndarray) else np.full_like(
-                height_m, np.inf, dtype=float)
+        """Ground distance to the horizon seen from ``height_m`` above a sphere's surface."""
         return np.sqrt(2.0 * self.radius_m * np.maximum(height_m, 0.0))
-
-    def drop_m(self, ground_m):
-        """How far the surface falls below the tangent plane a ground distance away."""
-        return 0.0 * ground_m if self.flat else ground_m ** 2 / (2.0 * self.radius_m)
 
     def visible_floor_m(self, ground_sq, radar_height_m):
         """Lowest height above the (smooth) surface visible from a radar ``radar_height_m``

@@ -26,10 +26,6 @@ def relative_aspect(x, y, heading, radar_x, radar_y):
     return cos_az, sin_az
 
 
-def slant_range_sq(x, y, h, radar_x, radar_y, radar_h):
-    return (x - radar_x) ** 2 + (y - radar_y) ** 2 + (h - radar_h) ** 2
-
-
 def azimuth_deg(cos_az, sin_az):
     """Azimuth in [0, 360) deg from its cosine and sine (numeric only)."""
     return np.mod(np.degrees(np.arctan2(sin_az, cos_az)), 360.0)

@@ -90,16 +90,16 @@ class Dem:
             out[idx] = earth.los_floor_m(d[idx], rh, s, self.ground(zx, zy))
         return out
 
-    def spline(self, name: str, values: np.ndarray | None, xs: np.ndarray,
-               ys: np.ndarray, err: str = "high") -> ca.Function:
-        """A cubic B-spline of ``values`` on the grid (xs, ys), first raised to each
-        point's highest neighbour (``err="high"``: the ground) or lowered to its lowest
-        (``"low"``: the lowest visible altitude), so that between grid points it errs on
-        the safe side; built once per name."""
+    def spline(self, name: str, values, xs: np.ndarray, ys: np.ndarray,
+               err: str = "high") -> ca.Function:
+        """A cubic B-spline on the grid (xs, ys) of ``values()`` (called only the first
+        time ``name`` is asked for), first raised to each point's highest neighbour
+        (``err="high"``: the ground) or lowered to its lowest (``"low"``: the lowest
+        visible altitude), so that between grid points it errs on the safe side."""
         if name not in self._splines:
             from scipy.ndimage import maximum_filter, minimum_filter  # 0.35 s: terrain only
             pick = maximum_filter if err == "high" else minimum_filter
-            safe = pick(values, size=3, mode="nearest")
+            safe = pick(values(), size=3, mode="nearest")
             self._splines[name] = ca.interpolant(name, "bspline", [xs, ys],
                                                  safe.ravel(order="F"))
         return self._splines[name]
