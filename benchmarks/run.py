@@ -160,7 +160,7 @@ def _in_fresh_process(kind: str, **kw) -> dict:
 def _case(kind: str, kw: dict) -> dict:
     if kind == "scaling":
         return per_iteration(kw["radars"], kw["nodes"])
-    build = ocp.Build(expand=kw.get("expand", True), vectorize=kw.get("vectorize", True))
+    build = ocp.Build(kw.get("derivatives", "assembled"), kw.get("expand", False))
     return per_iteration(kw["radars"], kw["nodes"], build, kw.get("hessian", "exact"))
 
 
@@ -179,13 +179,16 @@ def scaling(radar_counts: list[int], node_counts: list[int]) -> dict:
     return out
 
 
-def ablations(radars: int, nodes: int) -> list[dict]:
-    variants = [("SX expand, map, exact Hessian (shipped)", {}),
-                ("MX without expand", {"expand": False}),
-                ("Python loop over nodes", {"vectorize": False}),
-                ("limited-memory Hessian", {"hessian": "limited-memory"})]
+ABLATIONS = [("assembled derivatives, MX (shipped)", {}),
+             ("assembled derivatives, expanded to SX", {"expand": True}),
+             ("CasADi AD of the whole NLP, SX (before)", {"derivatives": "casadi", "expand": True}),
+             ("CasADi AD of the whole NLP, MX", {"derivatives": "casadi"}),
+             ("limited-memory Hessian", {"hessian": "limited-memory"})]
+
+
+def ablations(radars: int, nodes: int, which=range(len(ABLATIONS))) -> list[dict]:
     out = []
-    for label, kw in variants:
+    for label, kw in (ABLATIONS[i] for i in which):
         case = _in_fresh_process("ablation", radars=radars, nodes=nodes, **kw)
         out.append({"variant": label, **case})
     return out
@@ -205,7 +208,7 @@ def main(argv=None) -> dict:
         results["end_to_end"] = [end_to_end(ROOT / "tests" / "data" / "small_crossing.yaml",
                                             1, 1)]
         results["scaling"] = scaling([2], [10])
-        results["ablations"] = ablations(2, 10)[:2]
+        results["ablations"] = ablations(2, 10, [0, 2])
     else:
         results["end_to_end"] = [end_to_end(ROOT / "scenarios" / "far_radar.yaml",
                                             args.repeat, None),

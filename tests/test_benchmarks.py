@@ -13,4 +13,8 @@ def test_benchmark_smoke_run():
     assert e2e["total_s"]["median"] >= e2e["ipopt_s"]["median"] > 0
     case = results["scaling"]["by_radars"][0]
     assert case["iterations"] > 0 and case["peak_rss_mb"] > 0
-    assert {a["variant"] for a in results["ablations"]} >= {"MX without expand"}
+    variants = {a["variant"]: a for a in results["ablations"]}
+    assert set(variants) == {"assembled derivatives, MX (shipped)",
+                             "CasADi AD of the whole NLP, SX (before)"}
+    # The same NLP whichever way its derivatives are built: the same iterates.
+    assert len({a["iterations"] for a in variants.values()}) == 1

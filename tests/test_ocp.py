@@ -241,7 +241,8 @@ def test_phase_integrals_reach_the_endpoint_functions():
     assert r.success and r.phases[0].tf == pytest.approx(2.0, rel=1e-8)
 
 
-@pytest.mark.parametrize("build", [ocp.Build(expand=False), ocp.Build(vectorize=False)])
+@pytest.mark.parametrize("build", [ocp.Build(expand=True), ocp.Build("casadi", expand=True),
+                                   ocp.Build("casadi", expand=False)])
 def test_build_variants_give_the_same_answer(build):
     r = ocp.solve(brachistochrone(), build=build)
     assert r.objective == pytest.approx(1.8016031, rel=1e-5)

@@ -49,10 +49,18 @@ def status_from_ipopt(return_status: str, ipopt_success: bool) -> Status:
 
 @dataclass(frozen=True)
 class Build:
-    """How the NLP is built: SX expansion of the MX graph, node functions mapped."""
+    """How the NLP's derivatives are built: ``assembled`` from each node function's own
+    derivatives (``ocp.assembly``), or by CasADi differentiating the whole graph
+    (``casadi``, kept to measure against); ``expand`` turns the functions IPOPT calls into
+    SX (faster to evaluate, slower to build)."""
 
-    expand: bool = True
-    vectorize: bool = True
+    derivatives: str = "assembled"
+    expand: bool = False
+
+    def __post_init__(self):
+        if self.derivatives not in ("assembled", "casadi"):
+            raise ProblemDefinitionError(f"Build: derivatives {self.derivatives!r} is not "
+                                         "'assembled' or 'casadi'")
 
 
 @dataclass
@@ -319,10 +327,18 @@ def _solve_once(problem, guess, run: _Run, stats, round_no, reuse=None):
     if tr is not None and tr.problem is problem and tr.solver is not None:
         v0 = _initial_vector(problem, guess)(tr.layouts, tr.p)
     else:
-        tr = transcribe(problem, run.scheme, _initial_vector(problem, guess), build.vectorize)
+        tr = transcribe(problem, run.scheme, _initial_vector(problem, guess))
         v0 = tr.v0
         opts = {"expand": build.expand, "print_time": False, "record_time": True,
                 "ipopt": dict(run.options)}
+        a = tr.assembled
+        if build.derivatives == "assembled" and a.hess_lag is not None:
+            functions = {"grad_f": a.grad_f, "jac_g": a.jac_g, "hess_lag": a.hess_lag}
+            if build.expand:
+                functions = {k: f.expand() for k, f in functions.items()}
+            opts.update(functions)
+        elif build.derivatives == "assembled":
+            opts["expand"] = True   # what the assembly leaves out, CasADi differentiates
         if on_iteration is not None:
             tr.callback = _IterationCallback(tr.n_variables, tr.lbg, tr.ubg, tr.g_labels,
                                              on_iteration)

@@ -1,13 +1,14 @@
 """Transcribe a multi-phase problem into one NLP over a flat, scaled decision vector.
 
 Per phase the decision block is ``[t0, tf, X (n_x x M, column-major), U (n_u x C)]``;
-static parameters come last.  Physical values are ``scale * z + shift`` with scales
-taken from the bounds (or, where a bound is infinite, from the initial guess), so
+static parameters come last.  Physical values are ``scale * z + shift`` with
+scales taken from the bounds (or, where a bound is infinite, from the initial guess), so
 IPOPT sees variables of order one; each dynamics defect is divided by its state's scale.
 
-Node-wise functions are one SX Function per phase, mapped over all collocation
-nodes at once; the NLP is built in MX and expanded to SX by ``nlpsol``.  Where the
-state and collocation points lie is the collocation scheme's (``collocation.py``).
+The nonlinear terms are small functions of one node's (or one phase end's) variables,
+a phase's integrals the node quadrature of its integrands; their derivatives are
+assembled from the index maps (``assembly.py``).  Where the state
+and collocation points lie is the collocation scheme's (``collocation.py``).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from radarplan.ocp.assembly import Aggregate, Assembled, Family, assemble
 from radarplan.ocp.collocation import Collocation
 from radarplan.ocp.nodes import interpolation_matrix
 from radarplan.ocp.problem import Endpoints, Phase, Problem, ProblemDefinitionError, as_interval
@@ -69,6 +71,8 @@ class PhaseLayout:
     n_path: int = 0
     path_sizes: list[int] = field(default_factory=list)
 
+    n_q: int = 0
+
     @property
     def method(self) -> str:
         return self.collocation.name
@@ -90,6 +94,7 @@ class Transcription:
     v0: np.ndarray              # the physical initial point the scaling was taken from
     layouts: list[PhaseLayout]
     p: slice
+    assembled: Assembled | None = None
     solver: ca.Function | None = None   # the nlpsol built on it, kept for re-solves
     callback: object | None = None
 
@@ -104,7 +109,7 @@ class Transcription:
         return (np.asarray(v).ravel() - self.shift) / self.scale
 
 
-def layout_phase(phase: Phase, scheme: Collocation, offset: int) -> PhaseLayout:
+def layout_phase(phase: Phase, scheme: Collocation, offset: int, n_q: int = 0) -> PhaseLayout:
     """Index maps and node geometry of one phase whose block starts at ``offset``."""
     breaks = 2.0 * np.asarray(phase.mesh.breaks) - 1.0
     tau_points, tau_col, col_points, quad_w, intervals = [], [], [], [], []
@@ -131,17 +136,18 @@ def layout_phase(phase: Phase, scheme: Collocation, offset: int) -> PhaseLayout:
     tau_points.append(1.0)
     n_points, n_col = start + 1, len(tau_col)
     x0 = offset + 2
+    u0 = x0 + phase.n_x * n_points
     return PhaseLayout(
         phase=phase, collocation=scheme, t0=offset, tf=offset + 1,
-        x=slice(x0, x0 + phase.n_x * n_points),
-        u=slice(x0 + phase.n_x * n_points, x0 + phase.n_x * n_points + phase.n_u * n_col),
+        x=slice(x0, u0), u=slice(u0, u0 + phase.n_u * n_col), n_q=n_q,
         n_points=n_points, n_col=n_col, tau_points=np.asarray(tau_points),
         tau_col=np.asarray(tau_col), col_points=np.asarray(col_points),
         quad_weights=np.asarray(quad_w), intervals=intervals)
 
 
-def node_function(phase: Phase, n_p: int) -> tuple[ca.Function, list[int]]:
-    """SX Function (x, u, t, p) -> (rate, running cost, path, integrands); path sizes."""
+def node_function(phase: Phase, n_p: int) -> tuple[ca.Function, list[int], int]:
+    """SX Function (x, u, t, p) -> (rate, running cost, path, integrands); path sizes;
+    the number of integrands."""
     x, u = ca.SX.sym("x", phase.n_x), ca.SX.sym("u", phase.n_u)
     t, p = ca.SX.sym("t"), ca.SX.sym("p", n_p)
     rate = ca.vec(ca.SX(phase.dynamics(x, u, t, p)))
@@ -159,7 +165,7 @@ def node_function(phase: Phase, n_p: int) -> tuple[ca.Function, list[int]]:
     rate, cost, path, integrand = ca.cse([rate, cost, path, integrand])
     fn = ca.Function(f"node_{phase.name}", [x, u, t, p], [rate, cost, path, integrand],
                      ["x", "u", "t", "p"], ["rate", "cost", "path", "integrand"])
-    return fn, [q.numel() for q in paths]
+    return fn, [q.numel() for q in paths], integrand.numel()
 
 
 def _sparse(matrix: np.ndarray) -> ca.DM:
@@ -199,19 +205,15 @@ def _phase_scaling(lay: PhaseLayout, v0: np.ndarray, scale: np.ndarray, shift: n
     scale[lay.t0] = scale[lay.tf] = span if span > 0 else 1.0
 
 
-def transcribe(problem: Problem, scheme: Collocation, guess_physical,
-               vectorize: bool = True) -> Transcription:
-    """Build the NLP.  ``guess_physical(layouts)`` returns the physical initial vector.
-
-    ``vectorize=False`` calls the node function once per node instead of mapping it
-    (kept only so the benchmarks can measure what ``map`` buys).
-    """
+def transcribe(problem: Problem, scheme: Collocation, guess_physical) -> Transcription:
+    """Build the NLP.  ``guess_physical(layouts)`` returns the physical initial vector."""
     n_p = len(problem.parameters)
     layouts, offset = [], 0
     for phase in problem.phases:
-        lay = layout_phase(phase, scheme, offset)
-        lay.node_fn, lay.path_sizes = node_function(phase, n_p)
-        lay.n_path = sum(lay.path_sizes)
+        node_fn, path_sizes, n_q = node_function(phase, n_p)
+        lay = layout_phase(phase, scheme, offset, n_q)
+        lay.node_fn, lay.path_sizes = node_fn, path_sizes
+        lay.n_path = sum(path_sizes)
         layouts.append(lay)
         offset = lay.u.stop
     p_slice = slice(offset, offset + n_p)
@@ -231,39 +233,20 @@ def transcribe(problem: Problem, scheme: Collocation, guess_physical,
                                          np.array(abs(v0[j])))
     z = ca.MX.sym("z", n_z)
     phys = z * ca.DM(scale) + ca.DM(shift)
-    p = phys[p_slice.start:p_slice.stop]
-    cost, ends = 0, []
+    p_idx = np.arange(p_slice.start, p_slice.stop)
     cons = _Constraints()
     add = cons.add
+    families: list[Family] = []
+    aggregates: list[Aggregate] = []
+    ends, phase_aggs = [], []
     for lay in layouts:
         ph = lay.phase
-        t0, tf = phys[lay.t0], phys[lay.tf]
         xs = ca.reshape(phys[lay.x], ph.n_x, lay.n_points)
-        us = ca.reshape(phys[lay.u], ph.n_u, lay.n_col)
-        x_scale = scale[lay.x][: ph.n_x]
-        h = (tf - t0) / 2.0
-        t_col = t0 + (tf - t0) * ca.DM((lay.tau_col + 1.0) / 2.0).T
-        args = (xs[:, lay.col_points], us, t_col, ca.repmat(p, 1, lay.n_col))
-        if vectorize:
-            rate, run, path, integrand = lay.node_fn.map(lay.n_col)(*args)
-        else:
-            per_node = [lay.node_fn(*(a[:, k] for a in args)) for k in range(lay.n_col)]
-            rate, run, path, integrand = (ca.horzcat(*col) for col in zip(*per_node,
-                                                                          strict=True))
-        d_big = np.zeros((lay.n_col, lay.n_points))
-        for iv in lay.intervals:
-            d_big[iv.col, iv.support] = iv.d
-        defect = ca.mtimes(xs, _sparse(d_big.T)) - h * rate
-        lay.defect_rows = add(defect, 0.0, 0.0, np.tile(x_scale, lay.n_col), f"{ph.name} defects")
-        if scheme.end_by_quadrature:
-            e_big = np.zeros((len(lay.intervals), lay.n_points))
-            q_big = np.zeros((len(lay.intervals), lay.n_col))
-            for k, iv in enumerate(lay.intervals):
-                e_big[k, iv.start], e_big[k, iv.end] = -1.0, 1.0
-                q_big[k, iv.col] = iv.w * iv.length / 2.0
-            quad = ca.mtimes(xs, _sparse(e_big.T)) - h * ca.mtimes(rate, _sparse(q_big.T))
-            lay.quad_rows = add(quad, 0.0, 0.0, np.tile(x_scale, len(lay.intervals)),
-                                f"{ph.name} quadrature")
+        node = _node_family(lay, p_idx)
+        families.append(node)
+        n_x, k_all = ph.n_x, np.arange(lay.n_col)
+        lay.defect_rows, lay.quad_rows = _collocated(lay, scheme, xs, scale[lay.x][:n_x], node,
+                                                     add, ph.name)
         if lay.n_path:
             sizes = list(zip(ph.path, lay.path_sizes, strict=True))
             lower, upper = (np.concatenate([_bound_rows(getattr(c, side), n, f"{ph.name} {c.name}")
@@ -272,28 +255,124 @@ def transcribe(problem: Problem, scheme: Collocation, guess_physical,
                           np.where(np.isfinite(upper), abs(upper), 0.0))
             pscale = np.where(mag > 0, mag, 1.0)
             names = [f"{ph.name} path {c.name}" for c, n in sizes for _ in range(n)]
-            add(path, np.tile(lower, lay.n_col), np.tile(upper, lay.n_col),
-                np.tile(pscale, lay.n_col), names * lay.n_col)
+            rows = add(None, np.tile(lower, lay.n_col), np.tile(upper, lay.n_col),
+                       np.tile(pscale, lay.n_col), names * lay.n_col,
+                       n=lay.n_col * lay.n_path)
+            j_all = np.arange(lay.n_path)
+            node.target(k_all[:, None], n_x + j_all[None, :],
+                        rows.start + k_all[:, None] * lay.n_path + j_all[None, :], 1.0)
+        node.target(k_all, n_x + lay.n_path, OBJECTIVE, lay.quad_weights)
+        first_q = len(aggregates)
+        aggregates.extend(Aggregate(len(families) - 1, k_all, np.full(lay.n_col, n_x + lay.n_path
+                                                                      + 1 + m), lay.quad_weights)
+                          for m in range(lay.n_q))
+        lay_aggs = tuple(range(first_q, len(aggregates)))
         if ph.bound_between_nodes:
+            us = ca.reshape(phys[lay.u], ph.n_u, lay.n_col)
             _between_node_bounds(lay, xs, us, scale, add)
-        cost = cost + h * ca.mtimes(run, ca.DM(lay.quad_weights))
         dur_lo, dur_hi = as_interval(ph.duration, f"phase {ph.name!r}: duration")
         tscale = max(scale[lay.t0], 1.0)
-        add(tf - t0, dur_lo, dur_hi, tscale, f"{ph.name} duration")
-        q = h * ca.mtimes(integrand, ca.DM(lay.quad_weights)) if integrand.numel() else None
-        e = Endpoints(t0, xs[:, 0], tf, xs[:, -1], q)
-        ends.append(e)
-        if ph.mayer:
-            cost = cost + ph.mayer(e, p)
-        for c in ph.boundary:
-            add(c.fn(e, p), c.lower, c.upper, 1.0, f"{ph.name} {c.name}")
-    _links(problem, layouts, ends, p, scale, add)
-    nlp = {"x": z, "f": cost, "g": ca.vertcat(*cons.g) if cons.g else type(z)(0, 1)}
+        add(phys[lay.tf] - phys[lay.t0], dur_lo, dur_hi, tscale, f"{ph.name} duration")
+        ends.append(_end_indices(lay))
+        phase_aggs.append(lay_aggs)
+        if ph.mayer or ph.boundary:
+            families.append(_endpoint_family(lay, ends[-1], p_idx, lay_aggs, add))
+    _links(problem, layouts, ends, phys, p_idx, scale, add, families, phase_aggs)
     lbg, ubg, g_scale = cons.arrays()
+    linear = ca.vertcat(*cons.g) if cons.g else ca.MX(0, 1)
+    assembled = assemble(z, phys, scale, families, aggregates, linear, g_scale)
+    nlp = {"x": z, "f": assembled.f, "g": assembled.g}
     return Transcription(problem=problem, method=scheme.name, nlp=nlp, lbx=(lo - shift) / scale,
                          ubx=(hi - shift) / scale, lbg=lbg, ubg=ubg, scale=scale, shift=shift,
                          g_scale=g_scale, g_labels=cons.labels, v0=v0, layouts=layouts,
-                         p=p_slice)
+                         p=p_slice, assembled=assembled)
+
+
+OBJECTIVE = -1   # the target row of objective terms
+
+
+def _collocated(lay: PhaseLayout, scheme: Collocation, values, row_scale, node: Family, add,
+                name: str):
+    """The defect rows (and Gauss end rows) of the states; their rates are the node
+    family's first outputs."""
+    first_out = 0
+    n, k_all, s_all = values.size1(), np.arange(lay.n_col), np.arange(values.size1())
+    d_big = np.zeros((lay.n_col, lay.n_points))
+    for iv in lay.intervals:
+        d_big[iv.col, iv.support] = iv.d
+    defects = add(ca.mtimes(values, _sparse(d_big.T)), 0.0, 0.0, np.tile(row_scale, lay.n_col),
+                  f"{name} defects")
+    node.target(k_all[:, None], first_out + s_all[None, :],
+                defects.start + k_all[:, None] * n + s_all[None, :], -1.0)
+    quad = slice(0)
+    if scheme.end_by_quadrature:
+        e_big = np.zeros((len(lay.intervals), lay.n_points))
+        for m, iv in enumerate(lay.intervals):
+            e_big[m, iv.start], e_big[m, iv.end] = -1.0, 1.0
+        quad = add(ca.mtimes(values, _sparse(e_big.T)), 0.0, 0.0,
+                   np.tile(row_scale, len(lay.intervals)), f"{name} quadrature")
+        for m, iv in enumerate(lay.intervals):
+            node.target(k_all[iv.col][:, None], first_out + s_all[None, :],
+                        quad.start + m * n + s_all[None, :], -(iv.w * iv.length / 2.0)[:, None])
+    return defects, quad
+
+
+def _node_family(lay: PhaseLayout, p_idx: np.ndarray) -> Family:
+    """h * rate, path, h * running cost and h * integrands at one collocation node, from
+    its state, control, the phase's end times and the parameters."""
+    ph = lay.phase
+    n_p = p_idx.size
+    v = ca.SX.sym("v", ph.n_x + ph.n_u + 2 + n_p)
+    tau = ca.SX.sym("tau")
+    x, u = v[:ph.n_x], v[ph.n_x:ph.n_x + ph.n_u]
+    t0, tf, p = v[ph.n_x + ph.n_u], v[ph.n_x + ph.n_u + 1], v[ph.n_x + ph.n_u + 2:]
+    h = (tf - t0) / 2.0
+    rate, cost, path, integrand = lay.node_fn(x, u, t0 + h * (tau + 1.0), p)
+    out = ca.vertcat(h * rate, path, h * cost, h * integrand)
+    fn = ca.Function(f"node_{ph.name}_nlp", [v, tau], [out])
+    k = np.arange(lay.n_col)
+    idx = np.hstack([
+        lay.x.start + lay.col_points[:, None] * ph.n_x + np.arange(ph.n_x)[None, :],
+        lay.u.start + k[:, None] * ph.n_u + np.arange(ph.n_u)[None, :],
+        np.full((lay.n_col, 1), lay.t0), np.full((lay.n_col, 1), lay.tf),
+        np.tile(p_idx, (lay.n_col, 1))]).astype(int)
+    return Family(fn, idx, lay.tau_col[:, None])
+
+
+def _end_indices(lay: PhaseLayout) -> np.ndarray:
+    """Decision-vector indices of a phase's t0, x0, tf and xf, in that order."""
+    n_x = lay.phase.n_x
+    first, last = lay.x.start, lay.x.start + (lay.n_points - 1) * n_x
+    return np.concatenate([[lay.t0], first + np.arange(n_x), [lay.tf],
+                           last + np.arange(n_x)]).astype(int)
+
+
+def _endpoints(ends, q) -> Endpoints:
+    n_x = (ends.numel() - 2) // 2
+    return Endpoints(ends[0], ends[1:1 + n_x], ends[1 + n_x], ends[2 + n_x:], q)
+
+
+def _endpoint_family(lay: PhaseLayout, end_idx: np.ndarray, p_idx, aggs, add) -> Family:
+    """A phase's boundary constraints and Mayer cost, from its endpoints and integrals."""
+    ph = lay.phase
+    n_e, n_p = end_idx.size, p_idx.size
+    v = ca.SX.sym("e", n_e + n_p + len(aggs))
+    e, p = _endpoints(v[:n_e], v[n_e + n_p:]), v[n_e:n_e + n_p]
+    values = [ca.vec(ca.SX(c.fn(e, p))) for c in ph.boundary]
+    mayer = ca.SX(ph.mayer(e, p)) if ph.mayer else ca.SX(0.0)
+    fn = ca.Function(f"ends_{ph.name}", [v, ca.SX.sym("c", 0)],
+                     [ca.vertcat(*values, mayer)])
+    fam = Family(fn, np.concatenate([end_idx, p_idx]).astype(int)[None, :], np.zeros((1, 0)),
+                 aggregates=aggs)
+    o = 0
+    for c, val in zip(ph.boundary, values, strict=True):
+        rows = add(None, _bound_rows(c.lower, val.numel(), f"{ph.name} {c.name}"),
+                   _bound_rows(c.upper, val.numel(), f"{ph.name} {c.name}"), 1.0,
+                   f"{ph.name} {c.name}", n=val.numel())
+        fam.target(0, o + np.arange(val.numel()), np.arange(rows.start, rows.stop), 1.0)
+        o += val.numel()
+    fam.target(0, o, OBJECTIVE, 1.0)
+    return fam
 
 
 def _between_node_bounds(lay: PhaseLayout, xs, us, scale: np.ndarray, add) -> None:
@@ -344,11 +423,17 @@ class _Constraints:
         self.g, self.lbg, self.ubg, self.scales, self.labels = [], [], [], [], []
         self.rows = 0
 
-    def add(self, expr, lower, upper, row_scale, label) -> slice:
+    def add(self, expr, lower, upper, row_scale, label, n: int | None = None) -> slice:
+        """Rows whose linear part (physical units) is ``expr``; rows of None have only
+        the nonlinear terms families add to them (give their count ``n``, or bounds of
+        that length)."""
+        if expr is None:
+            n = n if n is not None else np.asarray(lower).size
+            expr = ca.MX(n, 1)
         expr = ca.vec(expr)
         n = expr.numel()
         row_scale = np.broadcast_to(np.asarray(row_scale, dtype=float), (n,))
-        self.g.append(expr / ca.DM(row_scale))
+        self.g.append(expr)
         what = label if isinstance(label, str) else label[0]
         self.lbg.append(_bound_rows(lower, n, what))
         self.ubg.append(_bound_rows(upper, n, what))
@@ -365,21 +450,36 @@ class _Constraints:
         return np.concatenate(self.lbg) / scales, np.concatenate(self.ubg) / scales, scales
 
 
-def _links(problem, layouts, ends, p, scale, add):
+def _links(problem, layouts, ends, phys, p_idx, scale, add, families, phase_aggs):
+    """Continuity between consecutive phases (linear) and the problem's own links."""
     names = [ph.name for ph in problem.phases]
     if problem.link_phases:
         for a, b in zip(range(len(layouts) - 1), range(1, len(layouts)), strict=True):
-            pa, pb = layouts[a].phase, layouts[b].phase
-            add(ends[b].t0 - ends[a].tf, 0.0, 0.0, max(scale[layouts[a].tf], 1.0),
+            la, lb = layouts[a], layouts[b]
+            pa, pb = la.phase, lb.phase
+            add(phys[lb.t0] - phys[la.tf], 0.0, 0.0, max(scale[la.tf], 1.0),
                 f"link {pa.name}->{pb.name} time")
             for j, s in enumerate(pa.states):
                 if s in pb.states:
                     k = pb.states.index(s)
-                    add(ends[b].x0[k] - ends[a].xf[j], 0.0, 0.0, scale[layouts[a].x][j],
-                        f"link {pa.name}->{pb.name} {s}")
+                    add(phys[ends[b][1 + k]] - phys[ends[a][2 + pa.n_x + j]], 0.0, 0.0,
+                        scale[la.x][j], f"link {pa.name}->{pb.name} {s}")
     for link in problem.links:
-        expr = link.fn(ends[names.index(link.phase_a)], ends[names.index(link.phase_b)], p)
-        add(expr, link.lower, link.upper, 1.0, f"link {link.phase_a}->{link.phase_b}")
+        ia, ib = names.index(link.phase_a), names.index(link.phase_b)
+        na, nb, n_p = ends[ia].size, ends[ib].size, p_idx.size
+        qa, qb = layouts[ia].n_q, layouts[ib].n_q
+        v = ca.SX.sym("ends", na + nb + n_p + qa + qb)
+        q0 = na + nb + n_p
+        expr = ca.vec(ca.SX(link.fn(_endpoints(v[:na], v[q0:q0 + qa]),
+                                    _endpoints(v[na:na + nb], v[q0 + qa:]), v[na + nb:q0])))
+        label = f"link {link.phase_a}->{link.phase_b}"
+        rows = add(None, _bound_rows(link.lower, expr.numel(), label),
+                   _bound_rows(link.upper, expr.numel(), label), 1.0, label, n=expr.numel())
+        fam = Family(ca.Function(f"link_{ia}_{ib}", [v, ca.SX.sym("c", 0)], [expr]),
+                     np.concatenate([ends[ia], ends[ib], p_idx]).astype(int)[None, :],
+                     np.zeros((1, 0)), aggregates=phase_aggs[ia] + phase_aggs[ib])
+        fam.target(0, np.arange(expr.numel()), np.arange(rows.start, rows.stop), 1.0)
+        families.append(fam)
 
 
 def _variable_bounds(lay: PhaseLayout, lo: np.ndarray, hi: np.ndarray) -> None:
