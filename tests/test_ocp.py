@@ -373,3 +373,65 @@ def test_goddard_rocket_refines_to_the_published_altitude(method):
     assert -hp.objective == pytest.approx(1.01283, rel=1e-5)
     assert -hp.objective == pytest.approx(-uniform.objective, rel=1e-6)
     assert sum(hp.stats.rounds[-1].nodes["ascent"]) < 100
+
+
+def _coupled_problem(mayer):
+    """Two phases, a parameter, path constraints, integrals read by a Mayer cost, a
+    boundary constraint and a link: every kind of term the assembly scatters."""
+    def phase(name, t0):
+        return ocp.Phase(
+            name, ["x", "v"], ["f"],
+            lambda x, u, t, p: ca.vertcat(x[1], u[0] * p[0] - 0.1 * x[1] ** 2 + ca.sin(t)),
+            control_bounds={"f": (-5, 5)}, t0=t0, tf=(0.5, 6.0),
+            lagrange=lambda x, u, t, p: 0.1 * u[0] ** 2 * ca.cos(x[0]),
+            integrals=lambda x, u, t, p: ca.vertcat(x[0] ** 2 * u[0], ca.exp(0.1 * x[1] * t)),
+            path=[ocp.PathConstraint(lambda x, u, t, p: ca.vertcat(x[0] * x[1], u[0] + x[1]),
+                                     -10.0, 10.0, "mix")],
+            boundary=[ocp.BoundaryConstraint(lambda e, p: e.q[1] * e.xf[0] + e.tf * e.q[0],
+                                             -50.0, 50.0, "q")],
+            mayer=mayer, mesh=ocp.Mesh((3, 4), (0.0, 0.4, 1.0)))
+    first = phase("a", 0.0)
+    first.initial = {"x": 0.0, "v": 0.0}
+    return ocp.Problem([first, phase("b", (0.5, 6.0))],
+                       parameters=[ocp.Parameter("gain", 0.5, 2.0, 1.0)],
+                       links=[ocp.Link("a", "b", lambda a, b, p: b.q[0] - a.q[1] * b.tf * p[0],
+                                       -20.0, 20.0)])
+
+
+def test_assembled_derivatives_match_casadi_on_the_whole_nlp():
+    # The assembly's Jacobian, gradient and Hessian of the Lagrangian against CasADi
+    # differentiating the whole NLP graph, at a random point and random multipliers.
+    from radarplan.ocp.collocation import METHODS
+    from radarplan.ocp.solve import _initial_vector
+    from radarplan.ocp.transcription import transcribe
+
+    problem = _coupled_problem(lambda e, p: e.q[0] / (e.tf - e.t0) + e.tf * e.xf[1] ** 2)
+    for method in ("lg", "lgr"):
+        tr = transcribe(problem, METHODS[method], _initial_vector(problem, None))
+        a, z = tr.assembled, tr.nlp["x"]
+        rng = np.random.default_rng(7)
+        z0 = tr.to_scaled(tr.v0) + 0.05 * rng.normal(size=z.numel())
+        lam, sigma = rng.normal(size=tr.lbg.size), 1.3
+        whole = ca.Function("whole", [z], [ca.jacobian(tr.nlp["g"], z),
+                                           ca.gradient(tr.nlp["f"], z),
+                                           ca.hessian(sigma * tr.nlp["f"] +
+                                                      ca.dot(ca.DM(lam), tr.nlp["g"]), z)[0]])
+        jac, grad, hess = (m.full() for m in whole(z0))
+        none = ca.DM(0, 1)
+        assert np.allclose(a.jac_g(z0, none)[1].full(), jac, rtol=1e-10, atol=1e-10)
+        assert np.allclose(a.grad_f(z0, none)[1].full().ravel(), grad.ravel(), rtol=1e-10,
+                           atol=1e-10)
+        assert np.allclose(a.hess_lag(z0, none, sigma, lam).full(), np.triu(hess), rtol=1e-9,
+                           atol=1e-9)
+
+
+def test_an_endpoint_cost_nonlinear_in_two_integrals_falls_back_to_whole_nlp_derivatives():
+    # x' = 1 from 0 over T: int x = T^2/2 and int 1 = T; the cost (int x)(int 1) = T^3/2
+    # with T >= 1 is least at T = 1: 0.5.  Its Hessian block is dense over the nodes, so
+    # CasADi differentiates the NLP instead of the assembly.
+    ph = ocp.Phase("p", ["x"], [], lambda x, u, t, p: 1.0, initial={"x": 0.0}, t0=0.0,
+                   tf=(1.0, 10.0), integrals=lambda x, u, t, p: ca.vertcat(x[0], 1.0),
+                   mayer=lambda e, p: e.q[0] * e.q[1])
+    r = ocp.solve(ocp.Problem([ph]))
+    assert r.transcription.assembled.hess_lag is None
+    assert r.success and r.objective == pytest.approx(0.5, rel=1e-6)
