@@ -3,7 +3,8 @@
 Names of the starts: the *no-rules solve* flies the route with no radar rule; the
 *stealth-route solve* flies the shortest stealthy grid route with Pd <= p_low at the
 quiet aspect, when the no-rules path sits in coverage too long; IPOPT's own warm start
-(``warm_start_init_point``) is used only to re-solve on a refined mesh.
+(``warm_start_init_point``) re-solves on a refined mesh and takes the full solve on from
+the sectors plan.
 """
 
 from __future__ import annotations
