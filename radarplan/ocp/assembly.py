@@ -163,24 +163,34 @@ class Assembled:
 
 @dataclass
 class _Evaluated:
+    """One family as the NLP evaluates it."""
+
     fam: Family
     local: _Local
-    v: ca.MX
+    v: ca.MX            # inputs, one column per instance
     c: ca.DM
     out: ca.MX          # vec of outputs, instance-major
-    jac: ca.MX          # vec of local Jacobian nonzeros, instance-major
-    k: np.ndarray       # targets, rows already mapped (objective = n_g) and scaled
-    o: np.ndarray
-    r: np.ndarray
+    scatter: ca.DM      # (n_g + 1) x (n * n_out): outputs -> rows (the last is the objective)
+
+
+@dataclass
+class _Summed:
+    """One aggregate: the constant row selecting what it sums, its value, and its
+    gradient as entries (cols, coef * values)."""
+
+    family: int
+    select: ca.DM
+    value: ca.MX
+    cols: np.ndarray
     coef: np.ndarray
-    scatter: ca.DM      # (n_g + 1) x (n * n_out) constant target matrix
+    values: ca.MX       # the source family's Jacobian nonzeros the gradient is made of
 
 
 def assemble(z: ca.MX, phys: ca.MX, scale: np.ndarray, families: list[Family],
              aggregates: list[Aggregate], linear: ca.MX, row_scale: np.ndarray) -> Assembled:
     """f and g (``g = (linear + family targets) / row_scale``) and their derivatives in the
-    scaled variables ``z`` (``phys = scale * z + shift``).  Families reading aggregates
-    must come after the families the aggregates sum."""
+    scaled variables ``z`` (``phys = scale * z + shift``).  An aggregate must sum a family
+    listed before every family that reads it."""
     n_z, n_g = z.numel(), row_scale.size
     inv = 1.0 / np.append(row_scale, 1.0)
     lin_fn = ca.Function("linear", [z], [linear, ca.jacobian(linear, z)])
@@ -194,47 +204,44 @@ def assemble(z: ca.MX, phys: ca.MX, scale: np.ndarray, families: list[Family],
     jac = _Scatter(n_g + 1, n_z)         # the objective's row n_g is the gradient
     hess = _Scatter(n_z, n_z)
     done: list[_Evaluated] = []
-    agg_value, agg_grad = [], []         # per aggregate: MX value; (cols, coef, MX, sources)
-    for fam in families:
-        n_var = fam.idx.shape[1]
+    summed: dict[int, _Summed] = {}
+    for f_id, fam in enumerate(families):
+        n_var, n_out = fam.idx.shape[1], fam.fn.size1_out(0)
         local = _local(fam.fn, n_var)
         v = ca.reshape(phys[fam.idx.ravel().tolist()], n_var, fam.n)
         if fam.aggregates:
-            shared = ca.vertcat(*[agg_value[a] for a in fam.aggregates])
+            shared = ca.vertcat(*[summed[a].value for a in fam.aggregates])
             v = ca.vertcat(v, ca.repmat(shared, 1, fam.n))
         c = ca.DM(fam.consts.T) if fam.consts.size else ca.DM(0, fam.n)
-        n_out = fam.fn.size1_out(0)
         out = ca.vec(fam.fn.map(fam.n)(v, c))
         jf = ca.vec(local.jac.map(fam.n)(v, c)) if local.jac_rows.size else ca.MX(0, 1)
+        nnz = local.jac_rows.size
         k, o, r, coef = fam.target_arrays()
         r = np.where(r < 0, n_g, r)
         coef = coef * inv[r]
-        scatter = _dm(sp.csc_matrix((coef, (r, k * n_out + o)), shape=(n_g + 1, fam.n * n_out)))
-        ev = _Evaluated(fam, local, v, c, out, jf, k, o, r, coef, scatter)
-        done.append(ev)
-        nnz = local.jac_rows.size
+        done.append(_Evaluated(fam, local, v, c, out, _dm(sp.csc_matrix(
+            (coef, (r, k * n_out + o)), shape=(n_g + 1, fam.n * n_out)))))
         # Each target times each local Jacobian nonzero of its output.
         t_of, entry = _pairs(o, local.jac_rows)
         direct = local.jac_cols[entry] < n_var
         col = fam.idx[k[t_of[direct]], local.jac_cols[entry[direct]]]
         jac.add(r[t_of[direct]], col, coef[t_of[direct]] * scale[col], jf,
                 k[t_of[direct]] * nnz + entry[direct])
-        # Through an aggregate: (d out / d q) * (d q / d z), a product of two MX vectors.
+        # Through an aggregate: (d out / d q) * (d q / d z).
         for t, e in zip(t_of[~direct], entry[~direct], strict=True):
-            cols, gcoef, gvals, gsrc = agg_grad[fam.aggregates[local.jac_cols[e] - n_var]]
-            prod = jf[int(k[t] * nnz + e)] * gvals
-            jac.add(np.full(cols.size, r[t]), cols, coef[t] * gcoef, prod, gsrc)
+            q = summed[fam.aggregates[local.jac_cols[e] - n_var]]
+            jac.add(np.full(q.cols.size, r[t]), q.cols, coef[t] * q.coef,
+                    jf[int(k[t] * nnz + e)] * q.values, np.arange(q.cols.size))
         for a_id, agg in enumerate(aggregates):
-            if agg.family == len(done) - 1:
-                agg_value.append(ca.mtimes(_dm(sp.csc_matrix(
-                    (agg.coef, (np.zeros(agg.k.size, int), agg.k * n_out + agg.o)),
-                    shape=(1, fam.n * n_out))), out))
+            if agg.family == f_id:
+                select = _dm(sp.csc_matrix((agg.coef, (np.zeros(agg.k.size, int),
+                                                       agg.k * n_out + agg.o)),
+                                           shape=(1, fam.n * n_out)))
                 t_agg, e_agg = _pairs(agg.o, local.jac_rows)
                 cols = fam.idx[agg.k[t_agg], local.jac_cols[e_agg]]
-                agg_grad.append((cols, agg.coef[t_agg] * scale[cols], jf,
-                                 agg.k[t_agg] * nnz + e_agg))
-                if len(agg_value) != a_id + 1:
-                    raise ValueError("aggregates must be listed in their families' order")
+                summed[a_id] = _Summed(f_id, select, ca.mtimes(select, out), cols,
+                                       agg.coef[t_agg] * scale[cols],
+                                       jf[(agg.k[t_agg] * nnz + e_agg).tolist()])
 
     g = ca.mtimes(_dm(a_lin), z) + ca.DM(b_lin)
     f = ca.MX(0.0)
@@ -243,16 +250,16 @@ def assemble(z: ca.MX, phys: ca.MX, scale: np.ndarray, families: list[Family],
         g, f = g + total[:n_g], f + total[n_g]
     if any(ev.local.dense for ev in done):
         return Assembled(f=f, g=g)
-    # The Hessian, last family first: a family reading aggregates raises the weights
-    # of the outputs they sum (d(mu'out)/dq), and those families come earlier.
-    raised = [[] for _ in done]   # per family: (constant column selecting outputs, MX weight)
-    for idx_f in range(len(done) - 1, -1, -1):
-        ev = done[idx_f]
+    # The Hessian, last family first: a family reading aggregates raises the weights of
+    # the outputs they sum by d(mu'out)/dq, and those families come earlier.
+    raised: list[list] = [[] for _ in done]   # per family: (selection row, MX weight)
+    for f_id in range(len(done) - 1, -1, -1):
+        ev = done[f_id]
         fam, local = ev.fam, ev.local
         n_var, n_out = fam.idx.shape[1], fam.fn.size1_out(0)
         mu = ca.mtimes(ev.scatter.T, weights)
-        for pick, w in raised[idx_f]:
-            mu = mu + ca.mtimes(pick, w)
+        for select, w in raised[f_id]:
+            mu = mu + ca.mtimes(select.T, w)
         if not local.hess_rows.size and not fam.aggregates:
             continue
         hz, grad_agg = local.hess.map(fam.n)(ev.v, ev.c, ca.reshape(mu, n_out, fam.n))
@@ -267,18 +274,15 @@ def assemble(z: ca.MX, phys: ca.MX, scale: np.ndarray, families: list[Family],
                  inst[both] * nh + ent[both])
         for i, e in zip(inst[~both], ent[~both], strict=True):
             var = fam.idx[i, local.hess_rows[e]]
-            cols, gcoef, gvals, gsrc = agg_grad[fam.aggregates[local.hess_cols[e] - n_var]]
+            q = summed[fam.aggregates[local.hess_cols[e] - n_var]]
             # h (e_a g' + g e_a'), stored once per unordered pair: the diagonal twice.
-            twice = np.where(cols == var, 2.0, 1.0)
-            hess.add(np.minimum(cols, var), np.maximum(cols, var), twice * gcoef * scale[var],
-                     hz[int(i * nh + e)] * gvals, gsrc)
+            twice = np.where(q.cols == var, 2.0, 1.0)
+            hess.add(np.minimum(q.cols, var), np.maximum(q.cols, var),
+                     twice * q.coef * scale[var], hz[int(i * nh + e)] * q.values,
+                     np.arange(q.cols.size))
         for j, a_id in enumerate(fam.aggregates):
-            agg = aggregates[a_id]
-            n_src = done[agg.family].fam.fn.size1_out(0)
-            pick = _dm(sp.csc_matrix((agg.coef, (agg.k * n_src + agg.o,
-                                                 np.zeros(agg.k.size, int))),
-                                     shape=(done[agg.family].fam.n * n_src, 1)))
-            raised[agg.family].append((pick, ca.sum2(grad_agg[j, :])))
+            q = summed[a_id]
+            raised[q.family].append((q.select, ca.sum2(grad_agg[j, :])))
 
     a_full = sp.vstack([a_lin, sp.csr_matrix((1, n_z))]).tocoo()
     jac_sp, jac_nz = jac.build(a_full)

@@ -291,29 +291,28 @@ def transcribe(problem: Problem, scheme: Collocation, guess_physical) -> Transcr
 OBJECTIVE = -1   # the target row of objective terms
 
 
-def _collocated(lay: PhaseLayout, scheme: Collocation, values, row_scale, node: Family, add,
-                name: str):
-    """The defect rows (and Gauss end rows) of the states; their rates are the node
-    family's first outputs."""
-    first_out = 0
-    n, k_all, s_all = values.size1(), np.arange(lay.n_col), np.arange(values.size1())
+def _collocated(lay: PhaseLayout, scheme: Collocation, xs, x_scale, node: Family, add,
+                name: str) -> tuple[slice, slice]:
+    """The defect rows (and Gauss end rows) of the states: their linear part here, the
+    rates (the node family's first outputs) as targets."""
+    n_x, k_all, s_all = xs.size1(), np.arange(lay.n_col), np.arange(xs.size1())
     d_big = np.zeros((lay.n_col, lay.n_points))
     for iv in lay.intervals:
         d_big[iv.col, iv.support] = iv.d
-    defects = add(ca.mtimes(values, _sparse(d_big.T)), 0.0, 0.0, np.tile(row_scale, lay.n_col),
+    defects = add(ca.mtimes(xs, _sparse(d_big.T)), 0.0, 0.0, np.tile(x_scale, lay.n_col),
                   f"{name} defects")
-    node.target(k_all[:, None], first_out + s_all[None, :],
-                defects.start + k_all[:, None] * n + s_all[None, :], -1.0)
+    node.target(k_all[:, None], s_all[None, :],
+                defects.start + k_all[:, None] * n_x + s_all[None, :], -1.0)
     quad = slice(0)
     if scheme.end_by_quadrature:
         e_big = np.zeros((len(lay.intervals), lay.n_points))
         for m, iv in enumerate(lay.intervals):
             e_big[m, iv.start], e_big[m, iv.end] = -1.0, 1.0
-        quad = add(ca.mtimes(values, _sparse(e_big.T)), 0.0, 0.0,
-                   np.tile(row_scale, len(lay.intervals)), f"{name} quadrature")
+        quad = add(ca.mtimes(xs, _sparse(e_big.T)), 0.0, 0.0,
+                   np.tile(x_scale, len(lay.intervals)), f"{name} quadrature")
         for m, iv in enumerate(lay.intervals):
-            node.target(k_all[iv.col][:, None], first_out + s_all[None, :],
-                        quad.start + m * n + s_all[None, :], -(iv.w * iv.length / 2.0)[:, None])
+            node.target(k_all[iv.col][:, None], s_all[None, :],
+                        quad.start + m * n_x + s_all[None, :], -(iv.w * iv.length / 2.0)[:, None])
     return defects, quad
 
 
