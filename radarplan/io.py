@@ -31,9 +31,9 @@ from radarplan.verify import Track
 
 CSV_RATE_HZ = 10.0
 SCHEMA_VERSION = 2   # of summary.json; 2: named objective terms, inputs, files, overrides
-RESULT_FILES = ("trajectory.csv", "summary.json", "scenario.resolved.yaml", "terrain.asc")
 # The DEM as planned on, in the scenario's frame, beside the resolved scenario.
 TERRAIN_FILE = "terrain.asc"
+RESULT_FILES = ("trajectory.csv", "summary.json", "scenario.resolved.yaml", TERRAIN_FILE)
 FIGURE_SUFFIXES = (".png", ".svg", ".pdf", ".html")
 
 
@@ -70,8 +70,8 @@ def trajectory_rows(plan: Plan):
     lat = lon = agl = None
     if s.origin is not None:
         lat, lon = s.origin.frame().to_geodetic(xs[0], xs[1])
-    if s.world.terrain is not None:
-        agl = xs[2] - s.world.terrain._dem.ground(xs[0], xs[1])
+    if plan.world.terrain is not None:
+        agl = xs[2] - plan.world.ground_m(xs[0], xs[1])
     for n, i in enumerate(samples):
         k = int(track.phase_index[i])
         x = track.x[:, i]
@@ -239,9 +239,8 @@ def write_outputs(plan: Plan, out_dir: Path, summary_data: dict, extra=None) -> 
     try:
         with (new / "trajectory.csv").open("w", newline="") as fh:
             write_trajectory(plan, fh)
-        terrain = plan.scenario.world.terrain
-        if terrain is not None:
-            write_ascii_grid(terrain._dem, new / TERRAIN_FILE)
+        if plan.world.terrain is not None:
+            write_ascii_grid(plan.world.terrain, new / TERRAIN_FILE)
         (new / "scenario.resolved.yaml").write_text(
             "# The scenario as planned (defaults filled, overrides applied); radarplan plot "
             "and replan read it.\n" + yaml.safe_dump(resolved_scenario(plan.scenario),

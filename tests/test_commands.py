@@ -10,7 +10,7 @@ import sys
 import time
 
 import pytest
-from conftest import ROOT, SCENARIOS
+from conftest import ROOT, SCENARIOS, solved
 from typer.testing import CliRunner
 
 from radarplan.cli import app
@@ -22,9 +22,7 @@ SMALL = ROOT / "tests" / "data" / "small_crossing.yaml"
 @pytest.fixture(scope="module")
 def result_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("cmd") / "out"
-    r = runner.invoke(app, ["solve", str(SMALL), "-o", str(out), "--quiet", "--no-plots"])
-    assert r.exit_code == 0, r.output
-    return out
+    return solved(SMALL, out)
 
 
 def _copy(result_dir, tmp_path):

@@ -12,7 +12,7 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
-from conftest import SCENARIOS
+from conftest import SCENARIOS, solved
 from scipy.interpolate import RegularGridInterpolator
 from typer.testing import CliRunner
 
@@ -272,9 +272,7 @@ def test_lat_lon_without_an_origin_is_an_error(tmp_path):
 @pytest.fixture(scope="module")
 def ridge_result(tmp_path_factory):
     out = tmp_path_factory.mktemp("ridge") / "out"
-    r = runner.invoke(app, ["solve", str(RIDGE), "-o", str(out), "--quiet", "--no-plots"])
-    assert r.exit_code == 0, r.output
-    return out
+    return solved(RIDGE, out)
 
 
 def _csv(path):
@@ -304,8 +302,7 @@ def test_the_ridge_plan_flies_in_its_shadow(ridge_result, tmp_path):
     # Without the ridge the radar sees the straight line: the plan must detour.
     flat = _scenario(tmp_path, RIDGE.read_text().replace("  terrain: {file: ridge.asc}\n", ""))
     out = tmp_path / "flat"
-    r = runner.invoke(app, ["solve", str(flat), "-o", str(out), "--quiet", "--no-plots"])
-    assert r.exit_code == 0, r.output
+    solved(flat, out)
     bare = _csv(out / "trajectory.csv")
     assert tr["distance_km"][-1] < 0.9 * bare["distance_km"][-1]
     assert tr["pd_network"].mean() < bare["pd_network"].mean()
@@ -356,10 +353,8 @@ def test_exported_coverage_is_the_radar_equations_disc(tmp_path):
 
     small = SCENARIOS.parent / "tests" / "data" / "small_crossing.yaml"
     out = tmp_path / "out"
-    r = runner.invoke(app, ["solve", str(small), "-o", str(out), "-q", "--no-plots",
-                            "--set", "origin={lat_deg: 46.0, lon_deg: 8.0}",
-                            "--set", "world.earth=flat"])
-    assert r.exit_code == 0, r.output
+    solved(small, out, "--set", "origin={lat_deg: 46.0, lon_deg: 8.0}",
+           "--set", "world.earth=flat")
     path = tmp_path / "c.geojson"
     r = runner.invoke(app, ["export", str(out), "--format", "geojson", "-o", str(path),
                             "--altitudes-m", "1000,6000"])
@@ -381,8 +376,7 @@ def test_exported_coverage_is_the_radar_equations_disc(tmp_path):
 def test_export_needs_an_origin(tmp_path):
     small = SCENARIOS.parent / "tests" / "data" / "small_crossing.yaml"
     out = tmp_path / "out"
-    assert runner.invoke(app, ["solve", str(small), "-o", str(out), "-q", "--no-plots"]
-                         ).exit_code == 0
+    solved(small, out)
     r = runner.invoke(app, ["export", str(out), "--format", "kml", "-o", str(tmp_path / "x")])
     lines = [ln for ln in r.output.splitlines() if ln.strip()]
     assert r.exit_code == 2 and len(lines) == 1 and "has no origin" in lines[0]
@@ -409,9 +403,7 @@ def test_the_planner_climbs_through_a_gap_that_is_open_only_high(tmp_path):
     low = _own_network_pd(np.linspace(-3e3, 3e3, 601), 5e3, 500.0, fence)
     assert (low > 0.2).sum() * 10.0 / 231.0 > 15.0     # metres covered / top speed > t_exp
     out = tmp_path / "gap"
-    r = runner.invoke(app, ["solve", str(SCENARIOS.parent / "tests" / "data" / "high_gap.yaml"),
-                            "-o", str(out), "--quiet", "--no-plots"])
-    assert r.exit_code == 0, r.output
+    solved(SCENARIOS.parent / "tests" / "data" / "high_gap.yaml", out)
     tr = _csv(out / "trajectory.csv")
     assert tr["distance_km"][-1] < 125.0                 # through the gap, not round (135)
     at_fence = np.argmin(np.abs(tr["x_km"]))

@@ -48,6 +48,13 @@ class Dem:
     def step_m(self) -> float:
         return min(self.dx, self.dy)
 
+    def clip_inside(self, x_lo: float, x_hi: float, y_lo: float, y_hi: float):
+        """The box cut to one grid step inside the DEM, where the aircraft may fly: off
+        the grid nothing is known of the ground."""
+        e, step = self.extent, self.step_m
+        return (max(x_lo, e[0] + step), min(x_hi, e[1] - step),
+                max(y_lo, e[2] + step), min(y_hi, e[3] - step))
+
     def contains(self, x, y, margin_m: float = 0.0) -> np.ndarray:
         x_lo, x_hi, y_lo, y_hi = self.extent
         x, y = np.asarray(x), np.asarray(y)

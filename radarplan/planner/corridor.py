@@ -39,9 +39,7 @@ def stealth_path(scenario: Scenario, world: World, cell_m: float = 2000.0,
     lo = pts.min(axis=0) - margin_m
     hi = pts.max(axis=0) + margin_m
     if world.terrain is not None:   # the aircraft stays over the DEM
-        e, step = world.terrain.extent, world.terrain.step_m
-        lo = np.maximum(lo, [e[0] + step, e[2] + step])
-        hi = np.minimum(hi, [e[1] - step, e[3] - step])
+        lo[0], hi[0], lo[1], hi[1] = world.terrain.clip_inside(lo[0], hi[0], lo[1], hi[1])
     xs = np.arange(lo[0], hi[0] + cell_m, cell_m)
     ys = np.arange(lo[1], hi[1] + cell_m, cell_m)
     gx, gy = np.meshgrid(xs, ys, indexing="ij")

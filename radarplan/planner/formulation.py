@@ -96,10 +96,7 @@ def state_bounds(scenario: Scenario) -> dict[str, tuple[float, float]]:
     y_lo, y_hi = pts[:, 1].min() - margin, pts[:, 1].max() + margin
     terrain = scenario.world.terrain
     if terrain is not None and terrain._dem is not None:
-        # Off the DEM nothing is known of the ground: the aircraft stays a cell inside it.
-        e, step = terrain._dem.extent, terrain._dem.step_m
-        x_lo, x_hi = max(x_lo, e[0] + step), min(x_hi, e[1] - step)
-        y_lo, y_hi = max(y_lo, e[2] + step), min(y_hi, e[3] - step)
+        x_lo, x_hi, y_lo, y_hi = terrain._dem.clip_inside(x_lo, x_hi, y_lo, y_hi)
     return {
         "x": (x_lo, x_hi),
         "y": (y_lo, y_hi),
