@@ -12,7 +12,7 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
-from conftest import SCENARIOS, solved
+from conftest import SCENARIOS, read_columns, solved
 from scipy.interpolate import RegularGridInterpolator
 from typer.testing import CliRunner
 
@@ -275,16 +275,8 @@ def ridge_result(tmp_path_factory):
     return solved(RIDGE, out)
 
 
-def _csv(path):
-    import csv
-    with path.open() as fh:
-        rows = list(csv.DictReader(fh))
-    return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]
-            if k not in ("phase", "phase_kind")}
-
-
 def test_the_ridge_plan_flies_in_its_shadow(ridge_result, tmp_path):
-    tr = _csv(ridge_result / "trajectory.csv")
+    tr = read_columns(ridge_result / "trajectory.csv")
     text = (SCENARIOS / "terrain" / "ridge.asc").read_text().split("\n")
     head = dict(line.split() for line in text[:6])
     nx, ny, c = int(head["ncols"]), int(head["nrows"]), float(head["cellsize"])
@@ -303,14 +295,14 @@ def test_the_ridge_plan_flies_in_its_shadow(ridge_result, tmp_path):
     flat = _scenario(tmp_path, RIDGE.read_text().replace("  terrain: {file: ridge.asc}\n", ""))
     out = tmp_path / "flat"
     solved(flat, out)
-    bare = _csv(out / "trajectory.csv")
+    bare = read_columns(out / "trajectory.csv")
     assert tr["distance_km"][-1] < 0.9 * bare["distance_km"][-1]
     assert tr["pd_network"].mean() < bare["pd_network"].mean()
     assert tr["distance_km"][-1] == pytest.approx(120.0, rel=0.01)   # the straight line A-B
 
 
 def test_ridge_exports_parse_back(ridge_result, tmp_path):
-    tr = _csv(ridge_result / "trajectory.csv")
+    tr = read_columns(ridge_result / "trajectory.csv")
     n = tr["time_s"].size
     files = {}
     for fmt in ("kml", "geojson", "czml"):
@@ -404,7 +396,7 @@ def test_the_planner_climbs_through_a_gap_that_is_open_only_high(tmp_path):
     assert (low > 0.2).sum() * 10.0 / 231.0 > 15.0     # metres covered / top speed > t_exp
     out = tmp_path / "gap"
     solved(SCENARIOS.parent / "tests" / "data" / "high_gap.yaml", out)
-    tr = _csv(out / "trajectory.csv")
+    tr = read_columns(out / "trajectory.csv")
     assert tr["distance_km"][-1] < 125.0                 # through the gap, not round (135)
     at_fence = np.argmin(np.abs(tr["x_km"]))
     assert tr["h_m"][at_fence] > 2000.0

@@ -1,13 +1,12 @@
 """The radar-game planner end to end, checked from its outputs with independent code."""
 
-import csv
 import json
 import math
 
 import numpy as np
 import pytest
 import yaml
-from conftest import ROOT, SCENARIOS
+from conftest import ROOT, SCENARIOS, read_columns
 from typer.testing import CliRunner
 
 from radarplan.cli import app
@@ -26,12 +25,6 @@ def _solve(tmp_path, scenario, *args):
     out = tmp_path / "out"
     result = runner.invoke(app, ["solve", str(scenario), "-o", str(out), "--quiet", *args])
     return result, out
-
-
-def _read_csv(path):
-    with path.open() as fh:
-        rows = list(csv.DictReader(fh))
-    return {k: np.array([r[k] for r in rows]) for k in rows[0]}
 
 
 def _intervals_above(t, values, level):
@@ -68,7 +61,7 @@ def test_small_scenario_rules_hold_when_rederived_from_the_csv(small_run):
     # Recompute the detection from the CSV's positions and heading with textbook
     # formulas (numpy atan2, Swerling I, the paper's peaks), then check the game's rules.
     _, out = small_run
-    c = _read_csv(out / "trajectory.csv")
+    c = read_columns(out / "trajectory.csv")
     t = c["time_s"].astype(float)
     x, y, h = c["x_km"].astype(float) * 1e3, c["y_km"].astype(float) * 1e3, c["h_m"].astype(float)
     heading = np.radians(c["heading_deg"].astype(float))
@@ -118,7 +111,7 @@ def test_scenario1_min_fuel_without_radar_rules_is_rejected(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["verdict"]["verdict"] == "lost"
     assert summary["verdict"]["max_exposure_s"] > 15.0
-    c = _read_csv(out / "trajectory.csv")
+    c = read_columns(out / "trajectory.csv")
     assert np.max(np.abs(c["y_km"].astype(float))) < 10.0  # near-straight
     exposures = _intervals_above(c["time_s"].astype(float), c["pd_network"].astype(float), 0.2)
     assert max(b - a for a, b in exposures) > 15.0
@@ -227,7 +220,7 @@ def test_scenario_without_radars(tmp_path):
     path = _scenario(tmp_path, radars=[])
     result, out = _solve(tmp_path, path, "--no-plots")
     assert result.exit_code == 0, result.output
-    c = _read_csv(out / "trajectory.csv")
+    c = read_columns(out / "trajectory.csv")
     assert "pd_R1" not in c and np.all(c["pd_network"].astype(float) == 0.0)
 
 

@@ -4,12 +4,11 @@ Exposures, the stealth-phase Pd and the route are recomputed from each trajector
 with textbook formulas (numpy atan2, Swerling I, network Pd), not taken from the summary.
 """
 
-import csv
 import math
 
 import numpy as np
 import pytest
-from conftest import SCENARIOS
+from conftest import SCENARIOS, read_columns
 from typer.testing import CliRunner
 
 from radarplan.cli import app
@@ -24,12 +23,6 @@ S1_RADARS = [(0.0, 40e3, 35.82e3, -20.0), (0.0, -40e3, 35.82e3, -20.0)]  # x, y,
 # Table 2 as paper_scenario2.yaml reads it: detecting range at 0 dBsm (Pd 0.2).
 S2_RADARS = [(136e3, 192e3, 268e3, 0.0), (280e3, 160e3, 225e3, 0.0), (240e3, 120e3, 120e3, 0.0),
              (120e3, 136e3, 120e3, 0.0), (264e3, 256e3, 52e3, 0.0), (184e3, 304e3, 52e3, 0.0)]
-
-
-def _read(path):
-    with path.open() as fh:
-        rows = list(csv.DictReader(fh))
-    return {k: np.array([r[k] for r in rows]) for k in rows[0]}
 
 
 def network_pd(c, radars, pfa=1e-6, pd_ref=0.2, rcs_dbsm_at=PAPER_PEAKS.dbsm_at):
@@ -79,7 +72,7 @@ def _run(tmp, name, scenario, *args):
     result = runner.invoke(app, ["solve", str(scenario), "-o", str(out), "--quiet", "--no-plots",
                                  *args])
     csv_path = out / "trajectory.csv"
-    return result.exit_code, (_read(csv_path) if csv_path.exists() else None)
+    return result.exit_code, (read_columns(csv_path) if csv_path.exists() else None)
 
 
 @pytest.fixture(scope="module")
