@@ -79,6 +79,7 @@ def end_to_end(path: Path, repeats: int, candidates: int | None,
                         "build_s": st.build_s, "iterations": st.iterations,
                         "status": st.status} for st in p.stages],
             "verdict": p.verdict.label, "candidates": len(p.candidates),
+            "objective": p.result.objective,
         })
     totals = [r["total_s"] for r in runs]
     ipopt = [r["ipopt_s"] for r in runs]
@@ -123,7 +124,8 @@ def per_iteration(n_radars: int, nodes: int, build: ocp.Build | None = None,
     problem = build_problem(s, world, schedule, weights=s.objective.resolved(),
                             refs=references(s, world), interval_s=1e9)
     problem = ocp.Problem([ocp.Phase(**{**vars(problem.phases[0]),
-                                        "mesh": ocp.Mesh.uniform(1, nodes)})])
+                                        "mesh": ocp.Mesh.uniform(1, nodes)})],
+                          parameters=problem.parameters)
     t0 = time.perf_counter()
     r = ocp.solve(problem, guess=guesses.straight_line(s, schedule), max_iterations=iterations,
                   build=build, ipopt_options={"hessian_approximation": hessian})
@@ -158,6 +160,11 @@ def _in_fresh_process(kind: str, **kw) -> dict:
 
 
 def _case(kind: str, kw: dict) -> dict:
+    if kind == "reuse":
+        return {**reuse(Path(kw["path"]), kw["shared"]), "peak_rss_mb": peak_rss_mb()}
+    if kind == "end_to_end":
+        return {**end_to_end(Path(kw["path"]), 1, None, kw["overrides"]),
+                "peak_rss_mb": peak_rss_mb()}
     if kind == "scaling":
         return per_iteration(kw["radars"], kw["nodes"])
     build = ocp.Build(kw.get("derivatives", "assembled"), kw.get("expand", False))
@@ -176,6 +183,54 @@ def scaling(radar_counts: list[int], node_counts: list[int]) -> dict:
         out["radar_exponent"] = _slope(radar_counts, [c["per_iteration_ms"] for c in by_radars])
     if len(node_counts) > 1:
         out["node_exponent"] = _slope(node_counts, [c["per_iteration_ms"] for c in by_nodes])
+    return out
+
+
+# The first plan twice (a second identical run), then other weightings.
+REUSE_WEIGHTS = [{"time": 1.0, "stealth_pd": 1.0, "fuel": 1.0},
+                 {"time": 1.0, "stealth_pd": 1.0, "fuel": 1.0}, {"time": 1.0, "fuel": 1.0},
+                 {"time": 2.0, "stealth_pd": 1.0, "fuel": 1.0}]
+
+
+def reuse(path: Path, shared: bool) -> dict:
+    """A weight sweep planned in one process, with one solver cache shared by the plans
+    (the weights are NLP parameters) or a new one per plan (every NLP built)."""
+    from radarplan.planner.pipeline import Options, plan
+
+    s = load_scenario(path)
+    world = build_world(s)
+    cache = ocp.SolverCache() if shared else None
+    points = []
+    for w in REUSE_WEIGHTS:
+        t0 = time.perf_counter()
+        p = plan(s, world, Options(weights=w, cache=cache))
+        solved = [st for st in p.stages if st.iterations]
+        points.append({"weights": w, "wall_s": time.perf_counter() - t0,
+                       "nlp_build_s": sum(st.build_s for st in p.stages),
+                       "stages": len(solved), "reused": sum(st.reused for st in solved),
+                       "objective": p.result.objective, "verdict": p.verdict.label})
+    return {"scenario": path.name, "shared_cache": shared, "points": points,
+            "wall_s": sum(pt["wall_s"] for pt in points)}
+
+
+def reuse_pair(path: Path) -> dict:
+    fresh = _in_fresh_process("reuse", path=str(path), shared=False)
+    shared = _in_fresh_process("reuse", path=str(path), shared=True)
+    return {"fresh": fresh, "shared": shared, "max_objective_gap": max(
+        abs(a["objective"] - b["objective"]) / abs(a["objective"])
+        for a, b in zip(fresh["points"], shared["points"], strict=True))}
+
+
+def parallel_candidates(path: Path, jobs: list[int]) -> list[dict]:
+    """Every candidate solved (candidate_search: all), serially and in worker processes:
+    the whole planning run, and whether the plans are the same."""
+    out = []
+    for n in jobs:
+        sets = ["solver.candidate_search=all", f"solver.candidate_jobs={n}"]
+        case = _in_fresh_process("end_to_end", path=str(path), overrides=sets)
+        out.append({"jobs": n, "total_s": case["total_s"]["median"],
+                    "objective": case["last_run"]["objective"],
+                    "peak_rss_mb": case["peak_rss_mb"]})
     return out
 
 
@@ -209,6 +264,7 @@ def main(argv=None) -> dict:
                                             1, 1)]
         results["scaling"] = scaling([2], [10])
         results["ablations"] = ablations(2, 10, [0, 2])
+        results["reuse"] = reuse_pair(ROOT / "tests" / "data" / "small_crossing.yaml")
     else:
         results["end_to_end"] = [end_to_end(ROOT / "scenarios" / "far_radar.yaml",
                                             args.repeat, None),
@@ -224,6 +280,9 @@ def main(argv=None) -> dict:
         nodes = [10, 20, 40] if args.quick else [10, 20, 40, 80]
         results["scaling"] = scaling(radars, nodes)
         results["ablations"] = ablations(6, 20)
+        results["reuse"] = reuse_pair(ROOT / "scenarios" / "paper_scenario1.yaml")
+        results["parallel_candidates"] = parallel_candidates(
+            ROOT / "scenarios" / "paper_scenario1.yaml", [1, 2])
     results["finished"] = time.strftime("%Y-%m-%dT%H:%M:%S")
     text = json.dumps(results, indent=2, default=float)
     print(text)

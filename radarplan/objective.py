@@ -116,11 +116,13 @@ def integrand_names() -> list[str]:
     return [name for name, term in TERMS.items() if term.integrand is not None]
 
 
-def phase_cost(weights: dict[str, float], e, q: dict, role: PhaseRole, refs):
-    """The weighted sum of every term's end-of-phase cost (None when nothing applies)."""
+def phase_cost(weights: dict, e, q: dict, role: PhaseRole, refs):
+    """The weighted sum of every term's end-of-phase cost (None when nothing applies).
+    Weights are numbers or symbols (the NLP's parameters: every term is then kept, so
+    that one built NLP serves every weighting)."""
     total = None
     for name, w in weights.items():
-        if not w:
+        if isinstance(w, (int, float)) and not w:
             continue
         c = TERMS[name].cost(e, q, role, refs)
         if c is not None:

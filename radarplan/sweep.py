@@ -69,11 +69,13 @@ def run_sequential(scenario_path: Path, scenario: Scenario, world: World,
     default start and from the previous point's no-rules solve, and the better plan kept
     (won first, then the lower objective): a neighbour's start alone can settle in a worse
     local optimum than the one ``radarplan solve`` finds."""
-    from radarplan import objective
+    from radarplan import objective, ocp
     from radarplan.io import summary, write_result
     from radarplan.planner.pipeline import Options, PlanningError, Reporter, plan
 
-    points, seed = [], None
+    # The weights are the NLPs' parameters: a point re-solves the solvers built for the
+    # points before it wherever its stages have the same structure.
+    points, seed, cache = [], None, ocp.SolverCache()
     for w in weights:
         tries = []
         for start, source in (("default", None), ("neighbour", seed)):
@@ -81,7 +83,7 @@ def run_sequential(scenario_path: Path, scenario: Scenario, world: World,
                 continue
             try:
                 tries.append((start, plan(scenario, world, Options(
-                    weights=w, seed=source, reporter=reporter or Reporter()))))
+                    weights=w, seed=source, reporter=reporter or Reporter(), cache=cache))))
             except PlanningError as exc:
                 failure = str(exc)
         if not tries:

@@ -26,7 +26,7 @@ from radarplan.models.earth import Earth, visibility_factor
 from radarplan.models.fuel import FuelModel
 from radarplan.models.geometry import relative_aspect
 from radarplan.models.numeric import evaluate
-from radarplan.models.radar import Radar, db_to_linear, network_pd
+from radarplan.models.radar import Radar, db_to_linear, network_pd, pd_from_constants
 from radarplan.models.rcs import Peak, PeaksRcs, RcsModel, TableRcs, loudest_rcs_m2
 from radarplan.models.terrain import Dem
 from radarplan.scenario import PeaksRcsSpec, Scenario
@@ -34,6 +34,9 @@ from radarplan.scenario import PeaksRcsSpec, Scenario
 # Floor fields and the NLP's ground spline are sampled on at most this many points a
 # side (the exact checks march the DEM at its own resolution).
 SPLINE_POINTS = 240
+# What the NLP takes of each radar as parameters (``World.radar_values``): its site, the
+# radar equation's constant and ln Pfa.
+RADAR_FIELDS = ("x_m", "y_m", "h_m", "strength", "log_pfa")
 
 
 class Detection(NamedTuple):
@@ -63,13 +66,21 @@ class World:
         """Whether anything can hide the aircraft from a radar."""
         return self.terrain is not None or not self.earth.flat
 
+    def radar_values(self) -> np.ndarray:
+        """Every radar's ``RADAR_FIELDS``, radar after radar."""
+        return np.array([v for r in self.radars for v in (
+            r.x_m, r.y_m, r.h_m, r.strength, math.log(r.pfa))], dtype=float)
+
     def detection_function(self, rcs: RcsModel | None = None,
                            active: frozenset[int] | None = None,
                            smooth_mask: bool = True) -> ca.Function:
-        """state -> the five ``Detection`` outputs, built once per RCS model (and set of
-        modelled radars) and kept: planning asks for it at every stage.  Radars left out
-        of ``active`` see Pd 0 (see ``within_reach``).  Without ``smooth_mask`` nothing
-        hides the aircraft (the numeric paths apply the exact mask themselves)."""
+        """(state, radar values) -> the five ``Detection`` outputs, built once per RCS
+        model (and set of modelled radars) and kept: planning asks for it at every stage.
+        The radars' ``RADAR_FIELDS`` are an input, so that an NLP built on it takes them
+        as parameters; the masks (horizon, terrain) are drawn from the sites as they are.
+        Radars left out of ``active`` see Pd 0 (see ``within_reach``).  Without
+        ``smooth_mask`` nothing hides the aircraft (the numeric paths apply the exact
+        mask themselves)."""
         key = (rcs or self.rcs, active, smooth_mask and self.masks)
         # Peaks models compare by value, so equal models (quiet_rcs) share one Function.
         if key not in self._functions:
@@ -93,14 +104,17 @@ class World:
         return frozenset(keep)
 
     def detect(self, x, rcs: RcsModel | None = None,
-               active: frozenset[int] | None = None) -> Detection:
+               active: frozenset[int] | None = None, radar_values=None) -> Detection:
         """Detection at states ``x``: a CasADi column, or a (6, n) numpy array (then the
-        per-radar outputs are (radars, n) arrays and the network Pd an (n,) array)."""
+        per-radar outputs are (radars, n) arrays and the network Pd an (n,) array).
+        ``radar_values`` (symbols, for the NLP) stand for ``radar_values()``."""
         if isinstance(x, (ca.SX, ca.MX)):
-            return Detection(*self.detection_function(rcs, active)(x))
+            values = ca.DM(self.radar_values()) if radar_values is None else radar_values
+            return Detection(*self.detection_function(rcs, active)(x, values))
         x = np.asarray(x, dtype=float)
         n = 1 if x.ndim == 1 else x.shape[1]
-        net, pd, *rest = evaluate(self.detection_function(rcs, active, smooth_mask=False), x)
+        net, pd, *rest = evaluate(self.detection_function(rcs, active, smooth_mask=False), x,
+                                  self.radar_values())
         shape = (len(self.radars), n)
         pd = np.reshape(pd, shape)
         if self.masks and self.radars:
@@ -175,11 +189,13 @@ class World:
         stride = max(1, math.ceil(max(dem.z.shape) / SPLINE_POINTS))
         return dem.xs[::stride], dem.ys[::stride], stride
 
-    def _visibility(self, k: int, s) -> ca.SX:
-        """The NLP's smooth visibility factor of radar ``k`` at state ``s``."""
-        r = self.radars[k]
+    def _visibility(self, k: int, s, site) -> ca.SX:
+        """The NLP's smooth visibility factor of radar ``k`` at state ``s``: over the
+        sphere from its ``site`` (symbols), over terrain from a field drawn from the site
+        as it is (a moved site is another field, so another NLP)."""
         if self.terrain is None:
-            floor = self.earth.visible_floor_m((s[0] - r.x_m) ** 2 + (s[1] - r.y_m) ** 2, r.h_m)
+            rx, ry, rh = site
+            floor = self.earth.visible_floor_m((s[0] - rx) ** 2 + (s[1] - ry) ** 2, rh)
         else:
             xs, ys, _ = self._spline_grid()
 
@@ -218,24 +234,28 @@ class World:
     def _build_detection(self, rcs: RcsModel, active: frozenset[int] | None,
                          masked: bool) -> ca.Function:
         s = ca.SX.sym("state", N_STATE)
+        values = ca.SX.sym("radars", len(RADAR_FIELDS) * len(self.radars))
         pds, rcs_db, cos_list, sin_list = [], [], [], []
-        for k, r in enumerate(self.radars):
-            c, sn = relative_aspect(s[0], s[1], s[4], r.x_m, r.y_m)
+        for k in range(len(self.radars)):
+            rx, ry, rh, strength, log_pfa = (values[len(RADAR_FIELDS) * k + j]
+                                             for j in range(len(RADAR_FIELDS)))
+            c, sn = relative_aspect(s[0], s[1], s[4], rx, ry)
             if active is not None and k not in active:
                 pds.append(ca.SX(0.0))
                 rcs_db.append(ca.SX(0.0))
             else:
                 db = rcs.dbsm(c, sn)
-                pd = r.pd(self._slant_range_sq(r, s[0], s[1], s[2]), 10.0 ** (db / 10.0))
-                pds.append(pd * self._visibility(k, s) if masked else pd)
+                r_sq = self.earth.slant_range_sq((s[0] - rx) ** 2 + (s[1] - ry) ** 2, rh, s[2])
+                pd = pd_from_constants(strength, log_pfa, r_sq, 10.0 ** (db / 10.0))
+                pds.append(pd * self._visibility(k, s, (rx, ry, rh)) if masked else pd)
                 rcs_db.append(db)
             cos_list.append(c)
             sin_list.append(sn)
         pd_col = _col(pds)
         net = network_pd(pd_col) if pds else ca.SX(0.0)
-        return ca.Function("detection", [s], [net, pd_col, _col(rcs_db), _col(cos_list),
-                                              _col(sin_list)],
-                           ["state"], list(Detection._fields))
+        return ca.Function("detection", [s, values], [net, pd_col, _col(rcs_db),
+                                                      _col(cos_list), _col(sin_list)],
+                           ["state", "radars"], list(Detection._fields))
 
 
 def _col(items):

@@ -63,12 +63,12 @@ class _BoundedLoader(yaml.SafeLoader):
         finally:
             self._depth -= 1
 
-
     def construct_object(self, node, deep=False):
         try:
             return super().construct_object(node, deep)
-        except (ValueError, TypeError, OverflowError, AttributeError) as exc:
-            # An explicit tag the value does not fit (!!int abc, !!float [1]).
+        except (ValueError, TypeError, OverflowError, AttributeError, IndexError) as exc:
+            # An explicit tag the value does not fit (!!int abc, !!float [1], an empty
+            # !!float, which PyYAML indexes past its end).
             tag = node.tag.rsplit(":", 1)[-1]
             raise _fail(node.start_mark, f"the value cannot be read as {tag} "
                                          f"({type(exc).__name__})") from None

@@ -18,3 +18,8 @@ def test_benchmark_smoke_run():
                              "CasADi AD of the whole NLP, SX (before)"}
     # The same NLP whichever way its derivatives are built: the same iterates.
     assert len({a["iterations"] for a in variants.values()}) == 1
+    # A sweep whose plans share a solver cache re-uses built NLPs and plans the same.
+    fresh, shared = results["reuse"]["fresh"], results["reuse"]["shared"]
+    assert not any(p["reused"] for p in fresh["points"])
+    assert any(p["reused"] for p in shared["points"][1:])
+    assert results["reuse"]["max_objective_gap"] < 1e-6

@@ -472,7 +472,8 @@ def test_the_nlp_never_hides_what_the_exact_mask_sees():
     x[2] = world.ground_m(x[0], x[1]) + rng.uniform(50.0, 3000.0, n)
     seen = world.visible(x)[0]
     s = ca.SX.sym("s", 6)
-    smooth = np.array(ca.Function("v", [s], [world._visibility(0, s)])(x)).ravel()
+    site = (world.radars[0].x_m, world.radars[0].y_m, world.radars[0].h_m)
+    smooth = np.array(ca.Function("v", [s], [world._visibility(0, s, site)])(x)).ravel()
     assert seen.sum() > 500 and (~seen).sum() > 500
     assert smooth[seen].min() > 0.99
     assert np.median(smooth[~seen]) < 0.01

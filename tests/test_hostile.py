@@ -71,6 +71,8 @@ CASES = {
     "many_aliases": ("name: x\na: &a 1\nb: [" + ", ".join(["*a"] * 1200) + "]\n", {}, [], 2,
                      "too many aliases"),
     "recursive_anchor": ("name: x\nroute: &r {start: *r}\n", {}, [], 2, "recursive anchor"),
+    "empty_tagged_float": ("name: x\n0: !!float \n", {}, [], 2, ":2:4: the value cannot be "
+                           "read as float"),
     "recursive_list": ("name: x\nradars: &l [*l]\n", {}, [], 2, "recursive anchor"),
     "deep_list": (nested(500), {}, [], 2, "nested deeper than"),
     "deep_mapping": ("name: x\ndescription: " + "{a: " * 300 + "1" + "}" * 300 + "\n", {}, [],

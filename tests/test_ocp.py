@@ -376,12 +376,13 @@ def test_goddard_rocket_refines_to_the_published_altitude(method):
 
 
 def _coupled_problem(mayer):
-    """Two phases, a parameter, path constraints, integrals read by a Mayer cost, a
-    boundary constraint and a link: every kind of term the assembly scatters."""
+    """Two phases, a decision and a fixed parameter, path constraints, integrals read by
+    a Mayer cost, a boundary constraint and a link: every kind of term the assembly
+    scatters."""
     def phase(name, t0):
         return ocp.Phase(
             name, ["x", "v"], ["f"],
-            lambda x, u, t, p: ca.vertcat(x[1], u[0] * p[0] - 0.1 * x[1] ** 2 + ca.sin(t)),
+            lambda x, u, t, p: ca.vertcat(x[1], u[0] * p[0] - p[1] * x[1] ** 2 + ca.sin(t)),
             control_bounds={"f": (-5, 5)}, t0=t0, tf=(0.5, 6.0),
             lagrange=lambda x, u, t, p: 0.1 * u[0] ** 2 * ca.cos(x[0]),
             integrals=lambda x, u, t, p: ca.vertcat(x[0] ** 2 * u[0], ca.exp(0.1 * x[1] * t)),
@@ -393,8 +394,10 @@ def _coupled_problem(mayer):
     first = phase("a", 0.0)
     first.initial = {"x": 0.0, "v": 0.0}
     return ocp.Problem([first, phase("b", (0.5, 6.0))],
-                       parameters=[ocp.Parameter("gain", 0.5, 2.0, 1.0)],
-                       links=[ocp.Link("a", "b", lambda a, b, p: b.q[0] - a.q[1] * b.tf * p[0],
+                       parameters=[ocp.Parameter("gain", 0.5, 2.0, 1.0),
+                                   ocp.Parameter("drag", value=0.1)],
+                       links=[ocp.Link("a", "b", lambda a, b, p: b.q[0] - a.q[1] * b.tf * p[0]
+                                       * p[1] ** 2,
                                        -20.0, 20.0)])
 
 
@@ -408,21 +411,21 @@ def test_assembled_derivatives_match_casadi_on_the_whole_nlp():
     problem = _coupled_problem(lambda e, p: e.q[0] / (e.tf - e.t0) + e.tf * e.xf[1] ** 2)
     for method in ("lg", "lgr"):
         tr = transcribe(problem, METHODS[method], _initial_vector(problem, None))
-        a, z = tr.assembled, tr.nlp["x"]
+        a, z, theta = tr.assembled, tr.nlp["x"], tr.nlp["p"]
         rng = np.random.default_rng(7)
         z0 = tr.to_scaled(tr.v0) + 0.05 * rng.normal(size=z.numel())
         lam, sigma = rng.normal(size=tr.lbg.size), 1.3
-        whole = ca.Function("whole", [z], [ca.jacobian(tr.nlp["g"], z),
-                                           ca.gradient(tr.nlp["f"], z),
-                                           ca.hessian(sigma * tr.nlp["f"] +
-                                                      ca.dot(ca.DM(lam), tr.nlp["g"]), z)[0]])
-        jac, grad, hess = (m.full() for m in whole(z0))
-        none = ca.DM(0, 1)
-        assert np.allclose(a.jac_g(z0, none)[1].full(), jac, rtol=1e-10, atol=1e-10)
-        assert np.allclose(a.grad_f(z0, none)[1].full().ravel(), grad.ravel(), rtol=1e-10,
+        whole = ca.Function("whole", [z, theta], [
+            ca.jacobian(tr.nlp["g"], z), ca.gradient(tr.nlp["f"], z),
+            ca.hessian(sigma * tr.nlp["f"] + ca.dot(ca.DM(lam), tr.nlp["g"]), z)[0]])
+        drag = 0.37   # not the problem's own value: the parameter must reach every term
+        jac, grad, hess = (m.full() for m in whole(z0, drag))
+        assert np.allclose(a.jac_g(z0, drag)[1].full(), jac, rtol=1e-10, atol=1e-10)
+        assert np.allclose(a.grad_f(z0, drag)[1].full().ravel(), grad.ravel(), rtol=1e-10,
                            atol=1e-10)
-        assert np.allclose(a.hess_lag(z0, none, sigma, lam).full(), np.triu(hess), rtol=1e-9,
+        assert np.allclose(a.hess_lag(z0, drag, sigma, lam).full(), np.triu(hess), rtol=1e-9,
                            atol=1e-9)
+        assert not np.allclose(whole(z0, 0.1)[0].full(), jac)
 
 
 def test_an_endpoint_cost_nonlinear_in_two_integrals_falls_back_to_whole_nlp_derivatives():
@@ -435,3 +438,68 @@ def test_an_endpoint_cost_nonlinear_in_two_integrals_falls_back_to_whole_nlp_der
     r = ocp.solve(ocp.Problem([ph]))
     assert r.transcription.assembled.hess_lag is None
     assert r.success and r.objective == pytest.approx(0.5, rel=1e-6)
+
+
+def _gain_problem(gain_in_graph=None, nodes=8):
+    """x' = k u from x(0) = 0 to x(1) = 1, least int u^2: u = 1/k, J = 1/k^2.  ``k`` is a
+    fixed parameter (value 2), or the constant ``gain_in_graph``."""
+    def rate(x, u, t, p):
+        return (p[0] if gain_in_graph is None else gain_in_graph) * u[0]
+    ph = ocp.Phase("p", ["x"], ["u"], rate, initial={"x": 0.0}, final={"x": 1.0}, t0=0.0,
+                   tf=1.0, lagrange=lambda x, u, t, p: u[0] ** 2,
+                   mesh=ocp.Mesh.uniform(1, nodes))
+    return ocp.Problem([ph], parameters=[ocp.Parameter("k", value=2.0)])
+
+
+def test_a_fixed_parameter_is_an_nlp_input_re_solved_with_new_values_without_a_build():
+    cache = ocp.SolverCache()
+    first = ocp.solve(_gain_problem(), cache=cache)
+    assert first.success and first.objective == pytest.approx(0.25, rel=1e-8)
+    assert first.parameters == {"k": 2.0} and not first.stats.reused
+    again = ocp.solve(_gain_problem(), values={"k": 4.0}, cache=cache)
+    assert again.success and again.objective == pytest.approx(1 / 16, rel=1e-8)
+    assert again.parameters == {"k": 4.0} and again.stats.reused == 1
+    assert cache.hits == 1 and len(cache) == 1
+    with pytest.raises(ocp.ProblemDefinitionError, match="gain"):
+        ocp.solve(_gain_problem(), values={"gain": 1.0})
+
+
+def test_the_solver_cache_rebuilds_when_a_constant_in_the_graph_or_the_mesh_changes():
+    cache = ocp.SolverCache()
+    baked = ocp.solve(_gain_problem(gain_in_graph=2.0), cache=cache)
+    other = ocp.solve(_gain_problem(gain_in_graph=3.0), cache=cache)
+    finer = ocp.solve(_gain_problem(gain_in_graph=3.0, nodes=9), cache=cache)
+    assert (baked.stats.reused, other.stats.reused, finer.stats.reused) == (0, 0, 0)
+    assert other.objective == pytest.approx(1 / 9, rel=1e-8)
+    assert finer.objective == pytest.approx(1 / 9, rel=1e-8)
+    same = ocp.solve(_gain_problem(gain_in_graph=3.0, nodes=9), cache=cache)
+    assert same.stats.reused == 1 and same.objective == pytest.approx(1 / 9, rel=1e-8)
+    # Other bounds on the same structure (and scaling): re-solved, to the new optimum,
+    # x(1) = 0.8: u = 0.4, J = 0.16.
+    moved = _gain_problem(gain_in_graph=2.0)
+    moved.phases[0].final = {"x": 0.8}
+    shifted = ocp.solve(moved, cache=cache)
+    assert shifted.stats.reused == 1 and shifted.objective == pytest.approx(0.16, rel=1e-8)
+    # A bound that changes the scaling (the guess now spans 0 to 3): built afresh, so
+    # that a re-used NLP is always the one a build would give.
+    moved.phases[0].final = {"x": 3.0}
+    far = ocp.solve(moved, cache=cache)
+    assert far.stats.reused == 0 and far.objective == pytest.approx(2.25, rel=1e-8)
+
+
+def test_a_portable_result_restores_in_another_process_to_the_same_trajectory():
+    import pickle
+
+    problem = _gain_problem()
+    r = ocp.solve(problem, values={"k": 3.0}, method="lgr")
+    assert r.success
+    back = ocp.restore(problem, pickle.loads(pickle.dumps(r.portable())))
+    for ph in ("p",):
+        a, b = r.phase(ph), back.phase(ph)
+        tt = np.linspace(a.t0, a.tf, 23)
+        assert np.array_equal(a.state(tt), b.state(tt))
+        assert np.array_equal(a.control(tt), b.control(tt))
+        assert np.array_equal(a.costate, b.costate)
+        assert a.layout.phase.mesh == b.layout.phase.mesh
+    assert back.objective == r.objective and back.parameters == {"k": 3.0}
+    assert back.status == r.status and back.transcription.method == "lgr"

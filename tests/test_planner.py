@@ -366,3 +366,51 @@ def test_a_solve_that_is_feasible_and_only_optimising_is_not_called_stalled():
     watch = StallWatch()
     assert not any(watch.stalled({"infeasibility": 1e-5 * (2 + (k % 5)) if k > 20 else 1.0})
                    for k in range(900))
+
+
+def _planned(overrides, cache=None):
+    from radarplan.planner.pipeline import Options, plan
+
+    s = load_scenario(SMALL, overrides)
+    return plan(s, build_world(s), Options(cache=cache))
+
+
+def test_a_shared_solver_cache_gives_the_fresh_plans_and_rebuilds_on_a_new_structure():
+    from radarplan import ocp
+
+    cache = ocp.SolverCache()
+    first = _planned([], cache)
+    again = _planned([], cache)
+    solved = [s for s in again.stages if s.iterations]
+    assert solved and all(s.reused for s in solved)
+    assert again.result.objective == first.result.objective
+    # A moved radar is a new value of the same NLP's parameters: re-used, and the plan
+    # is the one a fresh build finds for the moved radar, not the old one.
+    moved = ["radars.0.x_km=4"]
+    cached, fresh = _planned(moved, cache), _planned(moved)
+    assert any(s.reused for s in cached.stages)
+    assert cached.result.objective == pytest.approx(fresh.result.objective, rel=1e-9)
+    assert abs(cached.result.objective - first.result.objective) > 1e-6
+    # Another radar, another RCS, another mesh: new structures, built afresh.
+    radar = "{name: R%d, x_km: 0, y_km: %d, detection: {range_km: 10, rcs_dbsm: -20, pd: 0.2}}"
+    for change in ([f"radars=[{radar % (1, 15)}, {radar % (2, -18)}]"],
+                   ["uav.rcs={base_rcs_dbsm: -20, peaks: [{azimuth_deg: 90, rcs_dbsm: 12, "
+                    "width_deg: 2}]}"], ["solver.nodes_per_phase=11"]):
+        other = _planned(change, cache)
+        assert not any(s.reused for s in other.stages), change
+
+
+def test_candidates_solved_in_worker_processes_give_the_serial_plan(tmp_path):
+    from conftest import solved
+
+    every = ["--set", "solver.schedule_candidates=3", "--set", "solver.candidate_search=all"]
+    serial = solved(SMALL, tmp_path / "serial", *every)
+    parallel = solved(SMALL, tmp_path / "parallel", *every, "--set", "solver.candidate_jobs=2")
+    a, b = (json.loads((d / "summary.json").read_text()) for d in (serial, parallel))
+    assert len(a["schedule"]["candidates"]) >= 2
+    assert a["objective"]["value"] == b["objective"]["value"]
+    assert [c["objective"] for c in a["schedule"]["candidates"]] == \
+        [c["objective"] for c in b["schedule"]["candidates"]]
+    ca_, cb = (read_columns(d / "trajectory.csv") for d in (serial, parallel))
+    for column in ("time_s", "x_km", "y_km", "h_m", "pd_network"):
+        assert np.array_equal(ca_[column], cb[column]), column

@@ -66,10 +66,11 @@ class Earth:
         formula.  CasADi or numpy."""
         if self.flat:
             return 0.0 * ground_sq
-        reach = float(self.horizon_m(max(radar_height_m, 0.0)))
         if _is_symbolic(ground_sq):
+            reach = ca.sqrt(2.0 * self.radius_m * ca.fmax(radar_height_m, 0.0))
             beyond = ca.fmax(ca.sqrt(ground_sq + 1.0) - reach, 0.0)
         else:
+            reach = float(self.horizon_m(max(radar_height_m, 0.0)))
             beyond = np.maximum(np.sqrt(ground_sq) - reach, 0.0)
         return beyond ** 2 / (2.0 * self.radius_m)
 

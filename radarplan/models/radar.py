@@ -62,6 +62,11 @@ class Radar:
     def snr0(self) -> float:
         return float(snr_for_pd(self.ref_pd, self.pfa))
 
+    @property
+    def strength(self) -> float:
+        """SNR0 R0^4 / sigma0: the radar equation's constant, SNR = strength sigma / R^4."""
+        return self.snr0 * self.ref_range_m**4 / self.ref_rcs_m2
+
     def snr(self, slant_range_sq_m2, rcs_m2):
         """Radar equation (2) from the squared slant range, so no sqrt enters the NLP."""
         r_sq = slant_range_sq_m2 + _RANGE_FLOOR_M2
@@ -79,6 +84,14 @@ class Radar:
             return float("inf")  # Pd falls to Pfa only at infinite range
         ratio = self.snr0 / needed * rcs_m2 / self.ref_rcs_m2
         return float(self.ref_range_m * ratio**0.25)
+
+
+def pd_from_constants(strength, log_pfa, slant_range_sq_m2, rcs_m2):
+    """``Radar.pd`` from its constants as values or symbols (the NLP's parameters):
+    ``Pfa ** (1 / (1 + strength sigma / R^4))``."""
+    r_sq = slant_range_sq_m2 + _RANGE_FLOOR_M2
+    snr = strength * rcs_m2 / (r_sq * r_sq)
+    return ca.exp(log_pfa / (1.0 + snr))
 
 
 def _is_numeric(value) -> bool:

@@ -5,6 +5,7 @@ and call ``solve``; see docs/ocp.md.
 """
 
 from radarplan.ocp.bounds import Bounds
+from radarplan.ocp.cache import SolverCache
 from radarplan.ocp.collocation import METHODS, Collocation, Gauss, Radau
 from radarplan.ocp.guess import Guess
 from radarplan.ocp.mesh import Refinement, refine_mesh, refine_problem
@@ -20,11 +21,20 @@ from radarplan.ocp.problem import (
     ProblemDefinitionError,
 )
 from radarplan.ocp.solution import PhaseSolution
-from radarplan.ocp.solve import Build, Result, RoundStats, SolveStats, Status, solve
+from radarplan.ocp.solve import (
+    Build,
+    Result,
+    RoundStats,
+    Saved,
+    SolveStats,
+    Status,
+    restore,
+    solve,
+)
 
 __all__ = [
     "BoundaryConstraint", "Bounds", "Build", "Collocation", "Endpoints", "Gauss", "Guess", "Link",
     "METHODS", "Mesh", "Parameter", "PathConstraint", "Phase", "PhaseSolution", "Problem",
     "ProblemDefinitionError", "Radau", "Refinement", "Result", "RoundStats", "SolveStats",
-    "Status", "refine_mesh", "refine_problem", "solve",
+    "Saved", "SolverCache", "Status", "refine_mesh", "refine_problem", "restore", "solve",
 ]

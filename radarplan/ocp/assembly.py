@@ -23,9 +23,10 @@ import scipy.sparse as sp
 
 @dataclass
 class Family:
-    """``fn(v, c) -> out`` with ``v = [z-variables at idx[k], aggregates]`` and constants
-    ``consts[k]``; output ``o`` of instance ``k`` adds ``coef * out`` to row ``row`` (a
-    negative row is the objective) for every target ``(k, o, row, coef)``."""
+    """``fn(v, c, theta) -> out`` with ``v = [z-variables at idx[k], aggregates]``,
+    constants ``consts[k]`` and the NLP's parameters ``theta`` (the same for all);
+    output ``o`` of instance ``k`` adds ``coef * out`` to row ``row`` (a negative row is
+    the objective) for every target ``(k, o, row, coef)``."""
 
     fn: ca.Function
     idx: np.ndarray
@@ -72,10 +73,10 @@ def _nonzeros(m) -> ca.SX:
 class _Local:
     """One family's derivatives on its own small function."""
 
-    jac: ca.Function        # (v, c) -> nonzeros of d out / d v
+    jac: ca.Function        # (v, c, theta) -> nonzeros of d out / d v
     jac_rows: np.ndarray
     jac_cols: np.ndarray
-    hess: ca.Function       # (v, c, mu) -> (upper-triangle nonzeros of d2(mu'out)/dv2,
+    hess: ca.Function       # (v, c, theta, mu) -> (upper-triangle nonzeros of d2(mu'out)/dv2,
     hess_rows: np.ndarray   #               d(mu'out)/d aggregates)
     hess_cols: np.ndarray
     # Nonlinear in two aggregates: a dense Hessian block over every node summed, which
@@ -86,7 +87,8 @@ class _Local:
 def _local(fn: ca.Function, n_var: int) -> _Local:
     v = ca.SX.sym("v", fn.size1_in(0))
     c = ca.SX.sym("c", fn.size1_in(1))
-    out = fn(v, c)
+    theta = ca.SX.sym("theta", fn.size1_in(2))
+    out = fn(v, c, theta)
     mu = ca.SX.sym("mu", out.numel())
     weighted = ca.dot(mu, out)
     jac = ca.jacobian(out, v)
@@ -94,8 +96,9 @@ def _local(fn: ca.Function, n_var: int) -> _Local:
     jr, jc = _triplets(jac)
     hr, hc = _triplets(hess)
     grad_agg = ca.gradient(weighted, v)[n_var:]
-    return _Local(ca.Function(f"{fn.name()}_jac", [v, c], [_nonzeros(jac)]), jr, jc,
-                  ca.Function(f"{fn.name()}_hess", [v, c, mu], [_nonzeros(hess), grad_agg]),
+    return _Local(ca.Function(f"{fn.name()}_jac", [v, c, theta], [_nonzeros(jac)]), jr, jc,
+                  ca.Function(f"{fn.name()}_hess", [v, c, theta, mu],
+                              [_nonzeros(hess), grad_agg]),
                   hr, hc, bool(np.any((hr >= n_var) & (hc >= n_var))))
 
 
@@ -186,11 +189,11 @@ class _Summed:
     values: ca.MX       # the source family's Jacobian nonzeros the gradient is made of
 
 
-def assemble(z: ca.MX, phys: ca.MX, scale: np.ndarray, families: list[Family],
+def assemble(z: ca.MX, phys: ca.MX, theta: ca.MX, scale: np.ndarray, families: list[Family],
              aggregates: list[Aggregate], linear: ca.MX, row_scale: np.ndarray) -> Assembled:
     """f and g (``g = (linear + family targets) / row_scale``) and their derivatives in the
-    scaled variables ``z`` (``phys = scale * z + shift``).  An aggregate must sum a family
-    listed before every family that reads it."""
+    scaled variables ``z`` (``phys = scale * z + shift``), with parameters ``theta``.
+    An aggregate must sum a family listed before every family that reads it."""
     n_z, n_g = z.numel(), row_scale.size
     inv = 1.0 / np.append(row_scale, 1.0)
     lin_fn = ca.Function("linear", [z], [linear, ca.jacobian(linear, z)])
@@ -213,8 +216,8 @@ def assemble(z: ca.MX, phys: ca.MX, scale: np.ndarray, families: list[Family],
             shared = ca.vertcat(*[summed[a].value for a in fam.aggregates])
             v = ca.vertcat(v, ca.repmat(shared, 1, fam.n))
         c = ca.DM(fam.consts.T) if fam.consts.size else ca.DM(0, fam.n)
-        out = ca.vec(fam.fn.map(fam.n)(v, c))
-        jf = ca.vec(local.jac.map(fam.n)(v, c)) if local.jac_rows.size else ca.MX(0, 1)
+        out = ca.vec(fam.fn.map(fam.n)(v, c, theta))
+        jf = ca.vec(local.jac.map(fam.n)(v, c, theta)) if local.jac_rows.size else ca.MX(0, 1)
         nnz = local.jac_rows.size
         k, o, r, coef = fam.target_arrays()
         r = np.where(r < 0, n_g, r)
@@ -262,7 +265,7 @@ def assemble(z: ca.MX, phys: ca.MX, scale: np.ndarray, families: list[Family],
             mu = mu + ca.mtimes(select.T, w)
         if not local.hess_rows.size and not fam.aggregates:
             continue
-        hz, grad_agg = local.hess.map(fam.n)(ev.v, ev.c, ca.reshape(mu, n_out, fam.n))
+        hz, grad_agg = local.hess.map(fam.n)(ev.v, ev.c, theta, ca.reshape(mu, n_out, fam.n))
         hz = ca.vec(hz)
         nh = local.hess_rows.size
         inst = np.repeat(np.arange(fam.n), nh)
@@ -289,7 +292,7 @@ def assemble(z: ca.MX, phys: ca.MX, scale: np.ndarray, families: list[Family],
     full = ca.sparsity_cast(jac_nz, jac_sp)
     hess_sp, hess_nz = hess.build()
     h = ca.sparsity_cast(hess_nz, hess_sp) if hess_sp.nnz() else ca.MX(n_z, n_z)
-    p = ca.MX.sym("p", 0)
+    p = theta
     return Assembled(
         f=f, g=g,
         grad_f=ca.Function("grad_f", [z, p], [f, ca.densify(full[n_g, :].T)], ["x", "p"],

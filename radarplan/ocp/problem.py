@@ -185,10 +185,20 @@ class Link:
 
 @dataclass(frozen=True)
 class Parameter:
+    """A static parameter: a decision variable within [lower, upper], or, given a
+    ``value``, fixed: an input of the built NLP rather than a constant in it, so that
+    ``solve(..., values={name: v})`` re-solves with another value without building again
+    (Dymos's ``opt=False``, cvxpy's Parameter)."""
+
     name: str
     lower: float = -INF
     upper: float = INF
     guess: float | None = None
+    value: float | None = None
+
+    @property
+    def fixed(self) -> bool:
+        return self.value is not None
 
 
 @dataclass
@@ -216,8 +226,26 @@ class Problem:
             for n in (link.phase_a, link.phase_b):
                 if n not in names:
                     raise ProblemDefinitionError(f"link names unknown phase {n!r}")
+        names = [par.name for par in self.parameters]
+        if len(set(names)) != len(names):
+            raise ProblemDefinitionError("parameter names must be unique")
         for par in self.parameters:
             as_interval((par.lower, par.upper), f"parameter {par.name!r}")
+            if par.fixed and not np.isfinite(par.value):
+                raise ProblemDefinitionError(f"parameter {par.name!r}: value must be finite")
+
+    def fixed_values(self, values: Mapping[str, float] | None = None) -> np.ndarray:
+        """The fixed parameters' values in order, ``values`` overriding the problem's."""
+        values = dict(values or {})
+        fixed = [par for par in self.parameters if par.fixed]
+        unknown = set(values) - {par.name for par in fixed}
+        if unknown:
+            raise ProblemDefinitionError(f"values: {', '.join(sorted(unknown))} is not a fixed "
+                                         "parameter of the problem")
+        out = np.array([float(values.get(par.name, par.value)) for par in fixed])
+        if not np.all(np.isfinite(out)):
+            raise ProblemDefinitionError("values: every fixed parameter needs a finite value")
+        return out
 
     def phase_index(self, name: str) -> int:
         return [ph.name for ph in self.phases].index(name)

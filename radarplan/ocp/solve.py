@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import time
 from collections.abc import Callable, Mapping
@@ -11,6 +12,7 @@ import casadi as ca
 import numpy as np
 
 from radarplan.ocp.bounds import Bounds, scaled_bounds
+from radarplan.ocp.cache import SolverCache
 from radarplan.ocp.collocation import METHODS
 from radarplan.ocp.guess import DefaultGuess, Guess, pick
 from radarplan.ocp.mesh import Refinement, interval_errors, refine_problem
@@ -82,6 +84,7 @@ class RoundStats:
     inf_du: float | None = None
     estimate_s: float = 0.0       # the mesh error estimate after the solve
     eval_s: float = 0.0           # of ipopt_s, spent evaluating the NLP's functions
+    reused: bool = False          # the NLP came built (``reuse`` or a ``SolverCache``)
 
 
 @dataclass
@@ -104,6 +107,11 @@ class SolveStats:
     def ipopt_s(self) -> float:
         return sum(r.ipopt_s for r in self.rounds)
 
+    @property
+    def reused(self) -> int:
+        """Rounds whose NLP was not built for them."""
+        return sum(r.reused for r in self.rounds)
+
 
 @dataclass
 class Result:
@@ -118,10 +126,22 @@ class Result:
     errors: dict[str, np.ndarray] = field(default_factory=dict)
     mesh_converged: bool | None = None
     transcription: Transcription | None = None
+    vector: np.ndarray | None = None        # the physical decision vector
+    multipliers: np.ndarray | None = None   # constraint multipliers, physical rows
 
     @property
     def success(self) -> bool:
         return self.status in (Status.CONVERGED, Status.ACCEPTABLE)
+
+    def portable(self) -> Saved:
+        """This result with nothing of CasADi in it, to send to another process (see
+        ``restore``)."""
+        tr = self.transcription
+        return Saved(tr.method, {ph.name: ph.mesh for ph in tr.problem.phases}, self.vector,
+                     {ph.name: ph.costate for ph in self.phases},
+                     np.array([self.parameters[p.name] for p in tr.problem.parameters
+                               if p.fixed]),
+                     {k: v for k, v in vars(self).items() if k in _SAVED_FIELDS})
 
     def phase(self, name: str) -> PhaseSolution:
         for ph in self.phases:
@@ -163,13 +183,46 @@ class Result:
     __call__ = sol
 
 
+_SAVED_FIELDS = ("status", "message", "objective", "max_violation", "stats",
+                 "worst_constraint", "mesh_converged")
+
+
+@dataclass
+class Saved:
+    """What ``Result.portable`` keeps: the method, meshes, vectors and scalars."""
+
+    method: str
+    meshes: dict
+    vector: np.ndarray
+    costates: dict
+    fixed: np.ndarray
+    fields: dict
+
+
+def restore(problem: Problem, saved: Saved) -> Result:
+    """The ``Result`` of ``saved`` on ``problem``: a problem with the same phases, states
+    and controls as the one it was solved on (the meshes come from ``saved``; the
+    constraints may differ), laid out again, not solved."""
+    phases = [dataclasses.replace(ph, mesh=saved.meshes[ph.name]) for ph in problem.phases]
+    problem = dataclasses.replace(problem, phases=tuple(phases))
+    tr = transcribe(problem, METHODS[saved.method], lambda layouts, p: saved.vector,
+                    derivatives=False)
+    params = _parameter_values(tr, saved.vector, saved.fixed)
+    phases = _phase_solutions(tr, saved.vector)
+    for ph in phases:
+        ph.costate = saved.costates[ph.name]
+    return Result(phases=phases, parameters=params, transcription=tr, vector=saved.vector,
+                  **saved.fields)
+
+
 def solve(problem: Problem, method: str = "lg", guess=None, *,
           tolerance: float = 1e-8, max_iterations: int = 3000,
           max_wall_time_s: float | None = None, refine: Refinement | None = None,
           ipopt_options: Mapping | None = None, warm_start: bool = False,
           on_iteration: Callable[[dict], bool | None] | None = None,
           verbose: bool = False, build: Build | None = None, bounds: Bounds | None = None,
-          reuse: Result | None = None) -> Result:
+          reuse: Result | None = None, values: Mapping[str, float] | None = None,
+          cache: SolverCache | None = None) -> Result:
     """Transcribe ``problem`` with ``method`` ('lg' Gauss or 'lgr' Radau) and solve it.
 
     ``guess`` is None, a dict of phase name -> ``Guess``, or a previous ``Result`` (any
@@ -179,8 +232,10 @@ def solve(problem: Problem, method: str = "lg", guess=None, *,
     scaled constraint violation of every IPOPT iterate, and may return True to stop.
     ``bounds`` solves with other path-constraint and end-time bounds than the problem's;
     ``reuse``, a Result of this same ``problem`` object, re-solves its NLP without
-    building it again (its scaling, IPOPT options and whether it has an iteration
-    callback stay those of the first solve).
+    building it again (its scaling and IPOPT options stay those of the first solve).
+    ``values`` overrides fixed parameters' values.  With ``cache``, an NLP of the same
+    structure solved before (other bounds, fixed values or guess) is re-solved instead of
+    built (see ``SolverCache``).
     """
     if method not in METHODS:
         raise ProblemDefinitionError(f"unknown method {method!r}; choose one of "
@@ -188,16 +243,16 @@ def solve(problem: Problem, method: str = "lg", guess=None, *,
     options = dict(tol=tolerance, max_iter=max_iterations, print_level=5 if verbose else 0,
                    sb="yes", mu_strategy="adaptive")
     options.update(ipopt_options or {})
+    # One budget for the whole refined run, not one per round; kept by the iteration
+    # callback, since IPOPT's own wall limit is fixed when its NLP is built.
     deadline = None if max_wall_time_s is None else time.perf_counter() + max_wall_time_s
+    fixed = problem.fixed_values(values)
     stats = SolveStats()
     current, result = problem, None
     rounds = refine.max_rounds if refine else 0
     for k in range(rounds + 1):
-        if deadline is not None:
-            # One budget for the whole refined run, not one per round.
-            options["max_wall_time"] = max(deadline - time.perf_counter(), 1e-3)
         run = _Run(METHODS[method], options, on_iteration, warm_start and k == 0,
-                   build or Build(), bounds)
+                   build or Build(), bounds, fixed, deadline, cache)
         result = _solve_once(current, guess if k == 0 else result, run, stats, k,
                              reuse if k == 0 else None)
         if refine is None or not result.success:
@@ -235,7 +290,7 @@ def _initial_vector(problem: Problem, guess):
             v[lay.x] = np.asarray(x).T.ravel()
             v[lay.u] = np.asarray(u).T.ravel()
             previous_end = (tf, dict(zip(ph.states, np.asarray(x)[:, -1], strict=True)))
-        for i, par in enumerate(problem.parameters):
+        for i, par in enumerate(p for p in problem.parameters if not p.fixed):
             if isinstance(guess, Result) and par.name in guess.parameters:
                 v[p_slice.start + i] = guess.parameters[par.name]
             elif par.guess is not None:
@@ -297,6 +352,8 @@ class _IterationCallback(ca.Callback):
 
     def eval(self, arg):
         self.iteration += 1
+        if self.fn is None:
+            return [0]
         g = np.asarray(arg[ca.nlpsol_out().index("g")]).ravel()
         excess = np.maximum(self.lbg - g, g - self.ubg)
         k = int(np.argmax(excess)) if excess.size else 0
@@ -318,51 +375,83 @@ class _Run:
     warm: bool
     build: Build
     bounds: Bounds | None
+    fixed: np.ndarray
+    deadline: float | None
+    cache: SolverCache | None
+
+    def key(self) -> tuple:
+        """What, besides the NLP's structure, a built solver is made with."""
+        return (self.scheme.name, self.warm, self.build, tuple(sorted(
+            (k, repr(v)) for k, v in self.options.items())))
+
+
+def _transcription(problem, guess, run: _Run, reuse):
+    """A built transcription of ``problem``, the physical initial point, and whether the
+    NLP was built before."""
+    tr = reuse.transcription if reuse is not None else None
+    if tr is not None and tr.problem is problem and tr.solver is not None:
+        return tr, _initial_vector(problem, guess)(tr.layouts, tr.p), True
+    laid = transcribe(problem, run.scheme, _initial_vector(problem, guess), derivatives=False)
+    if run.cache is not None:
+        built = run.cache.get((laid.structure_key, run.key()))
+        if built is not None:
+            return built.rebound(laid), laid.v0, True
+    _build_solver(laid, run)
+    if run.cache is not None:
+        run.cache.put((laid.structure_key, run.key()), laid)
+    return laid, laid.v0, False
+
+
+def _build_solver(tr: Transcription, run: _Run) -> None:
+    build = run.build
+    a = tr.build_derivatives()
+    opts = {"expand": build.expand, "print_time": False, "record_time": True,
+            "ipopt": dict(run.options)}
+    if build.derivatives == "assembled" and a.hess_lag is not None:
+        functions = {"grad_f": a.grad_f, "jac_g": a.jac_g, "hess_lag": a.hess_lag}
+        if build.expand:
+            functions = {k: f.expand() for k, f in functions.items()}
+        opts.update(functions)
+    elif build.derivatives == "assembled":
+        opts["expand"] = True   # what the assembly leaves out, CasADi differentiates
+    # Always there, so that a solver built without a progress function can be re-solved
+    # with one, and the deadline is kept on every re-solve.
+    tr.callback = _IterationCallback(tr.n_variables, tr.lbg, tr.ubg, tr.g_labels, None)
+    opts["iteration_callback"] = tr.callback
+    if run.warm:
+        opts["ipopt"].update(warm_start_init_point="yes", warm_start_bound_push=1e-6,
+                             warm_start_mult_bound_push=1e-6, mu_init=1e-4)
+    tr.solver = ca.nlpsol("ocp", "ipopt", tr.nlp, opts)
 
 
 def _solve_once(problem, guess, run: _Run, stats, round_no, reuse=None):
-    on_iteration, build = run.on_iteration, run.build
+    on_iteration = run.on_iteration
     t_build = time.perf_counter()
-    tr = reuse.transcription if reuse is not None else None
-    if tr is not None and tr.problem is problem and tr.solver is not None:
-        v0 = _initial_vector(problem, guess)(tr.layouts, tr.p)
-    else:
-        tr = transcribe(problem, run.scheme, _initial_vector(problem, guess))
-        v0 = tr.v0
-        opts = {"expand": build.expand, "print_time": False, "record_time": True,
-                "ipopt": dict(run.options)}
-        a = tr.assembled
-        if build.derivatives == "assembled" and a.hess_lag is not None:
-            functions = {"grad_f": a.grad_f, "jac_g": a.jac_g, "hess_lag": a.hess_lag}
-            if build.expand:
-                functions = {k: f.expand() for k, f in functions.items()}
-            opts.update(functions)
-        elif build.derivatives == "assembled":
-            opts["expand"] = True   # what the assembly leaves out, CasADi differentiates
-        if on_iteration is not None:
-            tr.callback = _IterationCallback(tr.n_variables, tr.lbg, tr.ubg, tr.g_labels,
-                                             on_iteration)
-            opts["iteration_callback"] = tr.callback
-        if run.warm:
-            opts["ipopt"].update(warm_start_init_point="yes", warm_start_bound_push=1e-6,
-                                 warm_start_mult_bound_push=1e-6, mu_init=1e-4)
-        tr.solver = ca.nlpsol("ocp", "ipopt", tr.nlp, opts)
+    tr, v0, reused = _transcription(problem, guess, run, reuse)
     lbx, ubx, lbg, ubg = scaled_bounds(tr, run.bounds)
-    if tr.callback is not None:
-        tr.callback.lbg, tr.callback.ubg, tr.callback.iteration = lbg, ubg, 0
-        tr.callback.fn = on_iteration or (lambda info: None)
+    timed_out = []
+
+    def watch(info):
+        if run.deadline is not None and time.perf_counter() > run.deadline:
+            timed_out.append(True)
+            return True
+        return bool(on_iteration(info)) if on_iteration is not None else False
+
+    tr.callback.lbg, tr.callback.ubg, tr.callback.iteration = lbg, ubg, 0
+    tr.callback.labels, tr.callback.fn = tr.g_labels, watch
     z0 = np.clip(tr.to_scaled(v0), lbx, ubx)
     build_s = time.perf_counter() - t_build
     t_solve = time.perf_counter()
-    out = tr.solver(x0=z0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+    out = tr.solver(x0=z0, p=run.fixed, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
     solve_s = time.perf_counter() - t_solve
     st = tr.solver.stats()
-    status = status_from_ipopt(st.get("return_status", "unknown"), bool(st.get("success")))
+    status = Status.TIME_LIMIT if timed_out else status_from_ipopt(
+        st.get("return_status", "unknown"), bool(st.get("success")))
     z = np.asarray(out["x"]).ravel()
     lam_g = np.asarray(out["lam_g"]).ravel() / np.where(tr.g_scale > 0, tr.g_scale, 1.0)
     g = np.asarray(out["g"]).ravel()
     result = _extract(tr, z, g, lam_g, float(out["f"]), status,
-                      st.get("return_status", "unknown"), (lbx, ubx, lbg, ubg))
+                      st.get("return_status", "unknown"), (lbx, ubx, lbg, ubg), run.fixed)
     ipopt_s = float(st.get("t_wall_total", solve_s))
     eval_s = sum(float(v) for k, v in st.items() if k.startswith("t_wall_nlp_"))
     stats.rounds.append(RoundStats(
@@ -370,7 +459,7 @@ def _solve_once(problem, guess, run: _Run, stats, round_no, reuse=None):
         status=status, iterations=int(st.get("iter_count", 0)), build_s=build_s,
         solve_s=solve_s, ipopt_s=ipopt_s, eval_s=eval_s, objective=result.objective,
         n_variables=tr.n_variables, n_constraints=int(tr.lbg.size),
-        inf_pr=_last(st, "inf_pr"), inf_du=_last(st, "inf_du")))
+        inf_pr=_last(st, "inf_pr"), inf_du=_last(st, "inf_du"), reused=reused))
     return result
 
 
@@ -379,25 +468,37 @@ def _last(stats: dict, key: str) -> float | None:
     return float(values[-1]) if values else None
 
 
-def _extract(tr: Transcription, z, g, lam_g, objective, status, message, bounds) -> Result:
+def _extract(tr: Transcription, z, g, lam_g, objective, status, message, bounds,
+             fixed: np.ndarray) -> Result:
     v = tr.to_physical(z)
+    violation, worst = _max_violation(tr, z, g, *bounds)
+    return Result(status=status, message=message, objective=objective,
+                  phases=_phase_solutions(tr, v, lam_g),
+                  parameters=_parameter_values(tr, v, fixed), max_violation=violation,
+                  worst_constraint=worst, stats=SolveStats(), transcription=tr, vector=v,
+                  multipliers=lam_g)
+
+
+def _parameter_values(tr: Transcription, v: np.ndarray, fixed: np.ndarray) -> dict:
+    decision, values = iter(v[tr.p]), iter(fixed)
+    return {par.name: float(next(values) if par.fixed else next(decision))
+            for par in tr.problem.parameters}
+
+
+def _phase_solutions(tr: Transcription, v: np.ndarray, lam_g: np.ndarray | None = None):
     phases = []
     for lay in tr.layouts:
         ph = lay.phase
         t0, tf = float(v[lay.t0]), float(v[lay.tf])
         x = v[lay.x].reshape(lay.n_points, ph.n_x).T
         u = v[lay.u].reshape(lay.n_col, ph.n_u).T
-        costate = _costates(lay, lam_g)
+        costate = None if lam_g is None else _costates(lay, lam_g)
         phases.append(PhaseSolution(
             name=ph.name, states=ph.states, controls=ph.controls, t0=t0, tf=tf,
             t=t0 + (tf - t0) * (lay.tau_points + 1.0) / 2.0, x=x,
             t_col=t0 + (tf - t0) * (lay.tau_col + 1.0) / 2.0, u=u, costate=costate,
             layout=lay))
-    params = {par.name: float(v[tr.p.start + i]) for i, par in enumerate(tr.problem.parameters)}
-    violation, worst = _max_violation(tr, z, g, *bounds)
-    return Result(status=status, message=message, objective=objective, phases=phases,
-                  parameters=params, max_violation=violation, worst_constraint=worst,
-                  stats=SolveStats(), transcription=tr)
+    return phases
 
 
 def _costates(lay, lam_g: np.ndarray) -> np.ndarray:

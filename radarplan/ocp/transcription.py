@@ -1,9 +1,10 @@
 """Transcribe a multi-phase problem into one NLP over a flat, scaled decision vector.
 
 Per phase the decision block is ``[t0, tf, X (n_x x M, column-major), U (n_u x C)]``;
-static parameters come last.  Physical values are ``scale * z + shift`` with
-scales taken from the bounds (or, where a bound is infinite, from the initial guess), so
-IPOPT sees variables of order one; each dynamics defect is divided by its state's scale.
+static parameters come last; fixed parameters are the NLP's input ``p`` instead.
+Physical values are ``scale * z + shift`` with scales taken from the bounds (or, where a
+bound is infinite, from the initial guess) and rounded up to powers of two, so IPOPT sees
+variables of order one; each dynamics defect is divided by its state's scale.
 
 The nonlinear terms are small functions of one node's (or one phase end's) variables,
 a phase's integrals the node quadrature of its integrands; their derivatives are
@@ -13,7 +14,8 @@ and collocation points lie is the collocation scheme's (``collocation.py``).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import hashlib
+from dataclasses import dataclass, field, replace
 
 import casadi as ca
 import numpy as np
@@ -79,21 +81,33 @@ class PhaseLayout:
 
 
 @dataclass
+class _Structure:
+    """What the derivatives are assembled from (``Transcription.build_derivatives``)."""
+
+    z: ca.MX
+    phys: ca.MX
+    theta: ca.MX
+    families: list[Family]
+    aggregates: list[Aggregate]
+    linear: ca.MX
+    digest: str          # what identifies the NLP's structure (see ``structure_key``)
+
+
+@dataclass
 class Transcription:
     problem: Problem
     method: str
-    nlp: dict
-    lbx: np.ndarray
-    ubx: np.ndarray
-    lbg: np.ndarray
-    ubg: np.ndarray
+    x_bounds: tuple[np.ndarray, np.ndarray]   # physical variable and row bounds
+    g_bounds: tuple[np.ndarray, np.ndarray]
     scale: np.ndarray
     shift: np.ndarray
     g_scale: np.ndarray
     g_labels: list[str]
     v0: np.ndarray              # the physical initial point the scaling was taken from
     layouts: list[PhaseLayout]
-    p: slice
+    p: slice                    # the decision parameters
+    structure: _Structure
+    nlp: dict = field(default_factory=dict)
     assembled: Assembled | None = None
     solver: ca.Function | None = None   # the nlpsol built on it, kept for re-solves
     callback: object | None = None
@@ -101,6 +115,46 @@ class Transcription:
     @property
     def n_variables(self) -> int:
         return self.scale.size
+
+    @property
+    def lbx(self) -> np.ndarray:
+        return (self.x_bounds[0] - self.shift) / self.scale
+
+    @property
+    def ubx(self) -> np.ndarray:
+        return (self.x_bounds[1] - self.shift) / self.scale
+
+    @property
+    def lbg(self) -> np.ndarray:
+        return self.g_bounds[0] / self.g_scale
+
+    @property
+    def ubg(self) -> np.ndarray:
+        return self.g_bounds[1] / self.g_scale
+
+    @property
+    def structure_key(self) -> str:
+        """Equal for two transcriptions whose NLPs differ only in bounds, fixed parameter
+        values and the initial point: every nonlinear function as serialised SX (each
+        constant it holds included), the index maps, the meshes, the rows and their
+        labels, and the scaling (so a re-used NLP is exactly the one a build would give)."""
+        return self.structure.digest
+
+    def build_derivatives(self) -> Assembled:
+        st = self.structure
+        if self.assembled is None:
+            self.assembled = assemble(st.z, st.phys, st.theta, self.scale, st.families,
+                                      st.aggregates, st.linear, self.g_scale)
+            self.nlp = {"x": st.z, "p": st.theta, "f": self.assembled.f,
+                        "g": self.assembled.g}
+        return self.assembled
+
+    def rebound(self, other: Transcription) -> Transcription:
+        """``other``'s problem, bounds and initial point on this one's built NLP (same
+        ``structure_key``)."""
+        return replace(self, problem=other.problem, x_bounds=other.x_bounds,
+                       g_bounds=other.g_bounds, g_labels=other.g_labels, v0=other.v0,
+                       layouts=other.layouts)
 
     def to_physical(self, z: np.ndarray) -> np.ndarray:
         return self.scale * np.asarray(z).ravel() + self.shift
@@ -182,10 +236,17 @@ def _bound_rows(values, n: int, label: str) -> np.ndarray:
     return arr
 
 
+def power_of_two(values) -> np.ndarray:
+    """The power of two at or above each value: a scale that multiplies exactly, and
+    that neighbouring problems (another guess, another p_low) share, so that their NLPs
+    are the same and a built one serves them all (``structure_key``)."""
+    return np.exp2(np.ceil(np.log2(np.asarray(values, dtype=float))))
+
+
 def _scale_from(lo, hi, guess_mag):
     """Affine scaling of one variable: the bounded range if finite, else the guess size."""
     finite = np.isfinite(lo) & np.isfinite(hi) & (hi > lo)
-    scale = np.where(finite, hi - lo, np.maximum(guess_mag, 1.0))
+    scale = power_of_two(np.where(finite, hi - lo, np.maximum(guess_mag, 1.0)))
     shift = np.where(finite, 0.5 * (np.where(finite, lo, 0.0) + np.where(finite, hi, 0.0)), 0.0)
     return scale, shift
 
@@ -202,12 +263,17 @@ def _phase_scaling(lay: PhaseLayout, v0: np.ndarray, scale: np.ndarray, shift: n
         s, c = _scale_from(lo, hi, mag)
         scale[sl], shift[sl] = np.tile(s, count), np.tile(c, count)
     span = max(abs(v0[lay.t0]), abs(v0[lay.tf]), abs(v0[lay.tf] - v0[lay.t0]))
-    scale[lay.t0] = scale[lay.tf] = span if span > 0 else 1.0
+    scale[lay.t0] = scale[lay.tf] = power_of_two(span) if span > 0 else 1.0
 
 
-def transcribe(problem: Problem, scheme: Collocation, guess_physical) -> Transcription:
-    """Build the NLP.  ``guess_physical(layouts)`` returns the physical initial vector."""
+def transcribe(problem: Problem, scheme: Collocation, guess_physical,
+               derivatives: bool = True) -> Transcription:
+    """Build the NLP.  ``guess_physical(layouts, p_slice)`` returns the physical initial
+    vector.  Without ``derivatives`` only its structure is laid out (enough for its
+    ``structure_key``); ``build_derivatives`` finishes it."""
     n_p = len(problem.parameters)
+    is_fixed = tuple(par.fixed for par in problem.parameters)
+    decision = [par for par in problem.parameters if not par.fixed]
     layouts, offset = [], 0
     for phase in problem.phases:
         node_fn, path_sizes, n_q = node_function(phase, n_p)
@@ -216,22 +282,23 @@ def transcribe(problem: Problem, scheme: Collocation, guess_physical) -> Transcr
         lay.n_path = sum(path_sizes)
         layouts.append(lay)
         offset = lay.u.stop
-    p_slice = slice(offset, offset + n_p)
-    n_z = offset + n_p
+    p_slice = slice(offset, offset + len(decision))
+    n_z = p_slice.stop
     lo, hi = np.full(n_z, -np.inf), np.full(n_z, np.inf)
     for lay in layouts:
         _variable_bounds(lay, lo, hi)
-    for i, par in enumerate(problem.parameters):
+    for i, par in enumerate(decision):
         lo[p_slice.start + i], hi[p_slice.start + i] = par.lower, par.upper
     v0 = guess_physical(layouts, p_slice)
     scale, shift = np.ones(n_z), np.zeros(n_z)
     for lay in layouts:
         _phase_scaling(lay, np.clip(v0, lo, hi), scale, shift)
-    for i, par in enumerate(problem.parameters):
+    for i, par in enumerate(decision):
         j = p_slice.start + i
         scale[j], shift[j] = _scale_from(np.array(par.lower), np.array(par.upper),
                                          np.array(abs(v0[j])))
     z = ca.MX.sym("z", n_z)
+    theta = ca.MX.sym("p", n_p - len(decision))
     phys = z * ca.DM(scale) + ca.DM(shift)
     p_idx = np.arange(p_slice.start, p_slice.stop)
     cons = _Constraints()
@@ -242,7 +309,7 @@ def transcribe(problem: Problem, scheme: Collocation, guess_physical) -> Transcr
     for lay in layouts:
         ph = lay.phase
         xs = ca.reshape(phys[lay.x], ph.n_x, lay.n_points)
-        node = _node_family(lay, p_idx)
+        node = _node_family(lay, p_idx, is_fixed)
         families.append(node)
         n_x, k_all = ph.n_x, np.arange(lay.n_col)
         lay.defect_rows, lay.quad_rows = _collocated(lay, scheme, xs, scale[lay.x][:n_x], node,
@@ -253,7 +320,7 @@ def transcribe(problem: Problem, scheme: Collocation, guess_physical) -> Transcr
                                             for c, n in sizes]) for side in ("lower", "upper"))
             mag = np.fmax(np.where(np.isfinite(lower), abs(lower), 0.0),
                           np.where(np.isfinite(upper), abs(upper), 0.0))
-            pscale = np.where(mag > 0, mag, 1.0)
+            pscale = power_of_two(np.where(mag > 0, mag, 1.0))
             names = [f"{ph.name} path {c.name}" for c, n in sizes for _ in range(n)]
             rows = add(None, np.tile(lower, lay.n_col), np.tile(upper, lay.n_col),
                        np.tile(pscale, lay.n_col), names * lay.n_col,
@@ -276,16 +343,48 @@ def transcribe(problem: Problem, scheme: Collocation, guess_physical) -> Transcr
         ends.append(_end_indices(lay))
         phase_aggs.append(lay_aggs)
         if ph.mayer or ph.boundary:
-            families.append(_endpoint_family(lay, ends[-1], p_idx, lay_aggs, add))
-    _links(problem, layouts, ends, phys, p_idx, scale, add, families, phase_aggs)
-    lbg, ubg, g_scale = cons.arrays()
+            families.append(_endpoint_family(lay, ends[-1], p_idx, is_fixed, lay_aggs, add))
+    _links(problem, layouts, ends, phys, p_idx, is_fixed, scale, add, families, phase_aggs)
+    g_lo, g_hi, g_scale = cons.arrays()
     linear = ca.vertcat(*cons.g) if cons.g else ca.MX(0, 1)
-    assembled = assemble(z, phys, scale, families, aggregates, linear, g_scale)
-    nlp = {"x": z, "f": assembled.f, "g": assembled.g}
-    return Transcription(problem=problem, method=scheme.name, nlp=nlp, lbx=(lo - shift) / scale,
-                         ubx=(hi - shift) / scale, lbg=lbg, ubg=ubg, scale=scale, shift=shift,
-                         g_scale=g_scale, g_labels=cons.labels, v0=v0, layouts=layouts,
-                         p=p_slice, assembled=assembled)
+    structure = _Structure(z, phys, theta, families, aggregates, linear,
+                           _digest(problem, scheme.name, layouts, families, aggregates,
+                                   cons.labels, is_fixed, (scale, shift, g_scale)))
+    tr = Transcription(problem=problem, method=scheme.name, x_bounds=(lo, hi),
+                       g_bounds=(g_lo, g_hi), scale=scale, shift=shift, g_scale=g_scale,
+                       g_labels=cons.labels, v0=v0, layouts=layouts, p=p_slice,
+                       structure=structure)
+    if derivatives:
+        tr.build_derivatives()
+    return tr
+
+
+def _digest(problem: Problem, method: str, layouts, families, aggregates, labels,
+            is_fixed, scaling) -> str:
+    """What ``Transcription.structure_key`` compares.  The linear rows are determined by
+    the meshes, the variables, which of their bounds are finite (the rows between nodes),
+    the row labels and the scaling; every nonlinear term by its family."""
+    h = hashlib.sha256()
+
+    def put(*items):
+        for item in items:
+            h.update(item if isinstance(item, bytes) else repr(item).encode())
+            h.update(b"|")
+
+    put(method, problem.link_phases, is_fixed, labels, *(a.tobytes() for a in scaling))
+    for lay in layouts:
+        ph = lay.phase
+        put(ph.name, ph.states, ph.controls, ph.mesh, ph.bound_between_nodes)
+        for bounds, names in ((ph.state_bounds, ph.states), (ph.control_bounds, ph.controls)):
+            lo, hi = ph.bounds_vector(bounds, names)
+            put(np.isfinite(lo).tobytes(), np.isfinite(hi).tobytes())
+    for fam in families:
+        k, o, r, c = fam.target_arrays()
+        put(fam.fn.serialize(), fam.idx.tobytes(), np.asarray(fam.consts).tobytes(),
+            fam.aggregates, k.tobytes(), o.tobytes(), r.tobytes(), c.tobytes())
+    for agg in aggregates:
+        put(agg.family, agg.k.tobytes(), agg.o.tobytes(), agg.coef.tobytes())
+    return h.hexdigest()
 
 
 OBJECTIVE = -1   # the target row of objective terms
@@ -316,19 +415,34 @@ def _collocated(lay: PhaseLayout, scheme: Collocation, xs, x_scale, node: Family
     return defects, quad
 
 
-def _node_family(lay: PhaseLayout, p_idx: np.ndarray) -> Family:
+def _theta(is_fixed) -> ca.SX:
+    return ca.SX.sym("theta", sum(is_fixed))
+
+
+def _user_parameters(decision, theta, is_fixed):
+    """The problem's parameter column, in its order, from the decision ones and the
+    fixed ones (``theta``, the NLP's input)."""
+    parts, d, f = [], 0, 0
+    for fixed in is_fixed:
+        parts.append(theta[f] if fixed else decision[d])
+        f, d = f + fixed, d + (not fixed)
+    return ca.vertcat(*parts) if parts else ca.SX(0, 1)
+
+
+def _node_family(lay: PhaseLayout, p_idx: np.ndarray, is_fixed) -> Family:
     """h * rate, path, h * running cost and h * integrands at one collocation node, from
     its state, control, the phase's end times and the parameters."""
     ph = lay.phase
     n_p = p_idx.size
     v = ca.SX.sym("v", ph.n_x + ph.n_u + 2 + n_p)
-    tau = ca.SX.sym("tau")
+    tau, theta = ca.SX.sym("tau"), _theta(is_fixed)
     x, u = v[:ph.n_x], v[ph.n_x:ph.n_x + ph.n_u]
-    t0, tf, p = v[ph.n_x + ph.n_u], v[ph.n_x + ph.n_u + 1], v[ph.n_x + ph.n_u + 2:]
+    t0, tf = v[ph.n_x + ph.n_u], v[ph.n_x + ph.n_u + 1]
+    p = _user_parameters(v[ph.n_x + ph.n_u + 2:], theta, is_fixed)
     h = (tf - t0) / 2.0
     rate, cost, path, integrand = lay.node_fn(x, u, t0 + h * (tau + 1.0), p)
     out = ca.vertcat(h * rate, path, h * cost, h * integrand)
-    fn = ca.Function(f"node_{ph.name}_nlp", [v, tau], [out])
+    fn = ca.Function(f"node_{ph.name}_nlp", [v, tau, theta], [out])
     k = np.arange(lay.n_col)
     idx = np.hstack([
         lay.x.start + lay.col_points[:, None] * ph.n_x + np.arange(ph.n_x)[None, :],
@@ -351,15 +465,17 @@ def _endpoints(ends, q) -> Endpoints:
     return Endpoints(ends[0], ends[1:1 + n_x], ends[1 + n_x], ends[2 + n_x:], q)
 
 
-def _endpoint_family(lay: PhaseLayout, end_idx: np.ndarray, p_idx, aggs, add) -> Family:
+def _endpoint_family(lay: PhaseLayout, end_idx: np.ndarray, p_idx, is_fixed, aggs,
+                     add) -> Family:
     """A phase's boundary constraints and Mayer cost, from its endpoints and integrals."""
     ph = lay.phase
     n_e, n_p = end_idx.size, p_idx.size
-    v = ca.SX.sym("e", n_e + n_p + len(aggs))
-    e, p = _endpoints(v[:n_e], v[n_e + n_p:]), v[n_e:n_e + n_p]
+    v, theta = ca.SX.sym("e", n_e + n_p + len(aggs)), _theta(is_fixed)
+    e = _endpoints(v[:n_e], v[n_e + n_p:])
+    p = _user_parameters(v[n_e:n_e + n_p], theta, is_fixed)
     values = [ca.vec(ca.SX(c.fn(e, p))) for c in ph.boundary]
     mayer = ca.SX(ph.mayer(e, p)) if ph.mayer else ca.SX(0.0)
-    fn = ca.Function(f"ends_{ph.name}", [v, ca.SX.sym("c", 0)],
+    fn = ca.Function(f"ends_{ph.name}", [v, ca.SX.sym("c", 0), theta],
                      [ca.vertcat(*values, mayer)])
     fam = Family(fn, np.concatenate([end_idx, p_idx]).astype(int)[None, :], np.zeros((1, 0)),
                  aggregates=aggs)
@@ -442,14 +558,13 @@ class _Constraints:
         return slice(self.rows - n, self.rows)
 
     def arrays(self):
-        """Scaled lower and upper bounds, and the row scales."""
+        """Physical lower and upper bounds, and the row scales."""
         if not self.g:
             return np.zeros(0), np.zeros(0), np.zeros(0)
-        scales = np.concatenate(self.scales)
-        return np.concatenate(self.lbg) / scales, np.concatenate(self.ubg) / scales, scales
+        return np.concatenate(self.lbg), np.concatenate(self.ubg), np.concatenate(self.scales)
 
 
-def _links(problem, layouts, ends, phys, p_idx, scale, add, families, phase_aggs):
+def _links(problem, layouts, ends, phys, p_idx, is_fixed, scale, add, families, phase_aggs):
     """Continuity between consecutive phases (linear) and the problem's own links."""
     names = [ph.name for ph in problem.phases]
     if problem.link_phases:
@@ -467,14 +582,15 @@ def _links(problem, layouts, ends, phys, p_idx, scale, add, families, phase_aggs
         ia, ib = names.index(link.phase_a), names.index(link.phase_b)
         na, nb, n_p = ends[ia].size, ends[ib].size, p_idx.size
         qa, qb = layouts[ia].n_q, layouts[ib].n_q
-        v = ca.SX.sym("ends", na + nb + n_p + qa + qb)
+        v, theta = ca.SX.sym("ends", na + nb + n_p + qa + qb), _theta(is_fixed)
         q0 = na + nb + n_p
         expr = ca.vec(ca.SX(link.fn(_endpoints(v[:na], v[q0:q0 + qa]),
-                                    _endpoints(v[na:na + nb], v[q0 + qa:]), v[na + nb:q0])))
+                                    _endpoints(v[na:na + nb], v[q0 + qa:]),
+                                    _user_parameters(v[na + nb:q0], theta, is_fixed))))
         label = f"link {link.phase_a}->{link.phase_b}"
         rows = add(None, _bound_rows(link.lower, expr.numel(), label),
                    _bound_rows(link.upper, expr.numel(), label), 1.0, label, n=expr.numel())
-        fam = Family(ca.Function(f"link_{ia}_{ib}", [v, ca.SX.sym("c", 0)], [expr]),
+        fam = Family(ca.Function(f"link_{ia}_{ib}", [v, ca.SX.sym("c", 0), theta], [expr]),
                      np.concatenate([ends[ia], ends[ib], p_idx]).astype(int)[None, :],
                      np.zeros((1, 0)), aggregates=phase_aggs[ia] + phase_aggs[ib])
         fam.target(0, np.arange(expr.numel()), np.arange(rows.start, rows.stop), 1.0)

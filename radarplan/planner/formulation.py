@@ -30,7 +30,7 @@ from radarplan.models.numeric import evaluate
 from radarplan.models.rcs import RcsModel
 from radarplan.planner.types import PhasePlan, Schedule, Sector
 from radarplan.scenario import MIN_EXPOSURE_S, PhaseKind, Scenario
-from radarplan.world import World
+from radarplan.world import RADAR_FIELDS, World
 
 STEALTH_PD = "stealth_pd"
 # The lateral load factor is split into its positive and negative parts, so that the
@@ -123,13 +123,18 @@ def control_bounds(scenario: Scenario) -> dict[str, tuple[float, float]]:
 
 
 class _Models:
-    """What objective integrands may ask of the physics at a node (radarplan.objective)."""
+    """What objective integrands may ask of the physics at a node (radarplan.objective),
+    the radars' constants read from the NLP's parameters ``p`` (see ``at``)."""
 
-    def __init__(self, world: World, rcs: RcsModel | None, active: frozenset[int]):
-        self.world, self.rcs, self.active = world, rcs, active
+    def __init__(self, world: World, rcs: RcsModel | None, active: frozenset[int], p=None):
+        self.world, self.rcs, self.active, self.p = world, rcs, active, p
+
+    def at(self, p) -> _Models:
+        return _Models(self.world, self.rcs, self.active, p)
 
     def detect(self, x):
-        return self.world.detect(x, self.rcs, self.active)
+        return self.world.detect(x, self.rcs, self.active,
+                                 self.p[:len(RADAR_FIELDS) * len(self.world.radars)])
 
     def pd(self, x):
         return self.detect(x).pd_network
@@ -141,6 +146,18 @@ class _Models:
                                              abs_turn_rate=abs_turn)
 
 
+def parameters(world: World, weights: dict[str, float]) -> list[ocp.Parameter]:
+    """The NLP's fixed parameters: every radar's ``RADAR_FIELDS``, then every objective
+    term's weight.  Values, not constants in the graph, so that an NLP built for one
+    scenario is re-solved for another that differs in them (a moved or stronger radar,
+    other weights) with no build (``ocp.SolverCache``)."""
+    n = len(RADAR_FIELDS)
+    return [ocp.Parameter(f"radar{k // n + 1}_{RADAR_FIELDS[k % n]}", value=float(v))
+            for k, v in enumerate(world.radar_values())] + \
+        [ocp.Parameter(f"weight_{name}", value=float(weights.get(name, 0.0)))
+         for name in objective.TERMS]
+
+
 def build_problem(scenario: Scenario, world: World, schedule: Schedule, *,
                   weights: dict[str, float], refs: References,
                   rcs: RcsModel | None = None, p_low: float | None = None,
@@ -149,7 +166,7 @@ def build_problem(scenario: Scenario, world: World, schedule: Schedule, *,
     """The OCP of one schedule.  ``rcs`` and ``p_low`` override the scenario's (the
     stealth-route solve uses a peak-free RCS, continuation solves a relaxed level);
     ``end_windows`` bound each phase's end time (to hold a schedule's shape while its
-    path is reshaped)."""
+    path is reshaped).  Radars and weights enter as fixed parameters (``parameters``)."""
     game = scenario.game
     p_low = game.p_low if p_low is None else p_low
     models = _Models(world, rcs, radars_in_reach(scenario, world))
@@ -168,10 +185,10 @@ def build_problem(scenario: Scenario, world: World, schedule: Schedule, *,
         return dynamics(x, aircraft_controls(u), G0)
 
     def integrands(x, u, t, p):
-        return ca.vertcat(*(term.integrand(x, u, models) for term in integrated))
+        return ca.vertcat(*(term.integrand(x, u, models.at(p)) for term in integrated))
 
     def network_pd(x, u, t, p):
-        return models.pd(x)
+        return models.at(p).pd(x)
 
     # A small control-effort term picks one plan among near-equal ones (singular arcs of
     # the load-factor model) and keeps the controls smooth enough to re-interpolate.
@@ -198,14 +215,14 @@ def build_problem(scenario: Scenario, world: World, schedule: Schedule, *,
             tf=_end_window(end_windows, i, t_max, points[plan.leg + 1].arrival_max_s
                            if last_of_leg[plan.leg] == i else None), duration=duration,
             integrals=integrands, path=path, lagrange=effort,
-            mayer=_mayer(weights, role, refs),
+            mayer=_mayer(role, refs, len(world.radar_values())),
             mesh=ocp.Mesh.uniform(intervals, scenario.solver.nodes_per_phase)))
     links = []
     for i, j, interior in runs:
         if interior and i != j:
             links.append(ocp.Link(names[i], names[j], lambda a, b, p: b.tf - a.t0,
                                   game.t_loss_s, np.inf))
-    return ocp.Problem(phases, links=links)
+    return ocp.Problem(phases, parameters=parameters(world, weights), links=links)
 
 
 def _start_conditions(scenario: Scenario) -> dict[str, float]:
@@ -281,11 +298,12 @@ def _end_window(windows, i: int, t_max: float, latest: float | None) -> tuple[fl
     return lo, hi
 
 
-def _mayer(weights: dict[str, float], role: objective.PhaseRole, refs: References):
+def _mayer(role: objective.PhaseRole, refs: References, first_weight: int):
     names = objective.integrand_names()
 
     def mayer(e, p):
         q = {name: e.q[k] for k, name in enumerate(names)}
+        weights = {name: p[first_weight + k] for k, name in enumerate(objective.TERMS)}
         cost = objective.phase_cost(weights, e, q, role, refs)
         return 0.0 if cost is None else cost
     return mayer
@@ -295,6 +313,6 @@ def _sector_fn(models: _Models, sec: Sector):
     c, s = math.cos(sec.centre_rad), math.sin(sec.centre_rad)
 
     def fn(x, u, t, p):
-        seen = models.detect(x)
+        seen = models.at(p).detect(x)
         return seen.cos_az[sec.radar] * c + seen.sin_az[sec.radar] * s
     return fn

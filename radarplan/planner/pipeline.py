@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass, field
 
 from radarplan import ocp
+from radarplan.interrupt import Interrupted
 from radarplan.planner.session import (
     BudgetSpent,
     CandidateRecord,
@@ -18,7 +20,7 @@ from radarplan.planner.session import (
 )
 from radarplan.scenario import Scenario
 from radarplan.text import count
-from radarplan.world import World
+from radarplan.world import World, build_world
 
 __all__ = ["CandidateRecord", "Options", "Plan", "PlanningError", "Reporter", "StageRecord",
            "plan"]
@@ -31,13 +33,15 @@ class Options:
     candidate_budget: int | None = None
     reporter: Reporter = field(default_factory=Reporter)
     seed: ocp.Result | None = None   # a neighbouring plan's no-rules solve (sweeps)
+    # Built solvers to re-use: share one across the plans of a sweep or a batch.
+    cache: ocp.SolverCache | None = None
 
 
 def plan(scenario: Scenario, world: World, options: Options | None = None) -> Plan:
     """Run every stage; the returned plan carries its verdict (won or lost)."""
     opts = options or Options()
     session = PlannerSession(scenario, world, opts.weights or scenario.objective.resolved(),
-                             opts.reporter)
+                             opts.reporter, opts.cache)
     free, no_rules = session.no_rules_solve(opts.seed)
     if not opts.rules:
         session.reporter.stage("verify")
@@ -58,40 +62,99 @@ def plan(scenario: Scenario, world: World, options: Options | None = None) -> Pl
     solver = scenario.solver
     best: Plan | None = None
     records: list[CandidateRecord] = []
-    for k, cand in enumerate(tried, start=1):
-        if k > 1 and time.perf_counter() - session.started > solver.planning_budget_s:
-            session.reporter.note(f"planning budget {solver.planning_budget_s:g} s spent: "
-                                  f"{count(len(tried) - k + 1, 'candidate')} not tried")
+    jobs = min(workers(solver.candidate_jobs), len(tried))
+    outcomes = parallel_candidates(session, tried, (profile, samples, crossings, manual),
+                                   jobs) if jobs > 1 else serial_candidates(
+        session, tried, (profile, samples, crossings, manual))
+    for k, outcome in enumerate(outcomes, start=1):
+        if outcome is None:
             break
-        session.reporter.stage(f"candidate {k}/{len(tried)}: {cand.label}")
-        t_cand = time.perf_counter()
-        schedule, ends = session.layout(cand, profile, crossings, manual, arcs)
-        try:
-            result, steps = session.solve_candidate(schedule, ends, profile, samples)
-        except BudgetSpent as exc:
-            session.reporter.note(str(exc))
-            break
-        if not result.success:
-            records.append(CandidateRecord(cand.label, schedule.describe(), "failed", None,
-                                           "none", time.perf_counter() - t_cand))
+        record, candidate = outcome
+        records.append(record)
+        if candidate is None:
             continue
-        candidate = session.refine(session.verify(schedule, result, steps))
-        records.append(CandidateRecord(cand.label, schedule.describe(),
-                                       candidate.result.status.value, candidate.result.objective,
-                                       candidate.verdict.label, time.perf_counter() - t_cand,
-                                       candidate.verdict.reasons))
         if best is None or _better(candidate, best):
             best = candidate
         if candidate.won and solver.candidate_search == "until_won" and k < len(tried):
             session.reporter.note(f"candidate {k} won: {count(len(tried) - k, 'other candidate')} "
                                   "not tried (solver.candidate_search: all tries them)")
             break
+    if hasattr(outcomes, "close"):
+        outcomes.close()
     if best is None:
         raise PlanningError(session.diagnose())
     best.candidates = records
     best.stages = session.stages
     best.no_rules = no_rules
     return best
+
+
+def workers(jobs: int) -> int:
+    """``solver.candidate_jobs``: 0 is one worker per core."""
+    return jobs if jobs > 0 else max(1, os.cpu_count() or 1)
+
+
+def serial_candidates(session: PlannerSession, tried, shared):
+    """Each candidate's (record, verified plan or None) in order; None once the budget
+    is spent."""
+    budget = session.scenario.solver.planning_budget_s
+    for k, cand in enumerate(tried, start=1):
+        if k > 1 and session.remaining_s() <= 0:
+            session.reporter.note(f"planning budget {budget:g} s spent: "
+                                  f"{count(len(tried) - k + 1, 'candidate')} not tried")
+            yield None
+            return
+        session.reporter.stage(f"candidate {k}/{len(tried)}: {cand.label}")
+        try:
+            yield session.try_candidate(cand, *shared)
+        except BudgetSpent as exc:
+            session.reporter.note(str(exc))
+            yield None
+            return
+
+
+def parallel_candidates(session: PlannerSession, tried, shared, jobs: int):
+    """As ``serial_candidates``, the candidates solved at once in ``jobs`` worker
+    processes (IPOPT is not thread-safe) and handed back in order, so the plan kept is
+    the serial search's; the workers are stopped when the caller closes the generator
+    (a candidate won and the rest are not needed)."""
+    import multiprocessing
+
+    session.reporter.stage(f"candidates 1-{len(tried)} in {jobs} worker processes")
+    spent = time.perf_counter() - session.started
+    context = multiprocessing.get_context("spawn")
+    pool = context.Pool(jobs)
+    try:
+        pending = [pool.apply_async(_candidate_in_worker, (
+            session.scenario, session.weights, spent, cand, shared)) for cand in tried]
+        for k, job in enumerate(pending, start=1):
+            while not job.ready():
+                job.wait(2.0)
+                if session.reporter.stopped():
+                    raise Interrupted(f"stopped while candidate {k} was solved")
+            outcome = job.get()
+            if outcome is None:
+                yield None
+                return
+            record, saved, stages = outcome
+            session.stages.extend(stages)
+            for stage in stages:
+                session.reporter.finished(stage)
+            yield record, None if saved is None else session.restore(saved)
+    finally:
+        pool.terminate()
+        pool.join()
+
+
+def _candidate_in_worker(scenario: Scenario, weights, spent_s: float, cand, shared):
+    """One candidate in a worker process: (record, portable plan or None, its stages)."""
+    session = PlannerSession(scenario, build_world(scenario), weights)
+    session.started -= spent_s   # the budget is the whole command's
+    try:
+        record, candidate = session.try_candidate(cand, *shared)
+    except BudgetSpent:
+        return None
+    return record, None if candidate is None else session.portable(candidate), session.stages
 
 
 def _better(a: Plan, b: Plan) -> bool:

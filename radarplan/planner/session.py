@@ -9,6 +9,7 @@ the sectors plan.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -129,6 +130,7 @@ class StageRecord:
     iterations: int = 0
     status: str = ""
     detail: str = ""
+    reused: bool = False     # its NLP came built (a solver of the same structure)
 
 
 @dataclass
@@ -167,10 +169,11 @@ class PlannerSession:
     """Holds what every stage shares; each stage is a method, recorded as it runs."""
 
     def __init__(self, scenario: Scenario, world: World, weights: dict[str, float],
-                 reporter: Reporter | None = None):
+                 reporter: Reporter | None = None, cache: ocp.SolverCache | None = None):
         self.scenario, self.world, self.weights = scenario, world, weights
         self.refs = references(scenario, world)
         self.reporter = reporter or Reporter()
+        self.cache = cache if cache is not None else ocp.SolverCache()
         self.stages: list[StageRecord] = []
         self.started = time.perf_counter()
 
@@ -211,11 +214,12 @@ class PlannerSession:
         r = ocp.solve(problem, guess=guess, tolerance=solver.tolerance,
                       max_iterations=solver.max_iterations,
                       max_wall_time_s=min(solver.max_wall_time_s, self.remaining_s()),
-                      on_iteration=on_iteration, **kwargs)
+                      on_iteration=on_iteration, cache=self.cache, **kwargs)
         status = "stalled" if stall.fired else "time_limit" if over else r.status.value
         self.record(StageRecord(label, time.perf_counter() - t0, r.stats.ipopt_s,
                                 r.stats.build_s, r.stats.iterations, status,
-                                detail=stall.why if stall.fired else r.worst_constraint))
+                                detail=stall.why if stall.fired else r.worst_constraint,
+                                reused=r.stats.reused == len(r.stats.rounds)))
         if self.reporter.stopped():
             raise Interrupted(f"stopped during {label}")
         return r
@@ -302,6 +306,31 @@ class PlannerSession:
             return manual_schedule(manual, profile, crossings, arcs, game.p_low,
                                    game.t_exposure_s)
         return build_schedule(cand, profile, arcs, game.p_low)
+
+    def try_candidate(self, cand: Candidate, profile: Profile, samples, crossings, manual
+                      ) -> tuple[CandidateRecord, Plan | None]:
+        """One candidate schedule laid out, solved, verified and refined."""
+        t0 = time.perf_counter()
+        schedule, ends = self.layout(cand, profile, crossings, manual, samples[3])
+        result, steps = self.solve_candidate(schedule, ends, profile, samples)
+        if not result.success:
+            return CandidateRecord(cand.label, schedule.describe(), "failed", None, "none",
+                                   time.perf_counter() - t0), None
+        plan = self.refine(self.verify(schedule, result, steps))
+        return CandidateRecord(cand.label, schedule.describe(), plan.result.status.value,
+                               plan.result.objective, plan.verdict.label,
+                               time.perf_counter() - t0, plan.verdict.reasons), plan
+
+    def portable(self, plan: Plan) -> Plan:
+        """``plan`` with nothing of CasADi in it (``restore`` undoes it): what a worker
+        process sends back."""
+        return dataclasses.replace(plan, scenario=None, world=None, stages=[], no_rules=None,
+                                   result=plan.result.portable())
+
+    def restore(self, plan: Plan) -> Plan:
+        return dataclasses.replace(plan, scenario=self.scenario, world=self.world,
+                                   stages=self.stages,
+                                   result=ocp.restore(self.problem(plan.schedule), plan.result))
 
     def solve_candidate(self, schedule: Schedule, ends: list[float], profile: Profile,
                         samples) -> tuple[ocp.Result, list[str]]:
