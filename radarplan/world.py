@@ -87,6 +87,17 @@ class World:
             self._functions[key] = self._build_detection(*key)
         return self._functions[key]
 
+    def _numeric_detection(self, rcs: RcsModel | None, active) -> ca.Function:
+        """state -> detection with the radars' values folded in: the verifier calls it at
+        every step of its re-simulation, where a parameter input would cost a third."""
+        key = ("numeric", rcs or self.rcs, active)
+        if key not in self._functions:
+            s = ca.SX.sym("state", N_STATE)
+            fn = self.detection_function(rcs, active, smooth_mask=False)
+            self._functions[key] = ca.Function("detection_numeric", [s],
+                                               fn.call([s, ca.DM(self.radar_values())]))
+        return self._functions[key]
+
     def within_reach(self, box_m: tuple[float, float, float, float],
                      altitudes_m: tuple[float, float], pd_floor: float) -> frozenset[int]:
         """Radars that could see the aircraft with Pd above ``pd_floor`` somewhere in the
@@ -113,8 +124,7 @@ class World:
             return Detection(*self.detection_function(rcs, active)(x, values))
         x = np.asarray(x, dtype=float)
         n = 1 if x.ndim == 1 else x.shape[1]
-        net, pd, *rest = evaluate(self.detection_function(rcs, active, smooth_mask=False), x,
-                                  self.radar_values())
+        net, pd, *rest = evaluate(self._numeric_detection(rcs, active), x)
         shape = (len(self.radars), n)
         pd = np.reshape(pd, shape)
         if self.masks and self.radars:
