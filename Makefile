@@ -27,6 +27,7 @@ clean:
 bench: venv
 	$(BIN)/python benchmarks/run.py
 	$(BIN)/python benchmarks/figure.py
+	$(BIN)/python benchmarks/popup.py
 
 bench-quick: venv
 	$(BIN)/python benchmarks/run.py --quick

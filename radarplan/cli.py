@@ -476,6 +476,177 @@ class QuietReporter:
 
 
 @app.command()
+def simulate(
+    scenario: Path = typer.Argument(..., help="Scenario YAML file (with threats:)."),
+    output: Path = typer.Option(None, "-o", "--output",
+                                help="Result folder, replaced whole (default: out/NAME-flown)."),
+    quiet: bool = typer.Option(False, "-q", "--quiet", help="Print only the verdict line."),
+    no_plots: bool = typer.Option(False, "--no-plots", help="Do not draw the figure."),
+    overrides: list[str] = typer.Option(None, "--set", help="Override a scenario field, "
+                                        "key.path=value (repeatable)."),
+):
+    """Fly the mission: plan against the radars known at take-off, and re-plan in flight
+    when each threat appears.  Writes the flown trajectory.csv, replans.csv, summary.json
+    and mission.png.  Exit code 0: the flown mission won; 3: it lost; 4: no plan at
+    take-off; 2: bad input."""
+    from radarplan.mission import simulate as fly
+
+    s = load_or_exit(scenario, overrides)
+    output = output or Path("out") / f"{s.name}-flown"
+    _mission_command(scenario, s, output, quiet, no_plots, overrides,
+                     lambda reporter: fly(s, reporter), "no plan at take-off")
+
+
+@app.command()
+def replan(
+    result: Path = typer.Argument(..., help="A result folder (radarplan solve or simulate)."),
+    at_s: float = typer.Option(..., "--at-s", callback=finite_seconds,
+                               help="Mission time to re-plan from (s)."),
+    threat: list[str] = typer.Option(..., "--threat", help="A threat learnt of at --at-s: a "
+                                     "YAML file, or an inline mapping like '{name: T1, "
+                                     "x_km: 40, y_km: 0, detection: {range_km: 12, "
+                                     "rcs_dbsm: -20, pd: 0.2}}' (repeatable)."),
+    output: Path = typer.Option(None, "-o", "--output",
+                                help="Result folder, replaced whole (default: RESULT-replan)."),
+    quiet: bool = typer.Option(False, "-q", "--quiet", help="Print only the verdict line."),
+    no_plots: bool = typer.Option(False, "--no-plots", help="Do not draw the figure."),
+):
+    """Re-plan a stored plan once, from its state at --at-s, against the radars known then
+    and new threats; write the flight (the stored plan until then, the re-plan after if it
+    won), replans.csv, summary.json and mission.png.  Exit code 0: the flight won; 3: it
+    lost; 4: no re-plan; 2: bad input."""
+    from radarplan.mission import replan_stored
+    from radarplan.plot import PlotError, read_trajectory
+
+    scenario_path = result / "scenario.resolved.yaml"
+    if not scenario_path.is_file():
+        _say(err, f"{result}: not a result folder (no scenario.resolved.yaml)")
+        raise typer.Exit(EXIT_BAD_INPUT)
+    s = load_or_exit(scenario_path)
+    try:
+        columns = read_trajectory(result / "trajectory.csv").columns
+    except PlotError as exc:
+        _say(err, str(exc))
+        raise typer.Exit(EXIT_BAD_INPUT) from None
+    end = float(columns["time_s"][-1])
+    if not 0.0 <= at_s < end:
+        _say(err, f"--at-s: {at_s:g} s is not within the stored flight (0 to {end:.1f} s)")
+        raise typer.Exit(EXIT_BAD_INPUT)
+    threats = [_threat_or_exit(text, at_s, k) for k, text in enumerate(threat)]
+    taken = {r.name for r in [*s.radars, *s.threats]}
+    for k, th in enumerate(threats):
+        if th.name in taken:
+            _say(err, f"--threat {k + 1}: name: duplicate radar name {th.name!r}")
+            raise typer.Exit(EXIT_BAD_INPUT)
+        taken.add(th.name)
+    output = output or result.parent / f"{result.name}-replan"
+    _mission_command(scenario_path, s, output, quiet, no_plots, None,
+                     lambda reporter: replan_stored(s, columns, at_s, threats, reporter),
+                     "no re-plan")
+
+
+def _threat_or_exit(text: str, at_s: float, k: int):
+    """One --threat: a YAML file or an inline mapping, validated as a threat that
+    appears at ``at_s`` unless it says otherwise."""
+    import yaml
+    from pydantic import ValidationError
+
+    from radarplan.scenario import ThreatSpec
+
+    where = f"--threat {k + 1}"
+    path = Path(text)
+    try:
+        data = yaml.safe_load(path.read_text() if path.is_file() else text)
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+        _say(err, f"{where}: not a YAML mapping or file ({type(exc).__name__})")
+        raise typer.Exit(EXIT_BAD_INPUT) from None
+    if not isinstance(data, dict):
+        _say(err, f"{where}: give a mapping of the threat's fields (a radar's, and "
+                  "appears_at_s)")
+        raise typer.Exit(EXIT_BAD_INPUT)
+    data.setdefault("appears_at_s", at_s)
+    try:
+        spec = ThreatSpec.model_validate(data)
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        field = ".".join(str(p) for p in first["loc"]) or "threat"
+        _say(err, f"{where}: {field}: {literal(first['msg'])}")
+        raise typer.Exit(EXIT_BAD_INPUT) from None
+    if spec.x_km is None or spec.y_km is None:
+        _say(err, f"{where}: x_km and y_km are required")
+        raise typer.Exit(EXIT_BAD_INPUT)
+    if spec.altitude_m is None:
+        spec.altitude_m = 0.0
+    return spec
+
+
+def _mission_command(scenario_path: Path, s, output: Path, quiet: bool, no_plots: bool,
+                     overrides, run, failure: str):
+    """Run ``run(reporter)`` -> Mission, write its result folder, print, exit."""
+    from radarplan.io import OutputError, claim, summary, write_outputs
+    from radarplan.planner.pipeline import PlanningError
+
+    writable_dir_or_exit(output.parent)
+    try:
+        lock = claim(output)
+    except OutputError as exc:
+        _say(err, str(exc))
+        raise typer.Exit(EXIT_BAD_INPUT) from None
+    try:
+        reporter = QuietReporter() if quiet else LiveReporter(err)
+        try:
+            with interruptible(), reporter:
+                mission = run(reporter)
+        except Interrupted:
+            _say(err, f"{scenario_path}: interrupted; nothing written")
+            raise typer.Exit(exit_code()) from None
+        except PlanningError as exc:
+            _say(err, f"{scenario_path}: {failure}: {exc}")
+            raise typer.Exit(EXIT_NO_PLAN) from None
+        except Exception as exc:  # noqa: BLE001 - one line, not a traceback, for any failure
+            _say(err, f"{scenario_path}: solver failed: {type(exc).__name__}: {exc}")
+            raise typer.Exit(EXIT_NO_PLAN) from None
+        data = summary(mission.as_plan(), scenario_path, overrides)
+        data["mission"] = {"replans": [vars(r) for r in mission.replans],
+                           "warnings": mission.warnings,
+                           "plans_flown": [{"from_s": f.start_s, "schedule":
+                                            f.plan.schedule.describe()} for f in mission.flown]}
+
+        def extras(folder: Path) -> None:
+            from radarplan.mission import write_replans
+            write_replans(mission, folder / "replans.csv")
+            if not no_plots:
+                from radarplan.plot import mission_view
+                mission_view(mission, folder)
+
+        try:
+            with critical():
+                write_outputs(mission.as_plan(), output, data, extra=extras)
+        except OSError as exc:
+            _say(err, f"{output}: cannot write outputs ({exc.strerror or exc})")
+            raise typer.Exit(EXIT_BAD_INPUT) from None
+    finally:
+        lock.close()
+    for warning in mission.warnings:
+        _say(err, f"{scenario_path}: warning: {warning}")
+    v = mission.verdict
+    if not quiet:
+        for r in mission.replans:
+            _say(out, f"{r.event} at {r.at_s:g} s: re-plan from {r.from_s:.1f} s in "
+                      f"{r.latency_s:.2f} s, {r.verdict}, "
+                      f"{'flown' if r.adopted else 'not flown'}" + (f" ({r.note})" if r.note
+                                                                    else ""))
+        for reason in v.reasons:
+            _say(out, f"  lost: {reason}")
+    _say(out, f"{s.name}: flown mission {v.label} - {data['flight']['time_s']:.0f} s, "
+              f"{data['flight']['distance_km']:.1f} km, {count(len(mission.replans), 're-plan')}, "
+              f"{count(v.n_exposures, 'exposure')} (longest {v.max_exposure_s:.1f} s)")
+    if not quiet:
+        _say(out, f"wrote {output}")
+    raise typer.Exit(EXIT_WON if v.won else EXIT_LOST)
+
+
+@app.command()
 def solve(
     scenario: Path = typer.Argument(..., help="Scenario YAML file."),
     output: Path = typer.Option(None, "-o", "--output",

@@ -33,7 +33,8 @@ CSV_RATE_HZ = 10.0
 SCHEMA_VERSION = 2   # of summary.json; 2: named objective terms, inputs, files, overrides
 # The DEM as planned on, in the scenario's frame, beside the resolved scenario.
 TERRAIN_FILE = "terrain.asc"
-RESULT_FILES = ("trajectory.csv", "summary.json", "scenario.resolved.yaml", TERRAIN_FILE)
+RESULT_FILES = ("trajectory.csv", "summary.json", "scenario.resolved.yaml", TERRAIN_FILE,
+                "replans.csv")
 FIGURE_SUFFIXES = (".png", ".svg", ".pdf", ".html")
 
 
@@ -55,7 +56,7 @@ def write_trajectory(plan: Plan, fh) -> None:
     """trajectory.csv's header and rows into an open text stream."""
     writer = csv.writer(fh)
     s = plan.scenario
-    writer.writerow(csv_columns([r.name for r in s.radars], s.origin is not None,
+    writer.writerow(csv_columns([r.name for r in plan.world.radars], s.origin is not None,
                                 s.world.terrain is not None))
     writer.writerows(trajectory_rows(plan))
 
@@ -113,7 +114,8 @@ def summary(plan: Plan, scenario_path: Path, overrides: list[str] | None = None)
         "overrides": list(overrides or []),
         "radar_rules": plan.rules,
         "objective": {
-            "value": plan.result.objective, "weights": dict(plan.weights),
+            "value": None if plan.result is None else plan.result.objective,
+            "weights": dict(plan.weights),
             "terms": objective.measure_all(track),
         },
         "flight": {"time_s": float(track.t[-1] - track.t[0]),

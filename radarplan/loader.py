@@ -98,7 +98,7 @@ def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Scena
         issues += _load_terrain(scenario, path.parent)
     if issues:
         raise ScenarioError([where.problem(loc, msg) for loc, msg in issues])
-    for radar in scenario.radars:
+    for radar in [*scenario.radars, *scenario.threats]:
         if radar.altitude_m is None:   # no terrain: sites at sea level
             radar.altitude_m = 0.0
     return scenario
@@ -436,7 +436,7 @@ def _load_terrain(scenario: Scenario, base_dir: Path) -> list[tuple[Loc, str]]:
             out.append(((*where, "altitude_m"),
                         f"{point.altitude_m:g} m is below the ground plus min_agl_m there "
                         f"({floor:.0f} m, from {spec.file})"))
-    for radar in scenario.radars:
+    for radar in [*scenario.radars, *scenario.threats]:
         if radar.altitude_m is None:
             inside = dem.contains(radar.x_km * 1e3, radar.y_km * 1e3)
             radar.altitude_m = float(dem.ground(radar.x_km * 1e3, radar.y_km * 1e3)) \

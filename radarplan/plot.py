@@ -198,12 +198,16 @@ def plan_view(tr: Trajectory, scenario: Scenario, world: World, out_dir: Path,
                                                     f"({altitude:.0f} m)")
     ax.plot([], [], color="black", lw=1.0, ls=":", label="network Pd = p_low, loudest aspect"
             + (" (beyond the figure: covered everywhere shown)" if everywhere else ""))
+    return _finish_map(fig, ax, f"{scenario.name}: plan view", out_dir, "plan_view", fmt, dpi)
+
+
+def _finish_map(fig, ax, title: str, out_dir: Path, name: str, fmt: str, dpi: int) -> Path:
     ax.set_xlabel("x (km)")
     ax.set_ylabel("y (km)")
     ax.set_aspect("equal", adjustable="datalim")
-    ax.set_title(f"{scenario.name}: plan view")
+    ax.set_title(title)
     ax.legend(loc="best", fontsize=7)
-    return _save(fig, out_dir, "plan_view", fmt, dpi)
+    return _save(fig, out_dir, name, fmt, dpi)
 
 
 def _terrain(ax, world: World) -> None:
@@ -463,3 +467,37 @@ def all_figures(tr: Trajectory, scenario: Scenario, world: World, out_dir: Path,
             profile(tr, scenario, out_dir, fmt, dpi),
             view_3d(tr, scenario, out_dir, fmt, dpi),
             rcs_polar(tr, scenario, world, out_dir, fmt, dpi)]
+
+
+def mission_view(mission, out_dir: Path, fmt: str = "png", dpi: int = 150) -> Path:
+    """The plan at take-off, every re-plan (flown or not) and the flown path, with the
+    radars, and each threat where and when it appeared."""
+    fig, ax = plt.subplots(figsize=(8, 7))
+    start = mission.flown[0].plan
+    ax.plot(start.track.x[0] / 1e3, start.track.x[1] / 1e3, color="grey", ls="--", lw=1.0,
+            label="plan at take-off")
+    for f in mission.flown[1:]:
+        ax.plot(f.plan.track.x[0] / 1e3, f.plan.track.x[1] / 1e3, color="tab:green", lw=0.8,
+                alpha=0.7)
+    ax.plot([], [], color="tab:green", lw=0.8, label="re-plans flown (whole)")
+    tr = mission.track
+    ax.plot(tr.x[0] / 1e3, tr.x[1] / 1e3, color="tab:blue", lw=2.0, label="flown")
+    detected = tr.pd_network > mission.scenario.game.p_low
+    ax.plot(np.where(detected, tr.x[0], np.nan) / 1e3, np.where(detected, tr.x[1], np.nan) / 1e3,
+            color="red", lw=3.0, label="detected (network Pd > p_low)")
+    for r in mission.replans:
+        k = int(np.clip(np.searchsorted(tr.t, r.from_s), 0, tr.t.size - 1))
+        ax.plot(tr.x[0, k] / 1e3, tr.x[1, k] / 1e3, marker="o", ms=6,
+                color="tab:green" if r.adopted else "orange", zorder=6)
+    for spec in mission.scenario.radars:
+        ax.plot(spec.x_km, spec.y_km, marker="D", color="black", ms=7, zorder=5)
+        ax.annotate(spec.name, (spec.x_km, spec.y_km), fontsize=8, xytext=(4, 4),
+                    textcoords="offset points")
+    for spec in mission.scenario.threats:
+        ax.plot(spec.x_km, spec.y_km, marker="X", color="red", ms=9, zorder=5)
+        ax.annotate(f"{spec.name} @ {spec.appears_at_s:g} s", (spec.x_km, spec.y_km),
+                    fontsize=8, color="red", xytext=(4, 4), textcoords="offset points")
+    for p in mission.scenario.route.points():
+        ax.plot(p.x_km, p.y_km, marker="o", ms=9, mfc="white", mec="black", zorder=6)
+    return _finish_map(fig, ax, f"{mission.scenario.name}: flown mission "
+                       f"({mission.verdict.label})", out_dir, "mission", fmt, dpi)

@@ -146,6 +146,26 @@ class RadarSpec(Placed):
     role: Label | None = None
 
 
+class ThreatSpec(RadarSpec):
+    """A radar the aircraft learns of in flight (``radarplan simulate``): it radiates from
+    ``appears_at_s`` (mission time) on, until ``disappears_at_s`` if given."""
+
+    appears_at_s: Annotated[NonNegative, Field(le=MAX_TIME_S)]
+    disappears_at_s: Seconds | None = None
+
+    def radiates(self, t: float) -> bool:
+        return self.appears_at_s <= t and (self.disappears_at_s is None or
+                                           t < self.disappears_at_s)
+
+
+class ReplanSpec(Strict):
+    """In-flight re-planning (``radarplan simulate``)."""
+
+    # A re-plan is computed from the state the current plan reaches deadline_s after the
+    # threat appears, and flown from there only if it verified within that time.
+    deadline_s: Annotated[Positive, Field(le=3600.0)] = 1.0
+
+
 class DetectionDefaults(Strict):
     range_km: Annotated[Positive, Field(le=MAX_EXTENT_KM)] | None = None
     rcs_dbsm: Dbsm | None = None
@@ -175,6 +195,7 @@ class StartPoint(Placed):
     altitude_m: Altitude
     speed_mps: Speed | None = None
     heading_deg: Angle | None = None
+    gamma_deg: Angle | None = None   # flight-path angle at the start (re-plans fix it)
 
 
 class PhaseKind(enum.StrEnum):
@@ -370,6 +391,8 @@ class Scenario(Strict):
     world: WorldSpec = Field(default_factory=WorldSpec)
     radars: Annotated[list[RadarSpec], Field(max_length=MAX_RADARS)] = []
     radar_files: Annotated[list[RadarFile], Field(max_length=20)] = []
+    threats: Annotated[list[ThreatSpec], Field(max_length=MAX_RADARS)] = []
+    replan: ReplanSpec = Field(default_factory=ReplanSpec)
     route: Route
     uav: UavSpec = Field(default_factory=UavSpec)
     game: GameSpec = Field(default_factory=GameSpec)
@@ -390,10 +413,17 @@ def cross_checks(s: Scenario) -> list[tuple[Loc, str]]:
     problems += _check_route(s)
     problems += _check_objective(s.objective)
     problems += _check_manual_phases(s)
-    for i, radar in enumerate(s.radars):
-        if radar.detection.pd <= radar.pfa:
-            problems.append(((("radars", i, "detection", "pd")),
-                             f"must exceed the radar's pfa {radar.pfa:g} (got {radar.detection.pd:g})"))
+    for field_name in ("radars", "threats"):
+        for i, radar in enumerate(getattr(s, field_name)):
+            if radar.detection.pd <= radar.pfa:
+                problems.append((((field_name, i, "detection", "pd")),
+                                 f"must exceed the radar's pfa {radar.pfa:g} (got "
+                                 f"{radar.detection.pd:g})"))
+    for i, threat in enumerate(s.threats):
+        if threat.disappears_at_s is not None and threat.disappears_at_s <= threat.appears_at_s:
+            problems.append((("threats", i, "disappears_at_s"),
+                             f"must come after appears_at_s {threat.appears_at_s:g} s "
+                             f"(got {threat.disappears_at_s:g})"))
     if s.game.t_exposure_s < MIN_EXPOSURE_S:
         problems.append((("game", "t_search_s"),
                          f"t_search_s + t_resp_s must be at least {MIN_EXPOSURE_S:g} s, the "
@@ -419,7 +449,8 @@ def cross_checks(s: Scenario) -> list[tuple[Loc, str]]:
 def _place(s: Scenario) -> list[tuple[Loc, str]]:
     """Each place given one way, x/y or lat/lon; lat/lon ones put in the local frame."""
     out: list[tuple[Loc, str]] = []
-    located = [(("radars", i), r) for i, r in enumerate(s.radars)] + list(route_locs(s))
+    located = [(("radars", i), r) for i, r in enumerate(s.radars)] + \
+        [(("threats", i), r) for i, r in enumerate(s.threats)] + list(route_locs(s))
     frame = None
     for loc, p in located:
         local = (p.x_km is not None, p.y_km is not None)
@@ -474,6 +505,10 @@ def _check_bounds(s: Scenario) -> list[tuple[Loc, str]]:
         out.append((("uav", "gamma_min_deg"), "the range gamma_min_deg..gamma_max_deg "
                                               "must contain 0 (level flight)"))
     start = s.route.start
+    if start.gamma_deg is not None and not u.gamma_min_deg <= start.gamma_deg <= u.gamma_max_deg:
+        out.append((("route", "start", "gamma_deg"),
+                    f"must lie within the uav flight-path angle bounds {u.gamma_min_deg:g}.."
+                    f"{u.gamma_max_deg:g} deg (got {start.gamma_deg:g})"))
     if start.speed_mps is not None and not u.speed_min_mps <= start.speed_mps <= u.speed_max_mps:
         out.append((("route", "start", "speed_mps"),
                     f"must lie within the uav speed bounds {u.speed_min_mps:g}.."
@@ -496,15 +531,16 @@ def route_locs(s: Scenario):
 
 def _check_names(s: Scenario) -> list[tuple[Loc, str]]:
     out = []
-    seen: dict[str, int] = {}
-    for i, r in enumerate(s.radars):
-        if r.name in RESERVED_RADAR_NAMES:
-            out.append((("radars", i, "name"), f"{r.name!r} is reserved (it would collide "
-                                               "with the pd_network column)"))
-        if r.name in seen:
-            out.append((("radars", i, "name"),
-                        f"duplicate radar name {r.name!r} (also radars[{seen[r.name]}])"))
-        seen.setdefault(r.name, i)
+    seen: dict[str, str] = {}
+    for field_name in ("radars", "threats"):
+        for i, r in enumerate(getattr(s, field_name)):
+            if r.name in RESERVED_RADAR_NAMES:
+                out.append(((field_name, i, "name"), f"{r.name!r} is reserved (it would "
+                                                     "collide with the pd_network column)"))
+            if r.name in seen:
+                out.append(((field_name, i, "name"),
+                            f"duplicate radar name {r.name!r} (also {seen[r.name]})"))
+            seen.setdefault(r.name, f"{field_name}[{i}]")
     names: dict[str, Loc] = {}
     for loc, point in route_locs(s):
         # The end may share the start's name and place (a return to base).

@@ -162,11 +162,15 @@ def build_problem(scenario: Scenario, world: World, schedule: Schedule, *,
                   weights: dict[str, float], refs: References,
                   rcs: RcsModel | None = None, p_low: float | None = None,
                   interval_s: float = 60.0, regularisation: float = 1e-2,
-                  end_windows: list[tuple[float, float]] | None = None) -> ocp.Problem:
+                  end_windows: list[tuple[float, float]] | None = None,
+                  lead_in_s: float = 0.0) -> ocp.Problem:
     """The OCP of one schedule.  ``rcs`` and ``p_low`` override the scenario's (the
     stealth-route solve uses a peak-free RCS, continuation solves a relaxed level);
     ``end_windows`` bound each phase's end time (to hold a schedule's shape while its
-    path is reshaped).  Radars and weights enter as fixed parameters (``parameters``)."""
+    path is reshaped).  Radars and weights enter as fixed parameters (``parameters``).
+    ``lead_in_s``: the stealth period the plan starts in lasts at least this long when
+    an exposure follows it (a re-plan in flight, ``lead_in_s`` after t_loss since the
+    last detection ended, must not let a radar hold its track)."""
     game = scenario.game
     p_low = game.p_low if p_low is None else p_low
     models = _Models(world, rcs, radars_in_reach(scenario, world))
@@ -222,6 +226,9 @@ def build_problem(scenario: Scenario, world: World, schedule: Schedule, *,
         if interior and i != j:
             links.append(ocp.Link(names[i], names[j], lambda a, b, p: b.tf - a.t0,
                                   game.t_loss_s, np.inf))
+        elif i == 0 and lead_in_s > 0 and j + 1 < len(schedule.phases):
+            links.append(ocp.Link(names[i], names[j], lambda a, b, p: b.tf - a.t0,
+                                  lead_in_s, np.inf))
     return ocp.Problem(phases, parameters=parameters(world, weights), links=links)
 
 
@@ -233,6 +240,8 @@ def _start_conditions(scenario: Scenario) -> dict[str, float]:
         initial["v"] = start.speed_mps
     if start.heading_deg is not None:
         initial["heading"] = math.radians(start.heading_deg)
+    if start.gamma_deg is not None:
+        initial["gamma"] = math.radians(start.gamma_deg)
     return initial
 
 

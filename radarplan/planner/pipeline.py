@@ -18,6 +18,7 @@ from radarplan.planner.session import (
     StageRecord,
     manual_phases,
 )
+from radarplan.planner.types import Sampled
 from radarplan.scenario import Scenario
 from radarplan.text import count
 from radarplan.world import World, build_world
@@ -35,13 +36,21 @@ class Options:
     seed: ocp.Result | None = None   # a neighbouring plan's no-rules solve (sweeps)
     # Built solvers to re-use: share one across the plans of a sweep or a batch.
     cache: ocp.SolverCache | None = None
+    # A plan started in flight: the stealth period it starts in lasts at least this long
+    # if an exposure follows (t_loss less the time since the last detection ended).
+    lead_in_s: float = 0.0
+    # A path to schedule along instead of the no-rules solve's (a re-plan: the rest of
+    # the plan being flown); its first state must be the route's start.
+    source: Sampled | None = None
 
 
 def plan(scenario: Scenario, world: World, options: Options | None = None) -> Plan:
     """Run every stage; the returned plan carries its verdict (won or lost)."""
     opts = options or Options()
     session = PlannerSession(scenario, world, opts.weights or scenario.objective.resolved(),
-                             opts.reporter, opts.cache)
+                             opts.reporter, opts.cache, opts.lead_in_s)
+    if opts.source is not None and opts.rules and manual_phases(scenario) is None:
+        return _along(session, opts, opts.source, None)
     free, no_rules = session.no_rules_solve(opts.seed)
     if not opts.rules:
         session.reporter.stage("verify")
@@ -54,7 +63,16 @@ def plan(scenario: Scenario, world: World, options: Options | None = None) -> Pl
         if free_win is not None:
             free_win.no_rules = no_rules
             return free_win
-    source = session.stealth_route_solve(no_rules) or no_rules
+    return _along(session, opts, session.sampled(no_rules), no_rules)
+
+
+def _along(session: PlannerSession, opts: Options, path: Sampled,
+           no_rules: ocp.Result | None) -> Plan:
+    """The radar stages, scheduled along ``path`` (or the stealthy grid route, when it
+    sits in quiet-aspect coverage too long)."""
+    scenario = session.scenario
+    routed = session.stealth_route_solve(path)
+    source = path if routed is None else session.sampled(routed)
     session.reporter.stage("schedule")
     profile, samples = session.profile(source)
     arcs = samples[3]
@@ -126,7 +144,8 @@ def parallel_candidates(session: PlannerSession, tried, shared, jobs: int):
     pool = context.Pool(jobs)
     try:
         pending = [pool.apply_async(_candidate_in_worker, (
-            session.scenario, session.weights, spent, cand, shared)) for cand in tried]
+            session.scenario, session.weights, spent, cand, shared, session.lead_in_s))
+            for cand in tried]
         for k, job in enumerate(pending, start=1):
             while not job.ready():
                 job.wait(2.0)
@@ -146,9 +165,10 @@ def parallel_candidates(session: PlannerSession, tried, shared, jobs: int):
         pool.join()
 
 
-def _candidate_in_worker(scenario: Scenario, weights, spent_s: float, cand, shared):
+def _candidate_in_worker(scenario: Scenario, weights, spent_s: float, cand, shared,
+                         lead_in_s: float = 0.0):
     """One candidate in a worker process: (record, portable plan or None, its stages)."""
-    session = PlannerSession(scenario, build_world(scenario), weights)
+    session = PlannerSession(scenario, build_world(scenario), weights, lead_in_s=lead_in_s)
     session.started -= spent_s   # the budget is the whole command's
     try:
         record, candidate = session.try_candidate(cand, *shared)

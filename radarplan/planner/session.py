@@ -36,7 +36,7 @@ from radarplan.planner.schedule import (
     manual_schedule,
     search_order,
 )
-from radarplan.planner.types import PhasePlan, Schedule
+from radarplan.planner.types import PhasePlan, Sampled, Schedule
 from radarplan.scenario import PhaseKind, Scenario
 from radarplan.verify import FlightPhase, Track, Verdict, exposure_intervals, judge, resimulate
 from radarplan.world import World
@@ -169,8 +169,10 @@ class PlannerSession:
     """Holds what every stage shares; each stage is a method, recorded as it runs."""
 
     def __init__(self, scenario: Scenario, world: World, weights: dict[str, float],
-                 reporter: Reporter | None = None, cache: ocp.SolverCache | None = None):
+                 reporter: Reporter | None = None, cache: ocp.SolverCache | None = None,
+                 lead_in_s: float = 0.0):
         self.scenario, self.world, self.weights = scenario, world, weights
+        self.lead_in_s = lead_in_s
         self.refs = references(scenario, world)
         self.reporter = reporter or Reporter()
         self.cache = cache if cache is not None else ocp.SolverCache()
@@ -184,6 +186,8 @@ class PlannerSession:
     # -- solving one problem -------------------------------------------------------
 
     def problem(self, schedule: Schedule, **overrides) -> ocp.Problem:
+        if any(ph.kind != PhaseKind.FREE for ph in schedule.phases):
+            overrides.setdefault("lead_in_s", self.lead_in_s)
         return build_problem(self.scenario, self.world, schedule, weights=self.weights,
                              refs=self.refs, **overrides)
 
@@ -246,17 +250,19 @@ class PlannerSession:
         plan = self.verify(free, no_rules, ["no radar rule binds: the no-rules plan wins"])
         return plan if plan.won else None
 
-    def stealth_route_solve(self, no_rules: ocp.Result) -> ocp.Result | None:
-        """A start that stays stealthy at the quiet aspect, when the no-rules one does not.
+    def stealth_route_solve(self, path: Sampled) -> ocp.Result | None:
+        """A start that stays stealthy at the quiet aspect, when ``path`` (the no-rules
+        solve, or the plan being re-planned) does not.
 
-        Only when the no-rules path spends longer than t_exposure in quiet-aspect
-        coverage: then the shortest stealthy grid route seeds a solve with Pd <= p_low on
-        the peak-free RCS, and the schedule is planned along that instead.
+        Only when the path spends longer than t_exposure in quiet-aspect coverage: then
+        the shortest stealthy grid route seeds a solve with Pd <= p_low on the peak-free
+        RCS, and the schedule is planned along that instead.
         """
         scenario, game = self.scenario, self.scenario.game
         quiet = quiet_rcs(self.world.rcs)
-        t = np.arange(0.0, no_rules.phases[-1].tf, 1.0)
-        pd = self.world.detect(no_rules.sol(t)[0], quiet).pd_network
+        every = max(1, int(round(1.0 / max(float(np.median(np.diff(path.t))), 1e-3))))
+        t, x = path.t[::every], path.x[:, ::every]
+        pd = self.world.detect(x, quiet).pd_network
         if not any(b - a > game.t_exposure_s for a, b in exposure_intervals(t, pd, game.p_low)):
             return None
         self.reporter.stage("stealth-route solve")
@@ -276,13 +282,19 @@ class PlannerSession:
                             "stealth-route solve")
         return result if result.success else None
 
-    def profile(self, source: ocp.Result) -> tuple[Profile, tuple]:
-        """The source path sampled densely, as the scheduler sees it; and the samples."""
-        leg_ends = [ph.tf for ph in source.phases]
+    @staticmethod
+    def sampled(result: ocp.Result) -> Sampled:
+        """A solve's path sampled densely, one leg per phase."""
+        leg_ends = [ph.tf for ph in result.phases]
         t = np.arange(0.0, leg_ends[-1], PROFILE_STEP_S)
-        x, u = source.sol(t)
+        x, u = result.sol(t)
+        return Sampled(t, x, u, leg_ends)
+
+    def profile(self, source: Sampled) -> tuple[Profile, tuple]:
+        """The source path as the scheduler sees it; and the samples."""
         arcs = quiet_arcs(self.world.rcs)
-        return profile_of(self.world, t, x, leg_ends, arcs), (t, x, u, arcs)
+        return profile_of(self.world, source.t, source.x, source.leg_ends, arcs), \
+            (source.t, source.x, source.u, arcs)
 
     def candidates(self, profile: Profile, arcs, budget: int | None = None
                    ) -> tuple[list[Candidate], list, list | None]:

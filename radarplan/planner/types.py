@@ -4,7 +4,20 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from radarplan.scenario import PhaseKind
+
+
+@dataclass(frozen=True)
+class Sampled:
+    """A path as samples: times from its start, states (6, n), the plan's split controls
+    (4, n), and each leg's end time.  What the scheduler plans along."""
+
+    t: np.ndarray
+    x: np.ndarray
+    u: np.ndarray
+    leg_ends: list[float]
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,123 @@
+"""Pop-up threats on Scenario 1: re-plan latency and flown verdicts over random draws.
+
+Each draw adds one short-range radar 20-30 km ahead of the aircraft (along its planned
+track, a few km to either side) that switches on at a random time mid-route, and flies the
+mission with ``radarplan.mission.simulate`` (the take-off plan is planned once and shared).
+Whether a winning continuation exists is checked independently of the planner: a
+never-exposed grid route at the quietest aspect from where the re-plan starts to the end
+(the corpus benchmark's grid check).  Run twice: with the default 1 s deadline, and with
+a deadline long enough for the re-plan to be flown.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from corpus import grid_bound_km  # noqa: E402
+
+from radarplan.loader import load_scenario  # noqa: E402
+from radarplan.mission import remainder, simulate  # noqa: E402
+from radarplan.planner.pipeline import Options, plan  # noqa: E402
+from radarplan.scenario import ThreatSpec  # noqa: E402
+from radarplan.world import build_world  # noqa: E402
+
+SCENARIO = ROOT / "scenarios" / "paper_scenario1.yaml"
+
+
+def draws(takeoff, rng, n: int) -> list[dict]:
+    tr = takeoff.track
+    out = []
+    for _ in range(n):
+        t = float(rng.uniform(0.3, 0.7) * tr.t[-1])
+        k = int(np.searchsorted(tr.t, t))
+        ahead = float(rng.uniform(20e3, 30e3))
+        side = float(rng.uniform(-3e3, 3e3))
+        heading = tr.x[4, k]
+        x = tr.x[0, k] + ahead * math.cos(heading) - side * math.sin(heading)
+        y = tr.x[1, k] + ahead * math.sin(heading) + side * math.cos(heading)
+        out.append({"name": "T1", "x_km": x / 1e3, "y_km": y / 1e3, "altitude_m": 0.0,
+                    "antenna_height_m": 0.0, "appears_at_s": t,
+                    "detection": {"range_km": float(rng.uniform(8.0, 14.0)), "rcs_dbsm": -20.0,
+                                  "pd": 0.2}})
+    return out
+
+
+def winnable(scenario, takeoff, threat) -> bool:
+    """A never-exposed grid route at the quietest aspect from the re-plan's start."""
+    from radarplan.mission import Flown, known_at
+    rest, _ = remainder(scenario, Flown(takeoff, 0.0, 0),
+                        threat.appears_at_s + scenario.replan.deadline_s,
+                        known_at(scenario, threat.appears_at_s))
+    data = rest.model_dump(mode="json")
+    return grid_bound_km(data, None) is not None
+
+
+def run(deadline_s: float, threats: list[dict], base, takeoff) -> list[dict]:
+    rows = []
+    for spec in threats:
+        scenario = base.model_copy(update={
+            "threats": [ThreatSpec(**spec)],
+            "replan": base.replan.model_copy(update={"deadline_s": deadline_s})})
+        t0 = time.perf_counter()
+        mission = simulate(scenario, takeoff=takeoff)
+        r = mission.replans[0] if mission.replans else None
+        rows.append({"appears_at_s": spec["appears_at_s"], "x_km": spec["x_km"],
+                     "y_km": spec["y_km"], "range_km": spec["detection"]["range_km"],
+                     "latency_s": r.latency_s if r else None,
+                     "iterations": r.iterations if r else None,
+                     "replan_verdict": r.verdict if r else "none",
+                     "adopted": bool(r and r.adopted), "note": r.note if r else "",
+                     "flown": mission.verdict.label,
+                     "reasons": mission.verdict.reasons,
+                     "winnable": winnable(scenario, takeoff, ThreatSpec(**spec)),
+                     "wall_s": time.perf_counter() - t0})
+    return rows
+
+
+def _summary(rows: list[dict]) -> dict:
+    lat = sorted(r["latency_s"] for r in rows if r["latency_s"] is not None)
+    ok = [r for r in rows if r["winnable"]]
+    return {"draws": len(rows), "latency_median_s": statistics.median(lat) if lat else None,
+            "latency_p95_s": float(np.percentile(lat, 95)) if lat else None,
+            "winnable": len(ok), "flown_won_of_winnable": sum(r["flown"] == "won" for r in ok),
+            "flown_won": sum(r["flown"] == "won" for r in rows),
+            "adopted": sum(r["adopted"] for r in rows)}
+
+
+def main(argv=None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--draws", type=int, default=20)
+    ap.add_argument("--seed", type=int, default=2026)
+    ap.add_argument("--long-deadline-s", type=float, default=60.0)
+    ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "popup.json")
+    args = ap.parse_args(argv)
+    base = load_scenario(SCENARIO)
+    takeoff = plan(base, build_world(base), Options())
+    threats = draws(takeoff, np.random.default_rng(args.seed), args.draws)
+    result = {"scenario": SCENARIO.name, "seed": args.seed, "started": time.strftime(
+        "%Y-%m-%dT%H:%M:%S")}
+    for label, deadline in (("default_deadline", base.replan.deadline_s),
+                            ("long_deadline", args.long_deadline_s)):
+        rows = run(deadline, threats, base, takeoff)
+        result[label] = {"deadline_s": deadline, **_summary(rows), "rows": rows}
+    text = json.dumps(result, indent=1, default=float)
+    args.out.write_text(text + "\n")
+    print(json.dumps({k: {kk: vv for kk, vv in v.items() if kk != "rows"}
+                      if isinstance(v, dict) else v for k, v in result.items()}, indent=1))
+    return result
+
+
+if __name__ == "__main__":
+    main()

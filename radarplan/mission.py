@@ -1,0 +1,393 @@
+"""A mission flown and re-planned in flight as threats appear (``radarplan simulate``).
+
+The aircraft takes off with a plan against the radars known then, and flies it (the
+verifier's re-simulation).  When a threat appears at time T, the rest of the mission is
+re-planned from the state the current plan reaches at T + ``replan.deadline_s``, against
+every radar then known; the re-plan is flown from there only if it verified as won within
+the deadline (its planning budget is the deadline).  Otherwise the current plan is kept
+and the timeline says why.  The radar
+game carries over: a re-plan is not started inside a detection (it waits for the
+detection to end), and its first exposure comes at least t_loss after the last detection
+ended.  The flown mission is judged end to end, each threat counted while it radiates.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from radarplan.models.radar import network_pd
+from radarplan.planner.formulation import plan_controls
+from radarplan.planner.pipeline import Options, Plan, PlanningError, Reporter, plan
+from radarplan.planner.types import PhasePlan, Sampled, Schedule
+from radarplan.scenario import PhaseKind, RadarSpec, Scenario, StartPoint, ThreatSpec
+from radarplan.verify import FlightPhase, Track, Verdict, exposure_intervals, judge
+from radarplan.world import World, build_world
+
+# Keeps the re-plan's start clear of the sample where the detection it waited for ends.
+AFTER_DETECTION_S = 0.5
+
+
+@dataclass
+class Flown:
+    """One adopted plan, flown from mission time ``start_s``; its leg 0 is the
+    scenario's leg ``first_leg``."""
+
+    plan: Plan
+    start_s: float
+    first_leg: int
+
+
+@dataclass
+class Replan:
+    event: str
+    at_s: float            # when the threat appeared
+    from_s: float          # the mission time the re-plan starts from
+    latency_s: float       # wall time of planning it
+    iterations: int
+    verdict: str           # won, lost, none (no plan)
+    adopted: bool
+    note: str = ""
+    to_go_km: float | None = None
+    to_go_s: float | None = None
+    to_go_fuel_kg: float | None = None
+
+
+@dataclass
+class Mission:
+    scenario: Scenario
+    world: World                 # every radar and threat
+    flown: list[Flown]
+    replans: list[Replan]
+    track: Track                 # the flown mission, threats counted while they radiate
+    phases: list[FlightPhase]
+    schedule: Schedule
+    verdict: Verdict
+    warnings: list[str] = field(default_factory=list)
+
+    @property
+    def won(self) -> bool:
+        return self.verdict.won
+
+    def as_plan(self) -> Plan:
+        """The flown mission in the shape the result writers take (no objective value:
+        each plan flown has its own)."""
+        last = self.flown[-1].plan
+        return Plan(self.scenario, self.world, self.schedule, None, self.verdict,
+                    self.track, self.phases, last.weights, [s for f in self.flown
+                                                            for s in f.plan.stages])
+
+
+def as_radar(threat: ThreatSpec) -> RadarSpec:
+    return RadarSpec(**threat.model_dump(exclude={"appears_at_s", "disappears_at_s"}))
+
+
+def known_at(scenario: Scenario, t: float) -> list[RadarSpec]:
+    """The radars and the threats radiating at mission time ``t``."""
+    return [*scenario.radars, *(as_radar(th) for th in scenario.threats if th.radiates(t))]
+
+
+def with_radars(scenario: Scenario, radars: list[RadarSpec]) -> Scenario:
+    return scenario.model_copy(update={"radars": radars, "threats": []})
+
+
+def simulate(scenario: Scenario, reporter: Reporter | None = None,
+             options: Options | None = None, takeoff: Plan | None = None) -> Mission:
+    """Plan at take-off (or fly ``takeoff``, a plan of the radars known then), re-plan at
+    every threat's appearance; judge the flight."""
+    reporter = reporter or Reporter()
+    base = options or Options()
+    everything = with_radars(scenario, [*scenario.radars, *map(as_radar, scenario.threats)])
+    world_all = build_world(everything)
+    first = with_radars(scenario, known_at(scenario, 0.0))
+    if takeoff is None:
+        reporter.stage("plan at take-off")
+        takeoff = plan(first, build_world(first), _options(base, reporter))
+    flown = [Flown(takeoff, 0.0, 0)]
+    replans, warnings = [], []
+    for threat in sorted(scenario.threats, key=lambda th: th.appears_at_s):
+        end = _end_s(flown[-1])
+        if threat.appears_at_s <= 0.0:
+            continue   # known at take-off
+        if threat.appears_at_s >= end:
+            warnings.append(f"threat {threat.name!r} appears at {threat.appears_at_s:g} s, "
+                            f"after the mission ends ({end:.0f} s)")
+            continue
+        record, adopted = _replan(scenario, world_all, flown, threat.name,
+                                  threat.appears_at_s, base, reporter)
+        replans.append(record)
+        if adopted is not None:
+            flown.append(adopted)
+    track, phases, schedule = stitch(scenario, world_all, flown)
+    verdict = judge(everything, track, phases,
+                    waypoint_tolerance_m=scenario.solver.waypoint_tolerance_m)
+    return Mission(scenario, world_all, flown, replans, track, phases, schedule, verdict,
+                   warnings)
+
+
+def judge_flight(scenario: Scenario, world_all: World, flown: list[Flown]) -> Verdict:
+    """The verifier's verdict on the plans flown one after the other, every radar and
+    threat counted while it radiates."""
+    track, phases, _ = stitch(scenario, world_all, flown)
+    everything = with_radars(scenario, [*scenario.radars, *map(as_radar, scenario.threats)])
+    return judge(everything, track, phases,
+                 waypoint_tolerance_m=scenario.solver.waypoint_tolerance_m)
+
+
+def _options(base: Options, reporter, lead_in_s: float = 0.0,
+             source: Sampled | None = None) -> Options:
+    return Options(rules=base.rules, weights=base.weights, candidate_budget=base.candidate_budget,
+                   reporter=reporter, cache=base.cache, lead_in_s=lead_in_s, source=source)
+
+
+def _end_s(f: Flown) -> float:
+    return f.start_s + float(f.plan.track.t[-1])
+
+
+def _replan(scenario: Scenario, world_all: World, flown: list[Flown], event: str,
+            appear: float, base: Options, reporter, offline: bool = False
+            ) -> tuple[Replan, Flown | None]:
+    """A re-plan for threats that appeared at ``appear``: in flight, from where the plan
+    is ``replan.deadline_s`` later, within that time; ``offline``, from ``appear`` itself,
+    within the planning budget, adopted if it wins."""
+    deadline = scenario.replan.deadline_s
+    due = appear if offline else appear + deadline
+    start, note = due, ""
+    track, _, _ = stitch(scenario, world_all, flown)
+    detections = exposure_intervals(track.t, track.pd_network, scenario.game.p_low)
+    # A detection the current plan flies into on its own (one of its exposures, within
+    # t_exposure) is left to it; one the new threats make is the re-plan's to end.
+    older = np.array([1.0] * len(scenario.radars) + [float(th.appears_at_s < appear)
+                                                     for th in scenario.threats])
+    own = exposure_intervals(track.t, network_pd(track.pd * older[:, None]),
+                             scenario.game.p_low)
+    inside = [b for a, b in own if a <= start <= b]
+    if inside:
+        start = inside[0] + AFTER_DETECTION_S
+        note = f"waited for the detection running at {due:.1f} s to end"
+    current = flown[-1]
+    if start >= _end_s(current) - 1.0:
+        return Replan(event, appear, start, 0.0, 0, "none", False,
+                      "the mission ends before a re-plan could take over"), None
+    last_end = max((b for a, b in detections if b <= start), default=None)
+    lead_in = 0.0 if last_end is None else max(scenario.game.t_loss_s - (start - last_end), 0.0)
+    rest, first_leg = remainder(scenario, current, start, known_at(scenario, appear))
+    if not offline:
+        # A re-plan later than the deadline is not flown: it gets no more time than that.
+        rest = rest.model_copy(update={"solver": rest.solver.model_copy(update={
+            "planning_budget_s": min(rest.solver.planning_budget_s, deadline)})})
+    reporter.stage(f"re-plan at {start:.1f} s ({event} appeared at {appear:g} s)")
+    t0 = time.perf_counter()
+    try:
+        new = plan(rest, build_world(rest), _options(base, reporter, lead_in,
+                                                     ahead(current, start)))
+    except PlanningError as exc:
+        latency = time.perf_counter() - t0
+        return Replan(event, appear, start, latency, 0, "none", False,
+                      _join(note, f"no plan: {exc}; current plan kept")), None
+    latency = time.perf_counter() - t0
+    record = Replan(event, appear, start, latency,
+                    sum(s.iterations for s in new.stages), new.verdict.label, False, note,
+                    float(new.track.distance_m[-1] / 1e3), float(new.track.t[-1]),
+                    float(new.track.fuel_kg[-1]))
+    if not new.won:
+        record.note = _join(note, "re-plan lost: " + "; ".join(new.verdict.reasons) +
+                            "; current plan kept")
+        return record, None
+    if latency > deadline and not offline:
+        record.note = _join(note, f"re-plan took {latency:.1f} s, over the {deadline:g} s "
+                                  "deadline: current plan kept")
+        return record, None
+    # The re-plan's own verdict knows nothing of the detections before it: the flight so
+    # far and the re-plan are judged together before it is flown.
+    adopted = Flown(new, start, first_leg)
+    joined = judge_flight(scenario, world_all, [*flown, adopted])
+    if not joined.won:
+        record.note = _join(note, "with the flight so far the re-plan loses: " +
+                            "; ".join(joined.reasons) + "; current plan kept")
+        return record, None
+    record.adopted = True
+    return record, adopted
+
+
+def _join(a: str, b: str) -> str:
+    return f"{a}; {b}" if a else b
+
+
+def remainder(scenario: Scenario, current: Flown, start_s: float,
+              radars: list[RadarSpec]) -> tuple[Scenario, int]:
+    """The rest of the mission from where ``current`` is at ``start_s`` (its whole state
+    fixed), against ``radars``; and the scenario leg its first leg is."""
+    p = current.plan
+    t = start_s - current.start_s
+    x = np.array([np.interp(t, p.track.t, p.track.x[k]) for k in range(6)])
+    k = int(np.clip(np.searchsorted([ph.t0 for ph in p.phases], t, side="right") - 1, 0,
+                    len(p.phases) - 1))
+    leg = current.first_leg + p.phases[k].leg
+    route = scenario.route
+    u = scenario.uav
+    begin = StartPoint(name=route.start.name, x_km=float(x[0] / 1e3), y_km=float(x[1] / 1e3),
+                       altitude_m=float(np.clip(x[2], u.altitude_min_m, u.altitude_max_m)),
+                       speed_mps=float(np.clip(x[3], u.speed_min_mps, u.speed_max_mps)),
+                       heading_deg=float(math.degrees(math.remainder(x[4], 2 * math.pi))),
+                       gamma_deg=float(np.clip(math.degrees(x[5]), u.gamma_min_deg,
+                                               u.gamma_max_deg)))
+    ahead = [w.model_copy(update={"phases": None, "arrival_max_s": _shifted(w.arrival_max_s,
+                                                                             start_s)})
+             for w in route.waypoints[leg:]]
+    end = route.end.model_copy(update={"phases": None, "arrival_max_s": _shifted(
+        route.end.arrival_max_s, start_s)})
+    rest = route.model_copy(update={"start": begin, "waypoints": ahead, "end": end,
+                                    "max_duration_s": _shifted(route.max_duration_s,
+                                                               start_s)})
+    return with_radars(scenario, radars).model_copy(update={"route": rest}), leg
+
+
+def ahead(current: Flown, start_s: float) -> Sampled:
+    """The rest of the plan being flown, from mission time ``start_s``: what a re-plan
+    schedules along and starts from (the warm start), on the re-plan's clock."""
+    p, tr = current.plan, current.plan.track
+    rel = start_s - current.start_s
+    later = tr.t > rel + 1e-6
+    here = np.array([[np.interp(rel, tr.t, row)] for row in np.vstack([tr.x, tr.u])])
+    x = np.hstack([here[:6], tr.x[:, later]])
+    u = plan_controls(np.hstack([here[6:], tr.u[:, later]]))
+    legs = sorted({ph.leg for ph in p.phases})
+    ends = [max(ph.tf for ph in p.phases if ph.leg == leg) - rel for leg in legs]
+    return Sampled(np.concatenate([[0.0], tr.t[later] - rel]), x, u, [e for e in ends if e > 0])
+
+
+def _shifted(t: float | None, by: float) -> float | None:
+    """A mission-time limit as a limit of a plan starting at ``by`` (one second at least:
+    a limit already passed cannot be met, and the re-plan says so)."""
+    return None if t is None else max(t - by, 1.0)
+
+
+def stitch(scenario: Scenario, world_all: World, flown: list[Flown]
+           ) -> tuple[Track, list[FlightPhase], Schedule]:
+    """The flight of each adopted plan until the next takes over, on mission time, with
+    every radar's Pd (a threat's zero while it does not radiate)."""
+    ts, xs, us, fuel, dist, index, ends, seams = [], [], [], [], [], [], [], []
+    phases: list[FlightPhase] = []
+    plans: list[PhasePlan] = []
+    fuel0 = dist0 = 0.0
+    for i, f in enumerate(flown):
+        tr = f.plan.track
+        until = flown[i + 1].start_s if i + 1 < len(flown) else math.inf
+        rel = until - f.start_s
+        keep = tr.t < rel if i + 1 < len(flown) else np.ones(tr.t.size, bool)
+        first_phase = len(phases)
+        for k, ph in enumerate(f.plan.phases):
+            if ph.t0 >= rel - 1e-9:
+                break
+            cut = ph.tf > rel
+            tf = min(ph.tf, rel)
+            phases.append(FlightPhase(ph.kind, f.first_leg + ph.leg, f.start_s + ph.t0,
+                                      f.start_s + tf, tuple(f.start_s + b for b in ph.breaks
+                                                            if b < tf)))
+            plans.append(PhasePlan(ph.kind, f.first_leg + ph.leg, tf - ph.t0))
+            ends.append(np.array([np.interp(rel, tr.t, tr.x[j]) for j in range(6)]) if cut
+                        else tr.end_states[:, k])
+        ts.append(f.start_s + tr.t[keep])
+        xs.append(tr.x[:, keep])
+        us.append(tr.u[:, keep])
+        fuel.append(fuel0 + tr.fuel_kg[keep])
+        dist.append(dist0 + tr.distance_m[keep])
+        index.append(first_phase + tr.phase_index[keep])
+        seams += list(tr.seams_m)
+        if i + 1 < len(flown):
+            fuel0 += float(np.interp(rel, tr.t, tr.fuel_kg))
+            dist0 += float(np.interp(rel, tr.t, tr.distance_m))
+    t, x = np.concatenate(ts), np.hstack(xs)
+    seen = world_all.detect(x)
+    pd = seen.pd * _radiating(scenario, t)
+    track = Track(t=t, x=x, u=np.hstack(us), pd_network=network_pd(pd), pd=pd,
+                  rcs_dbsm=seen.rcs_dbsm, azimuth_deg=_azimuth(seen),
+                  fuel_kg=np.concatenate(fuel), distance_m=np.concatenate(dist),
+                  phase_index=np.concatenate(index), end_states=np.column_stack(ends),
+                  seams_m=tuple(seams), kinds=tuple(ph.kind for ph in phases))
+    return track, phases, Schedule(plans)
+
+
+def _radiating(scenario: Scenario, t: np.ndarray) -> np.ndarray:
+    """(radars + threats, n): 1 where each radiates at ``t``."""
+    rows = [np.ones_like(t) for _ in scenario.radars]
+    for th in scenario.threats:
+        on = t >= th.appears_at_s
+        if th.disappears_at_s is not None:
+            on &= t < th.disappears_at_s
+        rows.append(on.astype(float))
+    return np.vstack(rows) if rows else np.zeros((0, t.size))
+
+
+def _azimuth(seen) -> np.ndarray:
+    from radarplan.models.geometry import azimuth_deg
+    return azimuth_deg(seen.cos_az, seen.sin_az)
+
+
+REPLAN_COLUMNS = ("event", "at_s", "from_s", "latency_s", "iterations", "verdict", "adopted",
+                  "to_go_km", "to_go_s", "to_go_fuel_kg", "note")
+
+
+def write_replans(mission: Mission, path) -> None:
+    """replans.csv: one row per threat that called for a re-plan."""
+    import csv
+
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(REPLAN_COLUMNS)
+        for r in mission.replans:
+            w.writerow([r.event, f"{r.at_s:.3f}", f"{r.from_s:.3f}", f"{r.latency_s:.3f}",
+                        r.iterations, r.verdict, str(r.adopted).lower(),
+                        *("" if v is None else f"{v:.3f}" for v in (r.to_go_km, r.to_go_s,
+                                                                   r.to_go_fuel_kg)),
+                        r.note])
+
+
+def stored_flight(scenario: Scenario, world: World, columns: dict) -> Flown:
+    """A stored result's flight (trajectory.csv's columns) as a plan being flown."""
+    t = np.asarray(columns["time_s"], dtype=float)
+    x = np.vstack([columns["x_km"] * 1e3, columns["y_km"] * 1e3, columns["h_m"],
+                   columns["v_mps"], np.unwrap(np.radians(columns["heading_deg"])),
+                   np.radians(columns["gamma_deg"])]).astype(float)
+    u = np.vstack([columns["n_x_g"], columns["n_y_g"], columns["n_h_g"]]).astype(float)
+    names = list(columns["phase"])
+    starts = [0] + [i for i in range(1, len(names)) if names[i] != names[i - 1]]
+    bounds = starts[1:] + [len(names) - 1]
+    phases = [FlightPhase(PhaseKind(str(columns["phase_kind"][a])),
+                          int(columns["leg"][a]) - 1, float(t[a]), float(t[b]))
+              for a, b in zip(starts, bounds, strict=True)]
+    index = np.searchsorted(starts, np.arange(t.size), side="right") - 1
+    track = Track(t=t, x=x, u=u, pd_network=np.zeros(t.size), pd=np.zeros((0, t.size)),
+                  rcs_dbsm=np.zeros((0, t.size)), azimuth_deg=np.zeros((0, t.size)),
+                  fuel_kg=np.asarray(columns["fuel_kg"], dtype=float),
+                  distance_m=np.asarray(columns["distance_km"], dtype=float) * 1e3,
+                  phase_index=index, end_states=x[:, bounds],
+                  kinds=tuple(ph.kind for ph in phases))
+    schedule = Schedule([PhasePlan(ph.kind, ph.leg, ph.tf - ph.t0) for ph in phases])
+    stored = Plan(scenario, world, schedule, None, None, track, phases,
+                  scenario.objective.resolved())
+    return Flown(stored, 0.0, 0)
+
+
+def replan_stored(scenario: Scenario, columns: dict, at_s: float,
+                  threats: list[ThreatSpec], reporter: Reporter | None = None) -> Mission:
+    """One re-plan of a stored flight from its state at ``at_s``, against the radars
+    known then and ``threats`` (learnt of at ``at_s``), within the planning budget; the
+    flight judged as flown: the stored plan until ``at_s``, the re-plan after if it won."""
+    reporter = reporter or Reporter()
+    scenario = scenario.model_copy(update={"threats": [*scenario.threats, *threats]})
+    everything = with_radars(scenario, [*scenario.radars, *map(as_radar, scenario.threats)])
+    world_all = build_world(everything)
+    flown = [stored_flight(scenario, world_all, columns)]
+    record, adopted = _replan(scenario, world_all, flown, ", ".join(th.name for th in threats),
+                              at_s, Options(), reporter, offline=True)
+    if adopted is not None:
+        flown.append(adopted)
+    track, phases, schedule = stitch(scenario, world_all, flown)
+    verdict = judge(everything, track, phases,
+                    waypoint_tolerance_m=scenario.solver.waypoint_tolerance_m)
+    return Mission(scenario, world_all, flown, [record], track, phases, schedule, verdict)
