@@ -5,8 +5,8 @@ track, a few km to either side) that switches on at a random time mid-route, and
 mission with ``radarplan.mission.simulate`` (the take-off plan is planned once and shared).
 Whether a winning continuation exists is checked independently of the planner: a
 never-exposed grid route at the quietest aspect from where the re-plan starts to the end
-(the corpus benchmark's grid check).  Run twice: with the default 1 s deadline, and with
-a deadline long enough for the re-plan to be flown.
+(the corpus benchmark's grid check).  Run three times: with the default 1 s deadline,
+with it and the fallback turn, and with a deadline long enough for the re-plans.
 """
 
 from __future__ import annotations
@@ -64,12 +64,17 @@ def winnable(scenario, takeoff, threat) -> bool:
     return grid_bound_km(data, None) is not None
 
 
-def run(deadline_s: float, threats: list[dict], base, takeoff) -> list[dict]:
+CONFIGURATIONS = (("default_deadline", 1.0, 0.0), ("default_deadline_fallback", 1.0, 60.0),
+                  ("long_deadline", 60.0, 0.0))
+
+
+def run(deadline_s: float, fallback_s: float, threats: list[dict], base, takeoff) -> list[dict]:
     rows = []
     for spec in threats:
         scenario = base.model_copy(update={
             "threats": [ThreatSpec(**spec)],
-            "replan": base.replan.model_copy(update={"deadline_s": deadline_s})})
+            "replan": base.replan.model_copy(update={"deadline_s": deadline_s,
+                                                     "fallback_s": fallback_s})})
         t0 = time.perf_counter()
         mission = simulate(scenario, takeoff=takeoff)
         r = mission.replans[0] if mission.replans else None
@@ -78,7 +83,10 @@ def run(deadline_s: float, threats: list[dict], base, takeoff) -> list[dict]:
                      "latency_s": r.latency_s if r else None,
                      "iterations": r.iterations if r else None,
                      "replan_verdict": r.verdict if r else "none",
-                     "adopted": bool(r and r.adopted), "note": r.note if r else "",
+                     "adopted": bool(r and r.adopted),
+                     "notes": [f"{x.event}: {x.note}" for x in mission.replans],
+                     "fallback": any("fallback turn flown" in x.note for x in mission.replans),
+                     "flown_replans": sum(x.adopted for x in mission.replans),
                      "flown": mission.verdict.label,
                      "reasons": mission.verdict.reasons,
                      "winnable": winnable(scenario, takeoff, ThreatSpec(**spec)),
@@ -93,14 +101,15 @@ def _summary(rows: list[dict]) -> dict:
             "latency_p95_s": float(np.percentile(lat, 95)) if lat else None,
             "winnable": len(ok), "flown_won_of_winnable": sum(r["flown"] == "won" for r in ok),
             "flown_won": sum(r["flown"] == "won" for r in rows),
-            "adopted": sum(r["adopted"] for r in rows)}
+            "adopted": sum(r["adopted"] for r in rows),
+            "fallbacks": sum(r["fallback"] for r in rows),
+            "won_after_fallback": sum(r["fallback"] and r["flown"] == "won" for r in rows)}
 
 
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--draws", type=int, default=20)
     ap.add_argument("--seed", type=int, default=2026)
-    ap.add_argument("--long-deadline-s", type=float, default=60.0)
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "popup.json")
     args = ap.parse_args(argv)
     base = load_scenario(SCENARIO)
@@ -108,10 +117,10 @@ def main(argv=None) -> dict:
     threats = draws(takeoff, np.random.default_rng(args.seed), args.draws)
     result = {"scenario": SCENARIO.name, "seed": args.seed, "started": time.strftime(
         "%Y-%m-%dT%H:%M:%S")}
-    for label, deadline in (("default_deadline", base.replan.deadline_s),
-                            ("long_deadline", args.long_deadline_s)):
-        rows = run(deadline, threats, base, takeoff)
-        result[label] = {"deadline_s": deadline, **_summary(rows), "rows": rows}
+    for label, deadline, fallback_s in CONFIGURATIONS:
+        rows = run(deadline, fallback_s, threats, base, takeoff)
+        result[label] = {"deadline_s": deadline, "fallback_s": fallback_s, **_summary(rows),
+                         "rows": rows}
     text = json.dumps(result, indent=1, default=float)
     args.out.write_text(text + "\n")
     print(json.dumps({k: {kk: vv for kk, vv in v.items() if kk != "rows"}

@@ -3,12 +3,14 @@
 The aircraft takes off with a plan against the radars known then, and flies it (the
 verifier's re-simulation).  When a threat appears at time T, the rest of the mission is
 re-planned from the state the current plan reaches at T + ``replan.deadline_s``, against
-every radar then known; the re-plan is flown from there only if it verified as won within
-the deadline (its planning budget is the deadline).  Otherwise the current plan is kept
-and the timeline says why.  The radar
-game carries over: a re-plan is not started inside a detection (it waits for the
-detection to end), and its first exposure comes at least t_loss after the last detection
-ended.  The flown mission is judged end to end, each threat counted while it radiates.
+every radar then known, scheduled along the rest of the current plan; the re-plan is
+flown from there only if it verified as won within the deadline (its planning budget)
+and the flight so far followed by it wins too.  Otherwise the current plan is kept (or,
+with ``replan.fallback_s``, a turn away is flown while the rest is re-planned from its
+end), and the timeline says why.  The radar game carries over: a re-plan does not start
+inside one of the current plan's own exposures, and its first exposure comes at least
+t_loss after the last detection ended.  The flown mission is judged end to end, each
+threat counted while it radiates.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from radarplan.models.radar import network_pd
-from radarplan.planner.formulation import plan_controls
+from radarplan.planner.formulation import plan_controls, state_bounds
 from radarplan.planner.pipeline import Options, Plan, PlanningError, Reporter, plan
 from radarplan.planner.types import PhasePlan, Sampled, Schedule
 from radarplan.scenario import PhaseKind, RadarSpec, Scenario, StartPoint, ThreatSpec
@@ -29,6 +31,8 @@ from radarplan.world import World, build_world
 
 # Keeps the re-plan's start clear of the sample where the detection it waited for ends.
 AFTER_DETECTION_S = 0.5
+FALLBACK_MARGIN_S = 30.0   # the fallback is flown this far past the re-plan it waits for
+LEVELLING_S = 5.0          # the fallback levels off over this long
 
 
 @dataclass
@@ -121,11 +125,105 @@ def simulate(scenario: Scenario, reporter: Reporter | None = None,
         replans.append(record)
         if adopted is not None:
             flown.append(adopted)
+        elif scenario.replan.fallback_s > 0 and record.from_s < end - 1.0:
+            replans += _fall_back(scenario, flown, threat, record, base, reporter)
     track, phases, schedule = stitch(scenario, world_all, flown)
     verdict = judge(everything, track, phases,
                     waypoint_tolerance_m=scenario.solver.waypoint_tolerance_m)
     return Mission(scenario, world_all, flown, replans, track, phases, schedule, verdict,
                    warnings)
+
+
+def _fall_back(scenario: Scenario, flown: list[Flown], threat: ThreatSpec, failed: Replan,
+               base: Options, reporter) -> list[Replan]:
+    """When no re-plan is ready: unless the current plan still wins against what is known,
+    fly the fallback turn from where the re-plan would have started, and re-plan the rest
+    from the turn's end meanwhile (its duration is that re-plan's budget)."""
+    known = known_scenario(scenario, threat.appears_at_s)
+    world = world_of(known)
+    if judge_flight(known, world, flown).won:
+        failed.note = _join(failed.note, "the current plan still wins: flown on")
+        return []
+    turn = fallback(known, world, flown[-1], failed.from_s, threat)
+    flown.append(turn)
+    span = scenario.replan.fallback_s
+    failed.note = _join(failed.note, f"fallback turn flown for {span:g} s")
+    record, adopted = _replan(scenario, world, flown, threat.name, threat.appears_at_s,
+                              base, reporter, at_s=failed.from_s + span, budget_s=span)
+    record.event = f"{threat.name} (after the fallback turn)"
+    if adopted is not None:
+        flown.append(adopted)
+    else:
+        record.note = _join(record.note, "no re-plan after the fallback: the flight ends there")
+    return [record]
+
+
+def fallback(scenario: Scenario, world: World, current: Flown, start_s: float,
+             threat: ThreatSpec) -> Flown:
+    """A level turn at 80 % of the lateral load limit, then straight on, for
+    ``replan.fallback_s`` seconds from where ``current`` is at ``start_s``: to the heading
+    whose straight flight the known radars see least (time above p_low first, then the
+    highest network Pd; ties to the one that opens the range from ``threat`` most)."""
+    from radarplan.models.aircraft import G0
+    from radarplan.verify import resimulate
+
+    p = current.plan
+    rel = start_s - current.start_s
+    x0 = np.array([np.interp(rel, p.track.t, row) for row in p.track.x])
+    turn = math.remainder(_quietest_heading(scenario, world, x0, threat) - x0[4], 2 * math.pi)
+    u = scenario.uav
+    n_y = 0.8 * (u.n_y_max if turn > 0 else u.n_y_min)
+    rate = G0 * n_y / (x0[3] * math.cos(x0[5]))
+    turning = abs(turn / rate)
+    # Levels off over LEVELLING_S first: n_h below cos(gamma) bends the path down.
+    pull = float(np.clip(math.cos(x0[5]) - x0[5] * x0[3] / (G0 * LEVELLING_S), u.n_h_min,
+                         u.n_h_max))
+
+    def controls(t):
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        early = t < LEVELLING_S
+        return np.vstack([np.where(early, math.sin(x0[5]), 0.0),
+                          np.where(t < turning, n_y, 0.0), np.where(early, pull, 1.0)])
+
+    # Flown on a little past the re-plan's start, which lies inside it.
+    span = scenario.replan.fallback_s + FALLBACK_MARGIN_S
+    k = int(np.clip(np.searchsorted([ph.t0 for ph in p.phases], rel, side="right") - 1, 0,
+                    len(p.phases) - 1))
+    leg = current.first_leg + p.phases[k].leg
+    phases = [FlightPhase(PhaseKind.STEALTH, 0, 0.0, span, (turning,) if turning < span
+                          else ())]
+    track = resimulate(scenario, world, x0, controls, phases)
+    schedule = Schedule([PhasePlan(PhaseKind.STEALTH, 0, span)])
+    turned = Plan(scenario, world, schedule, None, None, track, phases, p.weights)
+    return Flown(turned, start_s, leg)
+
+
+def _quietest_heading(scenario: Scenario, world: World, x0: np.ndarray,
+                      threat: ThreatSpec, step_deg: float = 5.0) -> float:
+    headings = np.radians(np.arange(0.0, 360.0, step_deg))
+    t = np.arange(0.0, scenario.replan.fallback_s + FALLBACK_MARGIN_S, 1.0)
+    h, tt = np.meshgrid(headings, t, indexing="ij")
+    states = np.zeros((6, h.size))
+    states[0] = x0[0] + x0[3] * tt.ravel() * np.cos(h.ravel())
+    states[1] = x0[1] + x0[3] * tt.ravel() * np.sin(h.ravel())
+    states[2], states[3], states[4] = x0[2], x0[3], h.ravel()
+    pd = world.detect(states).pd_network.reshape(h.shape)
+    seen = (pd > scenario.game.p_low).sum(axis=1)
+    away = -np.cos(headings - math.atan2(threat.y_km * 1e3 - x0[1], threat.x_km * 1e3 - x0[0]))
+    best = np.lexsort((-away, pd.max(axis=1), seen))[0]
+    return float(headings[best])
+
+
+def known_scenario(scenario: Scenario, t: float) -> Scenario:
+    """The scenario with the threats that have appeared by ``t`` only."""
+    return scenario.model_copy(update={"threats": [th for th in scenario.threats
+                                                   if th.appears_at_s <= t]})
+
+
+def world_of(scenario: Scenario) -> World:
+    """The world of every radar and threat of ``scenario`` (radars first)."""
+    return build_world(with_radars(scenario, [*scenario.radars,
+                                              *map(as_radar, scenario.threats)]))
 
 
 def judge_flight(scenario: Scenario, world_all: World, flown: list[Flown]) -> Verdict:
@@ -148,13 +246,17 @@ def _end_s(f: Flown) -> float:
 
 
 def _replan(scenario: Scenario, world_all: World, flown: list[Flown], event: str,
-            appear: float, base: Options, reporter, offline: bool = False
+            appear: float, base: Options, reporter, offline: bool = False,
+            at_s: float | None = None, budget_s: float | None = None
             ) -> tuple[Replan, Flown | None]:
     """A re-plan for threats that appeared at ``appear``: in flight, from where the plan
-    is ``replan.deadline_s`` later, within that time; ``offline``, from ``appear`` itself,
-    within the planning budget, adopted if it wins."""
-    deadline = scenario.replan.deadline_s
-    due = appear if offline else appear + deadline
+    is ``replan.deadline_s`` later (or at ``at_s``), within that time (or ``budget_s``);
+    ``offline``, from ``appear`` itself, within the planning budget.  Judged, before it
+    is flown, with what is known at ``appear``."""
+    deadline = scenario.replan.deadline_s if budget_s is None else budget_s
+    scenario = known_scenario(scenario, appear)
+    world_all = world_of(scenario)
+    due = appear if offline else appear + scenario.replan.deadline_s if at_s is None else at_s
     start, note = due, ""
     track, _, _ = stitch(scenario, world_all, flown)
     detections = exposure_intervals(track.t, track.pd_network, scenario.game.p_low)
@@ -182,8 +284,10 @@ def _replan(scenario: Scenario, world_all: World, flown: list[Flown], event: str
     reporter.stage(f"re-plan at {start:.1f} s ({event} appeared at {appear:g} s)")
     t0 = time.perf_counter()
     try:
-        new = plan(rest, build_world(rest), _options(base, reporter, lead_in,
-                                                     ahead(current, start)))
+        path = ahead(current, start)
+        legs = len(rest.route.points()) - 1
+        new = plan(rest, build_world(rest), _options(
+            base, reporter, lead_in, path if len(path.leg_ends) == legs else None))
     except PlanningError as exc:
         latency = time.perf_counter() - t0
         return Replan(event, appear, start, latency, 0, "none", False,
@@ -228,13 +332,14 @@ def remainder(scenario: Scenario, current: Flown, start_s: float,
                     len(p.phases) - 1))
     leg = current.first_leg + p.phases[k].leg
     route = scenario.route
-    u = scenario.uav
+    # Within the NLP's own state bounds (the aircraft's, pulled in a little), which the
+    # flight may have grazed.
+    inner = state_bounds(scenario)
     begin = StartPoint(name=route.start.name, x_km=float(x[0] / 1e3), y_km=float(x[1] / 1e3),
-                       altitude_m=float(np.clip(x[2], u.altitude_min_m, u.altitude_max_m)),
-                       speed_mps=float(np.clip(x[3], u.speed_min_mps, u.speed_max_mps)),
+                       altitude_m=float(np.clip(x[2], *inner["h"])),
+                       speed_mps=float(np.clip(x[3], *inner["v"])),
                        heading_deg=float(math.degrees(math.remainder(x[4], 2 * math.pi))),
-                       gamma_deg=float(np.clip(math.degrees(x[5]), u.gamma_min_deg,
-                                               u.gamma_max_deg)))
+                       gamma_deg=float(math.degrees(np.clip(x[5], *inner["gamma"]))))
     ahead = [w.model_copy(update={"phases": None, "arrival_max_s": _shifted(w.arrival_max_s,
                                                                              start_s)})
              for w in route.waypoints[leg:]]

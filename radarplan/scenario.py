@@ -164,6 +164,10 @@ class ReplanSpec(Strict):
     # A re-plan is computed from the state the current plan reaches deadline_s after the
     # threat appears, and flown from there only if it verified within that time.
     deadline_s: Annotated[Positive, Field(le=3600.0)] = 1.0
+    # When no re-plan is ready by then, and the current plan would lose against what is
+    # known: a turn away, flown this long while the rest is re-planned from its end
+    # (0, the default: fly the current plan on; see docs/planner.md for how it fares).
+    fallback_s: Annotated[NonNegative, Field(le=3600.0)] = 0.0
 
 
 class DetectionDefaults(Strict):

@@ -214,3 +214,37 @@ def test_replan_bad_input_gets_one_line(tmp_path, args, message):
     assert r.exit_code == 2, r.output
     assert len(r.output.strip().splitlines()) == 1 and message in r.output
     assert not (tmp_path / "o").exists()
+
+
+def test_with_no_re_plan_in_time_the_fallback_turn_is_flown_and_the_rest_re_planned(tmp_path):
+    # A threat on the path, a deadline no re-plan can meet: the plan flown on would lose,
+    # so the aircraft turns away, levels, and the rest is re-planned from the turn's end.
+    path = _small_with(tmp_path, {"x_km": 12, "y_km": 0, "appears_at_s": 60.0,
+                                  "detection": {"range_km": 6, "rcs_dbsm": -20, "pd": 0.2}},
+                       deadline_s=0.001, fallback_s=40.0)
+    result, flown = _simulate(path, tmp_path / "flown")
+    replans = read_columns(flown / "replans.csv")
+    assert "fallback turn flown for 40 s" in replans["note"][0]
+    assert replans["event"][1] == "T (after the fallback turn)"
+    assert replans["from_s"][1] == pytest.approx(replans["from_s"][0] + 40.0)
+    c = read_columns(flown / "trajectory.csv")
+    t = c["time_s"].astype(float)
+    turn = (t > replans["from_s"][0] + 10.0) & (t < replans["from_s"][1])
+    heading = np.unwrap(np.radians(c["heading_deg"].astype(float)[turn]))
+    assert np.ptp(heading) < 1e-3                                # straight after the turn
+    assert np.ptp(c["h_m"].astype(float)[turn]) < 20.0           # and level
+    net = 1 - (1 - _pd(c, (0.0, 15e3), 10e3, PAPER_PEAKS)) * (
+        1 - np.where(t >= 60.0, _pd(c, (12e3, 0.0), 6e3, PAPER_PEAKS), 0.0))
+    during = (t >= replans["from_s"][0]) & (t < replans["from_s"][1])
+    assert net[during].max() < 0.2                               # and unseen
+    assert result.exit_code in (0, 3), result.output
+
+
+def test_no_fallback_while_the_current_plan_still_wins(tmp_path):
+    path = _small_with(tmp_path, {"x_km": 0, "y_km": -80, "appears_at_s": 60.0},
+                       deadline_s=0.001, fallback_s=40.0)
+    result, flown = _simulate(path, tmp_path / "flown")
+    assert result.exit_code == 0, result.output
+    replans = read_columns(flown / "replans.csv")
+    assert "the current plan still wins: flown on" in replans["note"][0]
+    assert replans["adopted"][0] == "false" and len(replans["event"]) == 1
