@@ -12,14 +12,15 @@ are then checked on the network Pd sampled densely along the re-simulated flight
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
+import casadi as ca
 import numpy as np
-from scipy.integrate import solve_ivp
 
-from radarplan.models.aircraft import G0, dynamics_function
+from radarplan.models.aircraft import G0, dynamics
 from radarplan.models.geometry import azimuth_deg
 from radarplan.models.numeric import evaluate
 from radarplan.scenario import PhaseKind, Scenario
@@ -107,13 +108,11 @@ def resimulate(scenario: Scenario, world: World, x0: np.ndarray,
     With ``restart`` (the planned states at given times), every phase after the first
     starts from the plan's state; without it the flight runs on from ``x0``.
     """
-    f = dynamics_function(G0)
     lo, hi = _control_limits(scenario)
 
     def flown(t):
         return np.clip(controls(np.atleast_1d(t)), lo[:, None], hi[:, None])
 
-    scale = np.array([1e3, 1e3, 10.0, 1.0, 1e-3, 1e-3])
     t_end = phases[-1].tf
     clock = np.arange(phases[0].t0, t_end, 1.0 / rate_hz)
     marks = [p.t0 for p in phases] + [t_end]
@@ -133,32 +132,49 @@ def resimulate(scenario: Scenario, world: World, x0: np.ndarray,
         if b - a <= 1e-12:
             continue
         mask = (times >= a) & (times <= b)
-        rhs = _segment_rhs(f, flown, a, b)
-        sol = solve_ivp(rhs, (a, b), state, method="DOP853", rtol=1e-10, atol=1e-8 * scale,
-                        dense_output=True)
-        if mask.any():  # mesh breaks closer than one check step leave segments unsampled
-            states[:, mask] = sol.sol(times[mask])
-        state = sol.y[:, -1]
+        samples, state = _fly_segment(flown, a, b, state, times[mask])
+        states[:, mask] = samples
     ends = np.column_stack([*(flown_end[p.t0] for p in phases[1:]), state])
     return _track(world, times, states, flown(times), phases, ends, tuple(seams))
 
 
-def _segment_rhs(f, flown, a: float, b: float):
-    """Right-hand side on one control segment, the controls as a Chebyshev series.
+def _fly_segment(flown, a: float, b: float, state: np.ndarray, times: np.ndarray):
+    """The states at ``times`` (within [a, b]) and at ``b``, flown from ``state`` at ``a``
+    on one control segment, the controls as a Chebyshev series.
 
     Inside a mesh interval the planned controls are one polynomial, so a series of
     degree CHEB_DEGREE through Chebyshev points reproduces them (exactly up to that
-    degree) and costs one ``chebval`` per call instead of a polynomial interpolation.
+    degree).  CVODES integrates it (tolerances 1e-10 relative, 1e-8 absolute) on the
+    segment's own clock, tau in [-1, 1], output at every sample.
     """
     k = np.arange(CHEB_DEGREE + 1)
     nodes = np.cos(np.pi * (k + 0.5) / (CHEB_DEGREE + 1))
-    samples = flown(a + (nodes + 1.0) * (b - a) / 2.0)
-    coeffs = np.polynomial.chebyshev.chebfit(nodes, samples.T, CHEB_DEGREE)
+    coeffs = np.polynomial.chebyshev.chebfit(nodes, flown(a + (nodes + 1.0) * (b - a) / 2.0).T,
+                                             CHEB_DEGREE)
+    tau = np.clip(2.0 * (times - a) / (b - a) - 1.0, -1.0, 1.0)
+    grid = np.unique(np.append(tau[tau > -1.0 + 1e-12], 1.0))
+    segment = ca.integrator("segment", "cvodes", _segment_ode(), -1.0, grid,
+                            {"abstol": 1e-8, "reltol": 1e-10, "max_num_steps": 100000})
+    out = np.asarray(segment(x0=state, p=np.append(coeffs.ravel(order="F"),
+                                                   0.5 * (b - a)))["xf"])
+    flown_at = np.column_stack([state, out])
+    where = np.searchsorted(np.append(-1.0, grid), tau)
+    return flown_at[:, np.clip(where, 0, grid.size)], out[:, -1]
 
-    def rhs(t, s):
-        u = np.polynomial.chebyshev.chebval(2.0 * (t - a) / (b - a) - 1.0, coeffs)
-        return np.asarray(f(s, u)).ravel()
-    return rhs
+
+@functools.cache
+def _segment_ode() -> dict:
+    """dx/dtau = (b - a)/2 f(x, u(tau)), u a Chebyshev series (parameters: its
+    coefficients by control, then (b - a)/2), summed by Clenshaw's recurrence."""
+    x, tau = ca.SX.sym("x", 6), ca.SX.sym("tau")
+    c = ca.SX.sym("c", 3 * (CHEB_DEGREE + 1))
+    half = ca.SX.sym("half")
+    table = ca.reshape(c, CHEB_DEGREE + 1, 3)
+    b1, b2 = ca.SX.zeros(1, 3), ca.SX.zeros(1, 3)
+    for j in range(CHEB_DEGREE, 0, -1):
+        b1, b2 = 2 * tau * b1 - b2 + table[j, :], b1
+    u = (tau * b1 - b2 + table[0, :]).T
+    return {"x": x, "p": ca.vertcat(c, half), "t": tau, "ode": half * dynamics(x, u, G0)}
 
 
 def _control_limits(scenario: Scenario):
