@@ -533,12 +533,7 @@ def replan(
         _say(err, f"--at-s: {at_s:g} s is not within the stored flight (0 to {end:.1f} s)")
         raise typer.Exit(EXIT_BAD_INPUT)
     threats = [_threat_or_exit(text, at_s, k) for k, text in enumerate(threat)]
-    taken = {r.name for r in [*s.radars, *s.threats]}
-    for k, th in enumerate(threats):
-        if th.name in taken:
-            _say(err, f"--threat {k + 1}: name: duplicate radar name {th.name!r}")
-            raise typer.Exit(EXIT_BAD_INPUT)
-        taken.add(th.name)
+    _threats_fit_or_exit(s, threats)
     output = output or result.parent / f"{result.name}-replan"
     _mission_command(scenario_path, s, output, quiet, no_plots, None,
                      lambda reporter: replan_stored(s, columns, at_s, threats, reporter),
@@ -572,12 +567,22 @@ def _threat_or_exit(text: str, at_s: float, k: int):
         field = ".".join(str(p) for p in first["loc"]) or "threat"
         _say(err, f"{where}: {field}: {literal(first['msg'])}")
         raise typer.Exit(EXIT_BAD_INPUT) from None
-    if spec.x_km is None or spec.y_km is None:
-        _say(err, f"{where}: x_km and y_km are required")
-        raise typer.Exit(EXIT_BAD_INPUT)
     if spec.altitude_m is None:
         spec.altitude_m = 0.0
     return spec
+
+
+def _threats_fit_or_exit(s, threats) -> None:
+    """The scenario's own checks (unique names, pd above pfa, times in order) on the
+    given threats, each problem named by its --threat."""
+    from radarplan.scenario import cross_checks
+
+    stored = len(s.threats)
+    for loc, message in cross_checks(s.model_copy(update={"threats": [*s.threats, *threats]})):
+        if loc[:1] == ("threats",) and len(loc) > 1 and loc[1] >= stored:
+            field = ".".join(str(p) for p in loc[2:]) or "threat"
+            _say(err, f"--threat {loc[1] - stored + 1}: {field}: {literal(message)}")
+            raise typer.Exit(EXIT_BAD_INPUT)
 
 
 def _mission_command(scenario_path: Path, s, output: Path, quiet: bool, no_plots: bool,

@@ -98,14 +98,20 @@ def with_radars(scenario: Scenario, radars: list[RadarSpec]) -> Scenario:
     return scenario.model_copy(update={"radars": radars, "threats": []})
 
 
+def everything(scenario: Scenario) -> Scenario:
+    """The scenario with its threats as radars (radars first): what the flight is judged
+    against, each threat counted while it radiates."""
+    return with_radars(scenario, [*scenario.radars, *map(as_radar, scenario.threats)])
+
+
 def simulate(scenario: Scenario, reporter: Reporter | None = None,
              options: Options | None = None, takeoff: Plan | None = None) -> Mission:
     """Plan at take-off (or fly ``takeoff``, a plan of the radars known then), re-plan at
     every threat's appearance; judge the flight."""
     reporter = reporter or Reporter()
     base = options or Options()
-    everything = with_radars(scenario, [*scenario.radars, *map(as_radar, scenario.threats)])
-    world_all = build_world(everything)
+    judged = everything(scenario)
+    world_all = build_world(judged)
     first = with_radars(scenario, known_at(scenario, 0.0))
     if takeoff is None:
         reporter.stage("plan at take-off")
@@ -128,7 +134,7 @@ def simulate(scenario: Scenario, reporter: Reporter | None = None,
         elif scenario.replan.fallback_s > 0 and record.from_s < end - 1.0:
             replans += _fall_back(scenario, flown, threat, record, base, reporter)
     track, phases, schedule = stitch(scenario, world_all, flown)
-    verdict = judge(everything, track, phases,
+    verdict = judge(judged, track, phases,
                     waypoint_tolerance_m=scenario.solver.waypoint_tolerance_m)
     return Mission(scenario, world_all, flown, replans, track, phases, schedule, verdict,
                    warnings)
@@ -222,16 +228,14 @@ def known_scenario(scenario: Scenario, t: float) -> Scenario:
 
 def world_of(scenario: Scenario) -> World:
     """The world of every radar and threat of ``scenario`` (radars first)."""
-    return build_world(with_radars(scenario, [*scenario.radars,
-                                              *map(as_radar, scenario.threats)]))
+    return build_world(everything(scenario))
 
 
 def judge_flight(scenario: Scenario, world_all: World, flown: list[Flown]) -> Verdict:
     """The verifier's verdict on the plans flown one after the other, every radar and
     threat counted while it radiates."""
     track, phases, _ = stitch(scenario, world_all, flown)
-    everything = with_radars(scenario, [*scenario.radars, *map(as_radar, scenario.threats)])
-    return judge(everything, track, phases,
+    return judge(everything(scenario), track, phases,
                  waypoint_tolerance_m=scenario.solver.waypoint_tolerance_m)
 
 
@@ -485,14 +489,14 @@ def replan_stored(scenario: Scenario, columns: dict, at_s: float,
     flight judged as flown: the stored plan until ``at_s``, the re-plan after if it won."""
     reporter = reporter or Reporter()
     scenario = scenario.model_copy(update={"threats": [*scenario.threats, *threats]})
-    everything = with_radars(scenario, [*scenario.radars, *map(as_radar, scenario.threats)])
-    world_all = build_world(everything)
+    judged = everything(scenario)
+    world_all = build_world(judged)
     flown = [stored_flight(scenario, world_all, columns)]
     record, adopted = _replan(scenario, world_all, flown, ", ".join(th.name for th in threats),
                               at_s, Options(), reporter, offline=True)
     if adopted is not None:
         flown.append(adopted)
     track, phases, schedule = stitch(scenario, world_all, flown)
-    verdict = judge(everything, track, phases,
+    verdict = judge(judged, track, phases,
                     waypoint_tolerance_m=scenario.solver.waypoint_tolerance_m)
     return Mission(scenario, world_all, flown, [record], track, phases, schedule, verdict)

@@ -207,6 +207,9 @@ def test_replan_re_plans_a_stored_result_from_its_state_at_t(tmp_path):
     (["--at-s", "100", "--threat", "{name: T, x_km: 1, y_km: 1}"], "--threat 1: detection:"),
     (["--at-s", "100", "--threat", "{name: R1, x_km: 1, y_km: 1, detection: {range_km: 4, "
                                    "rcs_dbsm: -20, pd: 0.2}}"], "duplicate radar name 'R1'"),
+    (["--at-s", "100", "--threat", "{name: T, x_km: 1, y_km: 1, pfa: 0.5, detection: "
+                                   "{range_km: 4, rcs_dbsm: -20, pd: 0.2}}"],
+     "--threat 1: detection.pd: must exceed the radar's pfa 0.5"),
 ])
 def test_replan_bad_input_gets_one_line(tmp_path, args, message):
     stored = solved(SMALL, tmp_path / "stored")

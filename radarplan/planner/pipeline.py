@@ -97,8 +97,7 @@ def _along(session: PlannerSession, opts: Options, path: Sampled,
             session.reporter.note(f"candidate {k} won: {count(len(tried) - k, 'other candidate')} "
                                   "not tried (solver.candidate_search: all tries them)")
             break
-    if hasattr(outcomes, "close"):
-        outcomes.close()
+    outcomes.close()   # stops the workers of a parallel search
     if best is None:
         raise PlanningError(session.diagnose())
     best.candidates = records

@@ -186,8 +186,7 @@ class PlannerSession:
     # -- solving one problem -------------------------------------------------------
 
     def problem(self, schedule: Schedule, **overrides) -> ocp.Problem:
-        if any(ph.kind != PhaseKind.FREE for ph in schedule.phases):
-            overrides.setdefault("lead_in_s", self.lead_in_s)
+        overrides.setdefault("lead_in_s", self.lead_in_s)
         return build_problem(self.scenario, self.world, schedule, weights=self.weights,
                              refs=self.refs, **overrides)
 
