@@ -5,8 +5,9 @@ track, a few km to either side) that switches on at a random time mid-route, and
 mission with ``radarplan.mission.simulate`` (the take-off plan is planned once and shared).
 Whether a winning continuation exists is checked independently of the planner: a
 never-exposed grid route at the quietest aspect from where the re-plan starts to the end
-(the corpus benchmark's grid check).  Run three times: with the default 1 s deadline,
-with it and the fallback turn, and with a deadline long enough for the re-plans.
+(the corpus benchmark's grid check).  Run twice: the default (a horizon manoeuvre within
+the 1 s deadline, the rest of the route re-planned while it is flown), and the whole rest
+re-planned at once with a deadline long enough for it (60 s).
 """
 
 from __future__ import annotations
@@ -64,17 +65,20 @@ def winnable(scenario, takeoff, threat) -> bool:
     return grid_bound_km(data, None) is not None
 
 
-CONFIGURATIONS = (("default_deadline", 1.0, 0.0), ("default_deadline_fallback", 1.0, 60.0),
-                  ("long_deadline", 60.0, 0.0))
+# (label, deadline_s, fallback_s, horizon_s): the default (a horizon manoeuvre within 1 s,
+# the rest planned while it is flown), and the whole rest re-planned at once.
+CONFIGURATIONS = (("horizon", 1.0, 0.0, 60.0), ("whole_rest_long_deadline", 60.0, 0.0, 0.0))
 
 
-def run(deadline_s: float, fallback_s: float, threats: list[dict], base, takeoff) -> list[dict]:
+def run(deadline_s: float, fallback_s: float, horizon_s: float, threats: list[dict], base,
+        takeoff) -> list[dict]:
     rows = []
     for spec in threats:
         scenario = base.model_copy(update={
             "threats": [ThreatSpec(**spec)],
             "replan": base.replan.model_copy(update={"deadline_s": deadline_s,
-                                                     "fallback_s": fallback_s})})
+                                                     "fallback_s": fallback_s,
+                                                     "horizon_s": horizon_s})})
         t0 = time.perf_counter()
         mission = simulate(scenario, takeoff=takeoff)
         r = mission.replans[0] if mission.replans else None
@@ -117,10 +121,10 @@ def main(argv=None) -> dict:
     threats = draws(takeoff, np.random.default_rng(args.seed), args.draws)
     result = {"scenario": SCENARIO.name, "seed": args.seed, "started": time.strftime(
         "%Y-%m-%dT%H:%M:%S")}
-    for label, deadline, fallback_s in CONFIGURATIONS:
-        rows = run(deadline, fallback_s, threats, base, takeoff)
-        result[label] = {"deadline_s": deadline, "fallback_s": fallback_s, **_summary(rows),
-                         "rows": rows}
+    for label, deadline, fallback_s, horizon_s in CONFIGURATIONS:
+        rows = run(deadline, fallback_s, horizon_s, threats, base, takeoff)
+        result[label] = {"deadline_s": deadline, "fallback_s": fallback_s,
+                         "horizon_s": horizon_s, **_summary(rows), "rows": rows}
     text = json.dumps(result, indent=1, default=float)
     args.out.write_text(text + "\n")
     print(json.dumps({k: {kk: vv for kk, vv in v.items() if kk != "rows"}

@@ -614,7 +614,7 @@ def _mission_command(scenario_path: Path, s, output: Path, quiet: bool, no_plots
         data = summary(mission.as_plan(), scenario_path, overrides)
         data["mission"] = {"replans": [vars(r) for r in mission.replans],
                            "warnings": mission.warnings,
-                           "plans_flown": [{"from_s": f.start_s, "schedule":
+                           "plans_flown": [{"from_s": f.start_s, "kind": f.kind, "schedule":
                                             f.plan.schedule.describe()} for f in mission.flown]}
 
         def extras(folder: Path) -> None:

@@ -22,15 +22,29 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from radarplan.models.radar import network_pd
+from radarplan.planner.corridor import sampled, stealth_path
 from radarplan.planner.formulation import plan_controls, state_bounds
+from radarplan.planner.horizon import HorizonPlanner
 from radarplan.planner.pipeline import Options, Plan, PlanningError, Reporter, plan
 from radarplan.planner.types import PhasePlan, Sampled, Schedule
 from radarplan.scenario import PhaseKind, RadarSpec, Scenario, StartPoint, ThreatSpec
-from radarplan.verify import FlightPhase, Track, Verdict, exposure_intervals, judge
+from radarplan.verify import (
+    FlightPhase,
+    Track,
+    Verdict,
+    exposure_intervals,
+    judge,
+    radar_tracks,
+)
 from radarplan.world import World, build_world
 
 # Keeps the re-plan's start clear of the sample where the detection it waited for ends.
 AFTER_DETECTION_S = 0.5
+KEEP_MARGIN_S = 10.0       # the plan is flown on until this long before the threat would see it
+MIN_KEEP_S = 10.0          # and for at least this long, or not at all
+LEAD_MARGIN_S = 1.0        # a running track is ended this long before t_exposure runs out
+TAKEOVER_S = 5.0           # the rest of the route is flown from this long before a manoeuvre ends
+MAX_HORIZONS = 5           # manoeuvres flown one after another for one threat at most
 FALLBACK_MARGIN_S = 30.0   # the fallback is flown this far past the re-plan it waits for
 LEVELLING_S = 5.0          # the fallback levels off over this long
 
@@ -43,6 +57,7 @@ class Flown:
     plan: Plan
     start_s: float
     first_leg: int
+    kind: str = "plan"   # plan (to the route's end), manoeuvre (a horizon) or fallback
 
 
 @dataclass
@@ -118,6 +133,8 @@ def simulate(scenario: Scenario, reporter: Reporter | None = None,
         takeoff = plan(first, build_world(first), _options(base, reporter))
     flown = [Flown(takeoff, 0.0, 0)]
     replans, warnings = [], []
+    horizon = _horizon_planner(scenario, first, max(1, len(scenario.threats)), flown[0]) \
+        if scenario.replan.horizon_s > 0 else None
     for threat in sorted(scenario.threats, key=lambda th: th.appears_at_s):
         end = _end_s(flown[-1])
         if threat.appears_at_s <= 0.0:
@@ -126,18 +143,215 @@ def simulate(scenario: Scenario, reporter: Reporter | None = None,
             warnings.append(f"threat {threat.name!r} appears at {threat.appears_at_s:g} s, "
                             f"after the mission ends ({end:.0f} s)")
             continue
-        record, adopted = _replan(scenario, world_all, flown, threat.name,
-                                  threat.appears_at_s, base, reporter)
-        replans.append(record)
-        if adopted is not None:
-            flown.append(adopted)
-        elif scenario.replan.fallback_s > 0 and record.from_s < end - 1.0:
-            replans += _fall_back(scenario, flown, threat, record, base, reporter)
+        if horizon is not None:
+            records, failed = _receding(scenario, flown, threat, base, reporter, horizon)
+            replans += records
+        else:
+            failed, adopted = _replan(scenario, world_all, flown, threat.name,
+                                      threat.appears_at_s, base, reporter)
+            replans.append(failed)
+            if adopted is not None:
+                flown.append(adopted)
+                failed = None
+        if failed is not None and scenario.replan.fallback_s > 0 and \
+                failed.from_s < end - 1.0:
+            replans += _fall_back(scenario, flown, threat, failed, base, reporter)
     track, phases, schedule = stitch(scenario, world_all, flown)
     verdict = judge(judged, track, phases,
                     waypoint_tolerance_m=scenario.solver.waypoint_tolerance_m)
     return Mission(scenario, world_all, flown, replans, track, phases, schedule, verdict,
                    warnings)
+
+
+def _horizon_planner(scenario: Scenario, known: Scenario, slots: int,
+                     along: Flown | None = None) -> HorizonPlanner:
+    """The horizon NLP for the radars of ``known`` and ``slots`` threat slots, built by
+    one solve along the plan ``along`` (before take-off) when one is given."""
+    world = build_world(known)
+    planner = HorizonPlanner(known, world, slots=slots, horizon_s=scenario.replan.horizon_s)
+    if along is not None and world.terrain is None:
+        path = ahead(along, along.start_s)
+        planner.solve(path.x[:, 0], list(world.radars), path)
+    return planner
+
+
+def _receding(scenario: Scenario, flown: list[Flown], threat: ThreatSpec, base: Options,
+              reporter, planner: HorizonPlanner) -> tuple[list[Replan], Replan | None]:
+    """Horizon manoeuvres, each verified before it is flown, while the rest of the route
+    is re-planned from each one's end in the time it is flown; the records, and the
+    first one if no manoeuvre could be flown (the caller's fallback)."""
+    appear, spec = threat.appears_at_s, scenario.replan
+    known = known_scenario(scenario, appear)
+    world_known = world_of(known)
+    radars = list(build_world(with_radars(scenario, known_at(scenario, appear))).radars)
+    radiating = [th for th in known.threats if th.radiates(appear)]
+    new = [len(scenario.radars) + k for k, th in enumerate(radiating) if th.name == threat.name]
+    if len(radars) > planner.n_radars or planner.world.terrain is not None:
+        planner = _horizon_planner(scenario, with_radars(scenario, known_at(scenario, appear)),
+                                   slots=0)   # built at its first solve
+    original = flown[-1]
+    start, deadline, records = appear + spec.deadline_s, spec.deadline_s, []
+
+    def rest_from(at: float, since: float, latency: float) -> float | None:
+        """The rest of the route planned from ``at`` in the time left before it (the
+        next step's deadline kept back); the time that re-plan left unused, or None when
+        it is flown."""
+        budget = max(at - since - latency - spec.deadline_s, 1.0)
+        rest, adopted = _replan(scenario, world_known, flown, threat.name, appear, base,
+                                reporter, at_s=at, budget_s=budget)
+        rest.event = f"{threat.name} (rest of the route)"
+        records.append(rest)
+        if adopted is not None:
+            flown.append(adopted)
+            return None
+        return budget - rest.latency_s
+
+    kept, at = _keep(known, world_known, flown, start, threat, planner.horizon_s)
+    if kept is not None:
+        # The plan is flown on while the rest is planned; if that fails, a manoeuvre.
+        records.append(kept)
+        if rest_from(at, start, kept.latency_s) is None:
+            return records, None
+        start = at
+    for step in range(MAX_HORIZONS):
+        if start >= _end_s(flown[-1]) - 1.0:
+            break
+        record, move = _manoeuvre(known, world_known, flown, original, start, radars, new,
+                                  planner, deadline, threat.name, appear, reporter)
+        records.append(record)
+        if move is None:
+            return records, record if step == 0 else None
+        flown.append(move)
+        # The rest takes over a little before the manoeuvre ends; it is planned while the
+        # manoeuvre is flown, and the next manoeuvre in what time is left after it.
+        at = start + float(move.plan.track.t[-1]) - TAKEOVER_S
+        unused = rest_from(at, start, record.latency_s)
+        if unused is None:
+            return records, None
+        start, deadline = at, max(spec.deadline_s, unused)
+    return records, None
+
+
+def _keep(known: Scenario, world_known: World, flown: list[Flown], start: float,
+          threat: ThreatSpec, horizon_s: float) -> tuple[Replan | None, float | None]:
+    """The cheapest manoeuvre: the plan flown on, when the new threat does not see it for
+    a while.  Until ``KEEP_MARGIN_S`` before it would (half a horizon at most), if the
+    flight so far and that stretch verify; the record and when the rest takes over."""
+    t0 = time.perf_counter()
+    game = known.game
+    track, _, _ = stitch(known, world_known, flown)
+    k = len(known.radars) + [th.name for th in known.threats].index(threat.name)
+    ahead_ = track.t >= start
+    seen = np.flatnonzero(ahead_ & (track.pd[k] > game.p_low))
+    first = float(track.t[seen[0]]) if seen.size else float(track.t[-1])
+    at = min(start + 0.5 * horizon_s, first - KEEP_MARGIN_S)
+    if at - start < MIN_KEEP_S:
+        return None, None
+    verdict = judge_flight(known, world_known, flown, reached=False, until=at)
+    if not verdict.won:
+        return None, None
+    note = (f"the plan flown on for {at - start:.0f} s (the threat would see it from "
+            f"{first:.0f} s) while the rest is re-planned")
+    return Replan(f"{threat.name} (plan kept)", threat.appears_at_s, start,
+                  time.perf_counter() - t0, 0, "held", True, note, to_go_s=at - start), at
+
+
+def _manoeuvre(known: Scenario, world_known: World, flown: list[Flown], original: Flown,
+               start: float, radars: list, new: list[int], planner: HorizonPlanner,
+               deadline: float, event: str, appear: float, reporter
+               ) -> tuple[Replan, Flown | None]:
+    """One horizon manoeuvre from where the flight is at ``start``, solved and verified
+    (with the flight so far) within ``deadline``; its record, and the manoeuvre if flown."""
+    reporter.stage(f"horizon manoeuvre at {start:.1f} s ({event} appeared at {appear:g} s)")
+    t0 = time.perf_counter()
+    game = known.game
+    current = flown[-1]
+    track, _, _ = stitch(known, world_known, flown)
+    so_far = track.t <= start
+    detections = exposure_intervals(track.t[so_far], track.pd_network[so_far], game.p_low)
+    held = radar_tracks(detections, game.t_loss_s)
+    x0 = np.array([np.interp(start, track.t, row) for row in track.x])
+    running = held[-1] if held and world_known.detect(x0[:, None]).pd_network[0] > game.p_low \
+        else None
+    lead_max = 0.0 if running is None else game.t_exposure_s - (start - running[0]) - LEAD_MARGIN_S
+    record = Replan(f"{event} (horizon)", appear, start, 0.0, 0, "none", False)
+    if running is not None and lead_max <= 0.0:
+        record.note = (f"a track held since {running[0]:.1f} s cannot end within t_exposure "
+                       "by then: no manoeuvre")
+        return record, None
+    ended = [b for a, b in detections if b < start]
+    lead_in = max(game.t_loss_s - (start - ended[-1]), 0.0) if ended else 0.0
+    course = _course(known, world_known, current, start, x0, known_at(known, appear))
+    leg = _leg_at(current, start)
+    weights = current.plan.weights
+    adopted: list[Flown] = []
+
+    def accept(m) -> bool:
+        flight, phases = m.flight(known, world_known, leg)
+        schedule = Schedule([PhasePlan(ph.kind, leg, ph.tf - ph.t0) for ph in phases])
+        move = Flown(Plan(known, world_known, schedule, m.result, None, flight, phases,
+                          weights), start, leg, "manoeuvre")
+        verdict = judge_flight(known, world_known, [*flown, move], reached=False)
+        move.plan.verdict = verdict
+        if verdict.won:
+            adopted.append(move)
+        else:
+            record.note = _join(record.note, "manoeuvre rejected by the verifier: " +
+                                "; ".join(verdict.reasons))
+        return verdict.won
+
+    m = planner.solve(x0, radars, _reference(original, x0), course=course, new=new,
+                      lead_max_s=lead_max, lead_in_s=lead_in,
+                      deadline_s=max(deadline - (time.perf_counter() - t0), 1e-3),
+                      accept=accept)
+    record.latency_s = time.perf_counter() - t0
+    if m is None:
+        record.note = _join(record.note, "no manoeuvre verified within the deadline" +
+                            (f" (last solve: {planner.last_status})" if planner.last_status
+                             else ""))
+        return record, None
+    record.iterations = m.iterations
+    record.verdict = "held"
+    move = adopted[-1]
+    record.to_go_s = float(move.plan.track.t[-1])
+    record.to_go_km = float(move.plan.track.distance_m[-1] / 1e3)
+    record.to_go_fuel_kg = float(move.plan.track.fuel_kg[-1])
+    if record.latency_s > deadline:
+        record.note = _join(record.note, f"manoeuvre took {record.latency_s:.2f} s, over "
+                                         f"the {deadline:g} s deadline: not flown")
+        return record, None
+    record.adopted = True
+    record.note = _join(record.note, "swept the threat across an RCS peak" if m.swept
+                        else "stealthy throughout")
+    return record, move
+
+
+def _course(known: Scenario, world_known: World, current: Flown, start: float,
+            x0: np.ndarray, radars: list[RadarSpec]) -> Sampled | None:
+    """The shortest stealthy grid route from the aircraft along the rest of the route,
+    against every radar known: the corridor the rest will be planned in."""
+    rest, _ = remainder(known, current, start, radars)
+    legs = stealth_path(rest, world_known)
+    if legs is None:
+        return None
+    t, x, ends = sampled(legs, float(x0[3]))
+    return Sampled(t, x, plan_controls(np.vstack([np.zeros_like(t), np.zeros_like(t),
+                                                  np.ones_like(t)])), ends)
+
+
+def _reference(original: Flown, x0: np.ndarray) -> Sampled:
+    """The plan being replaced, from its point nearest the aircraft on."""
+    tr = original.plan.track
+    k = int(np.argmin(np.hypot(tr.x[0] - x0[0], tr.x[1] - x0[1])))
+    return ahead(original, original.start_s + float(tr.t[k]))
+
+
+def _leg_at(current: Flown, t: float) -> int:
+    p = current.plan
+    rel = t - current.start_s
+    k = int(np.clip(np.searchsorted([ph.t0 for ph in p.phases], rel, side="right") - 1, 0,
+                    len(p.phases) - 1))
+    return current.first_leg + p.phases[k].leg
 
 
 def _fall_back(scenario: Scenario, flown: list[Flown], threat: ThreatSpec, failed: Replan,
@@ -201,7 +415,7 @@ def fallback(scenario: Scenario, world: World, current: Flown, start_s: float,
     track = resimulate(scenario, world, x0, controls, phases)
     schedule = Schedule([PhasePlan(PhaseKind.STEALTH, 0, span)])
     turned = Plan(scenario, world, schedule, None, None, track, phases, p.weights)
-    return Flown(turned, start_s, leg)
+    return Flown(turned, start_s, leg, "fallback")
 
 
 def _quietest_heading(scenario: Scenario, world: World, x0: np.ndarray,
@@ -231,12 +445,14 @@ def world_of(scenario: Scenario) -> World:
     return build_world(everything(scenario))
 
 
-def judge_flight(scenario: Scenario, world_all: World, flown: list[Flown]) -> Verdict:
+def judge_flight(scenario: Scenario, world_all: World, flown: list[Flown],
+                 reached: bool = True, until: float = math.inf) -> Verdict:
     """The verifier's verdict on the plans flown one after the other, every radar and
-    threat counted while it radiates."""
-    track, phases, _ = stitch(scenario, world_all, flown)
+    threat counted while it radiates (``reached`` False: the flight so far, ``until``
+    a mission time)."""
+    track, phases, _ = stitch(scenario, world_all, flown, until)
     return judge(everything(scenario), track, phases,
-                 waypoint_tolerance_m=scenario.solver.waypoint_tolerance_m)
+                 waypoint_tolerance_m=scenario.solver.waypoint_tolerance_m, reached=reached)
 
 
 def _options(base: Options, reporter, lead_in_s: float = 0.0,
@@ -290,8 +506,11 @@ def _replan(scenario: Scenario, world_all: World, flown: list[Flown], event: str
     try:
         path = ahead(current, start)
         legs = len(rest.route.points()) - 1
-        new = plan(rest, build_world(rest), _options(
-            base, reporter, lead_in, path if len(path.leg_ends) == legs else None))
+        # Scheduled along the plan being flown when that plan flies the rest of the route
+        # (a horizon manoeuvre does not: the rest is then planned afresh).
+        along = len(path.leg_ends) == legs and current.kind == "plan"
+        new = plan(rest, build_world(rest), _options(base, reporter, lead_in,
+                                                     path if along else None))
     except PlanningError as exc:
         latency = time.perf_counter() - t0
         return Replan(event, appear, start, latency, 0, "none", False,
@@ -375,19 +594,20 @@ def _shifted(t: float | None, by: float) -> float | None:
     return None if t is None else max(t - by, 1.0)
 
 
-def stitch(scenario: Scenario, world_all: World, flown: list[Flown]
+def stitch(scenario: Scenario, world_all: World, flown: list[Flown], until: float = math.inf
            ) -> tuple[Track, list[FlightPhase], Schedule]:
-    """The flight of each adopted plan until the next takes over, on mission time, with
-    every radar's Pd (a threat's zero while it does not radiate)."""
+    """The flight of each adopted plan until the next takes over (the last until
+    ``until``), on mission time, with every radar's Pd (a threat's zero while it does not
+    radiate)."""
     ts, xs, us, fuel, dist, index, ends, seams = [], [], [], [], [], [], [], []
     phases: list[FlightPhase] = []
     plans: list[PhasePlan] = []
     fuel0 = dist0 = 0.0
     for i, f in enumerate(flown):
         tr = f.plan.track
-        until = flown[i + 1].start_s if i + 1 < len(flown) else math.inf
-        rel = until - f.start_s
-        keep = tr.t < rel if i + 1 < len(flown) else np.ones(tr.t.size, bool)
+        last = i + 1 == len(flown)
+        rel = (until if last else flown[i + 1].start_s) - f.start_s
+        keep = tr.t <= rel if last else tr.t < rel
         first_phase = len(phases)
         for k, ph in enumerate(f.plan.phases):
             if ph.t0 >= rel - 1e-9:

@@ -476,10 +476,15 @@ def mission_view(mission, out_dir: Path, fmt: str = "png", dpi: int = 150) -> Pa
     start = mission.flown[0].plan
     ax.plot(start.track.x[0] / 1e3, start.track.x[1] / 1e3, color="grey", ls="--", lw=1.0,
             label="plan at take-off")
+    colours = {"plan": "tab:green", "manoeuvre": "tab:purple", "fallback": "tab:orange"}
     for f in mission.flown[1:]:
-        ax.plot(f.plan.track.x[0] / 1e3, f.plan.track.x[1] / 1e3, color="tab:green", lw=0.8,
-                alpha=0.7)
-    ax.plot([], [], color="tab:green", lw=0.8, label="re-plans flown (whole)")
+        ax.plot(f.plan.track.x[0] / 1e3, f.plan.track.x[1] / 1e3, color=colours[f.kind],
+                lw=0.8, alpha=0.7)
+    for kind, label in (("plan", "re-plans flown (whole)"),
+                        ("manoeuvre", "horizon manoeuvres flown (whole)"),
+                        ("fallback", "fallback turns flown")):
+        if any(f.kind == kind for f in mission.flown[1:]):
+            ax.plot([], [], color=colours[kind], lw=0.8, label=label)
     tr = mission.track
     ax.plot(tr.x[0] / 1e3, tr.x[1] / 1e3, color="tab:blue", lw=2.0, label="flown")
     detected = tr.pd_network > mission.scenario.game.p_low

@@ -158,6 +158,10 @@ class ThreatSpec(RadarSpec):
                                            t < self.disappears_at_s)
 
 
+# A horizon manoeuvre holds a sweep's new arc 20 s and hands over 5 s before its end.
+MIN_HORIZON_S = 30.0
+
+
 class ReplanSpec(Strict):
     """In-flight re-planning (``radarplan simulate``)."""
 
@@ -168,6 +172,10 @@ class ReplanSpec(Strict):
     # known: a turn away, flown this long while the rest is re-planned from its end
     # (0, the default: fly the current plan on; see docs/planner.md for how it fares).
     fallback_s: Annotated[NonNegative, Field(le=3600.0)] = 0.0
+    # The receding-horizon manoeuvre flown first: this long in stealth (with at most one
+    # short exposure, sweeping the new threat across an RCS peak), while the rest of the
+    # route is re-planned from its end (0: re-plan the whole rest at once).
+    horizon_s: Annotated[NonNegative, Field(le=600.0)] = 60.0
 
 
 class DetectionDefaults(Strict):
@@ -423,6 +431,10 @@ def cross_checks(s: Scenario) -> list[tuple[Loc, str]]:
                 problems.append((((field_name, i, "detection", "pd")),
                                  f"must exceed the radar's pfa {radar.pfa:g} (got "
                                  f"{radar.detection.pd:g})"))
+    horizon = s.replan.horizon_s
+    if 0.0 < horizon < MIN_HORIZON_S:
+        problems.append((("replan", "horizon_s"), f"must be 0 (no horizon manoeuvre) or at "
+                                                  f"least {MIN_HORIZON_S:g} s (got {horizon:g})"))
     for i, threat in enumerate(s.threats):
         if threat.disappears_at_s is not None and threat.disappears_at_s <= threat.appears_at_s:
             problems.append((("threats", i, "disappears_at_s"),

@@ -237,8 +237,9 @@ def radar_tracks(detections: list[tuple[float, float]], t_loss: float) -> list[t
 def judge(scenario: Scenario, track: Track, phases: Sequence[FlightPhase],
           planned_states: Callable[[np.ndarray], np.ndarray] | None = None,
           planned_controls: Callable[[np.ndarray], np.ndarray] | None = None,
-          waypoint_tolerance_m: float = 500.0) -> Verdict:
-    """The radar-game verdict on a re-simulated flight."""
+          waypoint_tolerance_m: float = 500.0, reached: bool = True) -> Verdict:
+    """The radar-game verdict on a re-simulated flight; with ``reached`` False, on a
+    flight not yet at its route's end (its waypoints are not checked)."""
     game = scenario.game
     reasons: list[str] = []
     detections = exposure_intervals(track.t, track.pd_network, game.p_low)
@@ -255,7 +256,7 @@ def judge(scenario: Scenario, track: Track, phases: Sequence[FlightPhase],
     stealth = np.array([phases[i].kind == PhaseKind.STEALTH for i in track.phase_index])
     max_pd_stealth = float(track.pd_network[stealth].max()) if stealth.any() else 0.0
     violations = exposure_intervals(track.t, np.where(stealth, track.pd_network, 0.0), game.p_low)
-    misses = _waypoint_misses(scenario, track, phases)
+    misses = _waypoint_misses(scenario, track, phases) if reached else []
     for k, miss in enumerate(misses):
         if miss > waypoint_tolerance_m:
             name = scenario.route.points()[k + 1].name

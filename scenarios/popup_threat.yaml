@@ -40,8 +40,11 @@ threats:
     detection: {range_km: 12, rcs_dbsm: -20, pd: 0.2}
     appears_at_s: 550
 
+# The defaults: a 60 s horizon manoeuvre verified within 1 s of the threat's appearance,
+# the rest of the route planned while it is flown.
 replan:
-  deadline_s: 30   # the re-plan of the rest of the route takes a few seconds here
+  deadline_s: 1
+  horizon_s: 60
 
 route:
   start:

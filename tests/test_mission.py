@@ -65,7 +65,13 @@ def _popup_network(c, threat_from_s):
 def popup(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("popup")
     original = solved(POPUP, tmp / "original")   # solve ignores threats: the take-off plan
-    result, flown = _simulate(POPUP, tmp / "flown", plots=True)
+    # A deadline no shared machine misses: what is checked is the flight, not the clock
+    # (benchmarks/popup.py measures the latency).
+    data = yaml.safe_load(POPUP.read_text())
+    data["replan"] = {"deadline_s": 10.0}
+    scenario = tmp / "popup.yaml"
+    scenario.write_text(yaml.safe_dump(data))
+    result, flown = _simulate(scenario, tmp / "flown", plots=True)
     return original, result, flown
 
 
@@ -88,14 +94,24 @@ def test_the_simulated_mission_re_plans_and_wins_rederived_from_its_csv(popup):
     assert max(b - a for a, b in _tracks(t, net)) <= 15.0 + 0.2
     assert math.hypot(c["x_km"][-1] - 90.0, c["y_km"][-1]) < 0.5
     replans = read_columns(flown / "replans.csv")
-    assert list(replans["event"]) == ["T1"] and list(replans["adopted"]) == ["true"]
-    assert replans["from_s"][0] == pytest.approx(550.0 + 30.0)
+    # The threat, 40 km from the aircraft when it appears, would not see the take-off plan
+    # for a minute: that plan is flown on (verified so) while the rest is re-planned.
+    assert list(replans["event"]) == ["T1 (plan kept)", "T1 (rest of the route)"]
+    assert list(replans["adopted"]) == ["true", "true"]
+    assert list(replans["verdict"]) == ["held", "won"]
+    kept_from, rest_from = replans["from_s"].astype(float)
+    assert kept_from == pytest.approx(550.0 + 10.0)
+    assert kept_from + 10.0 <= rest_from <= kept_from + 30.0   # half the 60 s horizon
+    # ... at least 10 s before the threat would have seen it (from the take-off plan's CSV).
+    t_o, _, t1_o = _popup_network(read_columns(popup[0] / "trajectory.csv"), 550.0)
+    assert rest_from <= t_o[(t_o >= kept_from) & (t1_o > 0.2)][0] - 10.0 + 0.1
     summary = json.loads((flown / "summary.json").read_text())
     assert summary["verdict"]["verdict"] == "won" and (flown / "mission.png").stat().st_size
-    assert [p["from_s"] for p in summary["mission"]["plans_flown"]] == [0.0, 580.0]
-    assert summary["mission"]["replans"][0]["verdict"] == "won"
+    assert [p["from_s"] for p in summary["mission"]["plans_flown"]] == pytest.approx(
+        [0.0, rest_from])
+    assert [p["kind"] for p in summary["mission"]["plans_flown"]] == ["plan", "plan"]
     # The flight is continuous where the re-plan takes over.
-    k = int(np.searchsorted(t, 580.0))
+    k = int(np.searchsorted(t, rest_from))
     step = np.hypot(np.diff(c["x_km"][k - 2:k + 2]), np.diff(c["y_km"][k - 2:k + 2])) * 1e3
     assert step.max() < 0.1 * 232 * 1.2
 
@@ -111,12 +127,12 @@ def _small_with(tmp_path, threat: dict, **replan) -> str:
     return path
 
 
-def test_a_re_plan_due_during_an_exposure_waits_for_it_and_keeps_the_track_short(tmp_path):
+def test_a_whole_rest_re_plan_due_during_an_exposure_waits_for_it(tmp_path):
     plain = solved(SMALL, tmp_path / "plain")
     (a, b), *_ = json.loads((plain / "summary.json").read_text())["verdict"]["exposures"]
     # A far threat (nothing to avoid), learnt of during the plan's exposure.
     path = _small_with(tmp_path, {"x_km": 0, "y_km": -60, "appears_at_s": a + 1.0 - 5.0},
-                       deadline_s=5.0)
+                       horizon_s=0.0, deadline_s=5.0)
     result, flown = _simulate(path, tmp_path / "flown")
     assert result.exit_code == 0, result.output
     replans = read_columns(flown / "replans.csv")
@@ -174,6 +190,50 @@ def test_bad_threat_input_gets_a_located_one_line_error(tmp_path, threat, where,
     assert not out.exists()
 
 
+def test_a_horizon_too_short_to_hold_a_sweep_is_a_located_error(tmp_path):
+    path = _small_with(tmp_path, {"x_km": 0, "y_km": 5, "appears_at_s": 10}, horizon_s=12)
+    result, out = _simulate(path, tmp_path / "out")
+    assert result.exit_code == 2 and len(result.output.strip().splitlines()) == 1
+    assert "replan.horizon_s" in result.output and "at least 30 s (got 12)" in result.output
+    assert not out.exists()
+
+
+def test_a_threat_that_sees_the_aircraft_as_it_appears_loses_its_track_in_time(tmp_path):
+    # The threat switches on 4.5 km abeam of the aircraft, inside its 5 km range: it
+    # detects at once (and still does when the manoeuvre starts, 10 s later), and the
+    # manoeuvre's lead must end that track within t_exposure (40 s here).
+    data = yaml.safe_load(SMALL.read_text())
+    data["game"] = {"t_search_s": 20, "t_resp_s": 20}
+    path = tmp_path / "base.yaml"
+    path.write_text(yaml.safe_dump(data))
+    c = read_columns(solved(path, tmp_path / "plain") / "trajectory.csv")
+    t = c["time_s"].astype(float)
+    due = 40.0
+    k = int(np.searchsorted(t, due - 10.0))
+    left = np.radians(c["heading_deg"][k]) + math.pi / 2
+    site = (c["x_km"][k] * 1e3 + 4.5e3 * math.cos(left), c["y_km"][k] * 1e3 + 4.5e3 *
+            math.sin(left))
+    data["threats"] = [{"name": "T", "x_km": float(site[0] / 1e3), "y_km": float(site[1] / 1e3),
+                        "appears_at_s": due - 10.0, "antenna_height_m": 0,
+                        "detection": {"range_km": 5, "rcs_dbsm": -20, "pd": 0.2}}]
+    data["replan"] = {"deadline_s": 10.0}
+    path.write_text(yaml.safe_dump(data))
+    result, flown = _simulate(path, tmp_path / "flown")
+    replans = read_columns(flown / "replans.csv")
+    assert replans["event"][0] == "T (horizon)" and replans["adopted"][0] == "true", \
+        replans["note"]
+    c = read_columns(flown / "trajectory.csv")
+    t = c["time_s"].astype(float)
+    threat = np.where(t >= due - 10.0, _pd(c, site, 5e3, PAPER_PEAKS), 0.0)
+    net = 1 - (1 - _pd(c, (0.0, 15e3), 10e3, PAPER_PEAKS)) * (1 - threat)
+    assert net == pytest.approx(c["pd_network"].astype(float), abs=1e-4)
+    first = _tracks(t, threat)[0]
+    assert first[0] == pytest.approx(due - 10.0, abs=0.15)   # seen from when it radiates
+    assert first[1] > due                                     # and still when re-planned
+    assert max(b - a for a, b in _tracks(t, net)) <= 40.0 + 0.2
+    assert result.exit_code == 0, result.output
+
+
 def test_replan_re_plans_a_stored_result_from_its_state_at_t(tmp_path):
     stored = solved(SMALL, tmp_path / "stored")
     threat = "{name: T, x_km: 15, y_km: 0, detection: {range_km: 4, rcs_dbsm: -20, pd: 0.2}}"
@@ -224,7 +284,7 @@ def test_with_no_re_plan_in_time_the_fallback_turn_is_flown_and_the_rest_re_plan
     # so the aircraft turns away, levels, and the rest is re-planned from the turn's end.
     path = _small_with(tmp_path, {"x_km": 12, "y_km": 0, "appears_at_s": 60.0,
                                   "detection": {"range_km": 6, "rcs_dbsm": -20, "pd": 0.2}},
-                       deadline_s=0.001, fallback_s=40.0)
+                       horizon_s=0.0, deadline_s=0.001, fallback_s=40.0)
     result, flown = _simulate(path, tmp_path / "flown")
     replans = read_columns(flown / "replans.csv")
     assert "fallback turn flown for 40 s" in replans["note"][0]
@@ -245,7 +305,7 @@ def test_with_no_re_plan_in_time_the_fallback_turn_is_flown_and_the_rest_re_plan
 
 def test_no_fallback_while_the_current_plan_still_wins(tmp_path):
     path = _small_with(tmp_path, {"x_km": 0, "y_km": -80, "appears_at_s": 60.0},
-                       deadline_s=0.001, fallback_s=40.0)
+                       horizon_s=0.0, deadline_s=0.001, fallback_s=40.0)
     result, flown = _simulate(path, tmp_path / "flown")
     assert result.exit_code == 0, result.output
     replans = read_columns(flown / "replans.csv")
