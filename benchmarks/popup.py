@@ -29,7 +29,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 from corpus import grid_bound_km  # noqa: E402
 
 from radarplan.loader import load_scenario  # noqa: E402
-from radarplan.mission import remainder, simulate  # noqa: E402
+from radarplan.mission import MIN_KEEP_S, remainder, simulate  # noqa: E402
 from radarplan.planner.pipeline import Options, plan  # noqa: E402
 from radarplan.scenario import ThreatSpec  # noqa: E402
 from radarplan.world import build_world  # noqa: E402
@@ -65,13 +65,20 @@ def winnable(scenario, takeoff, threat) -> bool:
     return grid_bound_km(data, None) is not None
 
 
-# (label, deadline_s, fallback_s, horizon_s): the default (a horizon manoeuvre within 1 s,
-# the rest planned while it is flown), and the whole rest re-planned at once.
-CONFIGURATIONS = (("horizon", 1.0, 0.0, 60.0), ("whole_rest_long_deadline", 60.0, 0.0, 0.0))
+# (label, deadline_s, fallback_s, horizon_s, plan kept): the default (the plan flown on
+# while the threat cannot see it, else a horizon manoeuvre, within 1 s; the rest planned
+# meanwhile), the horizon NLP alone (the plan never kept: what the manoeuvre itself
+# does), and the whole rest re-planned at once with a deadline long enough for it.
+CONFIGURATIONS = (("horizon", 1.0, 0.0, 60.0, True),
+                  ("horizon_manoeuvre_only", 1.0, 0.0, 60.0, False),
+                  ("whole_rest_long_deadline", 60.0, 0.0, 0.0, True))
 
 
-def run(deadline_s: float, fallback_s: float, horizon_s: float, threats: list[dict], base,
-        takeoff) -> list[dict]:
+def run(deadline_s: float, fallback_s: float, horizon_s: float, keep: bool,
+        threats: list[dict], base, takeoff) -> list[dict]:
+    import radarplan.mission as mission
+
+    mission.MIN_KEEP_S = MIN_KEEP_S if keep else math.inf
     rows = []
     for spec in threats:
         scenario = base.model_copy(update={
@@ -84,6 +91,7 @@ def run(deadline_s: float, fallback_s: float, horizon_s: float, threats: list[di
         r = mission.replans[0] if mission.replans else None
         rows.append({"appears_at_s": spec["appears_at_s"], "x_km": spec["x_km"],
                      "y_km": spec["y_km"], "range_km": spec["detection"]["range_km"],
+                     "first_step": r.event if r else None,
                      "latency_s": r.latency_s if r else None,
                      "iterations": r.iterations if r else None,
                      "replan_verdict": r.verdict if r else "none",
@@ -106,6 +114,8 @@ def _summary(rows: list[dict]) -> dict:
             "winnable": len(ok), "flown_won_of_winnable": sum(r["flown"] == "won" for r in ok),
             "flown_won": sum(r["flown"] == "won" for r in rows),
             "adopted": sum(r["adopted"] for r in rows),
+            "first_step_plan_kept": sum("(plan kept)" in (r["first_step"] or "") for r in rows),
+            "first_step_manoeuvre": sum("(horizon)" in (r["first_step"] or "") for r in rows),
             "fallbacks": sum(r["fallback"] for r in rows),
             "won_after_fallback": sum(r["fallback"] and r["flown"] == "won" for r in rows)}
 
@@ -115,16 +125,20 @@ def main(argv=None) -> dict:
     ap.add_argument("--draws", type=int, default=20)
     ap.add_argument("--seed", type=int, default=2026)
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "popup.json")
+    ap.add_argument("--only", nargs="*", help="run these configurations only")
     args = ap.parse_args(argv)
     base = load_scenario(SCENARIO)
     takeoff = plan(base, build_world(base), Options())
     threats = draws(takeoff, np.random.default_rng(args.seed), args.draws)
     result = {"scenario": SCENARIO.name, "seed": args.seed, "started": time.strftime(
         "%Y-%m-%dT%H:%M:%S")}
-    for label, deadline, fallback_s, horizon_s in CONFIGURATIONS:
-        rows = run(deadline, fallback_s, horizon_s, threats, base, takeoff)
+    for label, deadline, fallback_s, horizon_s, keep in CONFIGURATIONS:
+        if args.only and label not in args.only:
+            continue
+        rows = run(deadline, fallback_s, horizon_s, keep, threats, base, takeoff)
         result[label] = {"deadline_s": deadline, "fallback_s": fallback_s,
-                         "horizon_s": horizon_s, **_summary(rows), "rows": rows}
+                         "horizon_s": horizon_s, "plan_kept": keep, **_summary(rows),
+                         "rows": rows}
     text = json.dumps(result, indent=1, default=float)
     args.out.write_text(text + "\n")
     print(json.dumps({k: {kk: vv for kk, vv in v.items() if kk != "rows"}

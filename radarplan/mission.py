@@ -206,9 +206,12 @@ def _receding(scenario: Scenario, flown: list[Flown], threat: ThreatSpec, base: 
             return None
         return budget - rest.latency_s
 
-    kept, at = _keep(known, world_known, flown, start, threat, planner.horizon_s)
-    if kept is not None:
-        # The plan is flown on while the rest is planned; if that fails, a manoeuvre.
+    while True:
+        # The plan is flown on while the rest is planned, as long as the threat does not
+        # see it; then a manoeuvre.
+        kept, at = _keep(known, world_known, flown, start, threat, planner.horizon_s)
+        if kept is None:
+            break
         records.append(kept)
         if rest_from(at, start, kept.latency_s) is None:
             return records, None
@@ -235,8 +238,9 @@ def _receding(scenario: Scenario, flown: list[Flown], threat: ThreatSpec, base: 
 def _keep(known: Scenario, world_known: World, flown: list[Flown], start: float,
           threat: ThreatSpec, horizon_s: float) -> tuple[Replan | None, float | None]:
     """The cheapest manoeuvre: the plan flown on, when the new threat does not see it for
-    a while.  Until ``KEEP_MARGIN_S`` before it would (half a horizon at most), if the
-    flight so far and that stretch verify; the record and when the rest takes over."""
+    a while.  Until ``KEEP_MARGIN_S`` before it would (half a horizon at most: a re-plan
+    started nearer the threat fails more often), if the flight so far and that stretch
+    verify; the record and when the rest takes over."""
     t0 = time.perf_counter()
     game = known.game
     track, _, _ = stitch(known, world_known, flown)
