@@ -28,6 +28,7 @@ bench: venv
 	$(BIN)/python benchmarks/run.py
 	$(BIN)/python benchmarks/figure.py
 	$(BIN)/python benchmarks/popup.py
+	$(BIN)/python benchmarks/corridors.py
 
 bench-quick: venv
 	$(BIN)/python benchmarks/run.py --quick

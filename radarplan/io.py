@@ -128,6 +128,7 @@ def summary(plan: Plan, scenario_path: Path, overrides: list[str] | None = None)
             "phases": [{"name": n, "kind": p.kind, "leg": p.leg + 1, "t0_s": p.t0, "tf_s": p.tf}
                        for n, p in zip(names, plan.phases, strict=True)],
             "candidates": [vars(c) for c in plan.candidates],
+            "corridors": [vars(c) for c in plan.corridors],
         },
         "continuation": plan.continuation,
         "solver": {

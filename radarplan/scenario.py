@@ -377,6 +377,9 @@ class SolverSpec(Strict):
     # The whole planning run's budget: each solve gets what is left of it (at most
     # max_wall_time_s); when it is spent the best verified plan so far is returned.
     planning_budget_s: Seconds = 900.0
+    # Above 1: the corridor search's best this many corridors are planned too, unless
+    # one is the first plan's (planner/route_search.py); the best verified plan is kept.
+    corridors: Annotated[Whole, Field(ge=1, le=10)] = 1
     waypoint_tolerance_m: Annotated[Positive, Field(le=1e6)] = 500.0
 
 

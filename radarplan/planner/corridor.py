@@ -14,6 +14,7 @@ compiled graph code.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.sparse import coo_matrix
@@ -29,12 +30,45 @@ _MOVES = ((1, 0), (0, 1), (1, 1), (1, -1), (2, 1), (1, 2), (2, -1), (1, -2))
 _SMOOTHING_PASSES = 20
 # Heights of the layers above the lowest one (m); the start altitude is one more.
 _LAYER_OFFSETS_M = (0.0, 400.0, 1200.0, 3000.0)
+LAYERED_COUNT = 6   # layers from the lowest to the ceiling, for the corridor search
 
 
-def stealth_path(scenario: Scenario, world: World, cell_m: float = 2000.0,
-                 margin_m: float = 150e3) -> list[np.ndarray] | None:
-    """Per leg, the (3, n) polyline (x, y, h) of the shortest route through grid points
-    where the quiet network Pd is at most p_low; None when some leg has no such route."""
+@dataclass(frozen=True)
+class Grid:
+    """Grid points over the route's box on a few altitude layers, the quiet-aspect
+    network Pd at each, and the edges between neighbours (16 moves per layer, and to the
+    next layer up or down where the climb is within the flight-path angle limits)."""
+
+    xs: np.ndarray
+    ys: np.ndarray
+    heights: np.ndarray      # (layers, nx, ny)
+    pd: np.ndarray           # (layers, nx, ny) network Pd at the quiet aspect
+    cell_m: float
+    climb: float             # tan of the steepest flight-path angle
+
+    @property
+    def n_cells(self) -> int:
+        return self.xs.size * self.ys.size
+
+    def nearest(self, point) -> int:
+        """The grid cell (layer 0) nearest a point (x, y)."""
+        return _nearest(self.xs, self.ys, point)
+
+    def xyz(self, node: int) -> tuple[float, float, float]:
+        cell = node % self.n_cells
+        return (float(self.xs[cell // self.ys.size]), float(self.ys[cell % self.ys.size]),
+                float(self.heights.flat[node]))
+
+    def edges(self, passable: np.ndarray):
+        """The symmetric edge matrix (3-D lengths) between ``passable`` points."""
+        return _grid_graph(passable, self.heights, self.cell_m, self.climb)
+
+
+def grid_of(scenario: Scenario, world: World, cell_m: float = 2000.0,
+            margin_m: float = 150e3, layered: bool = False) -> Grid:
+    """The grid over the route's box (``margin_m`` round it, over the DEM if any);
+    ``layered``: altitude layers even where nothing hides the aircraft (the slant range
+    alone opens a gap higher up)."""
     pts = np.array(scenario.route.points_m())
     lo = pts.min(axis=0) - margin_m
     hi = pts.max(axis=0) + margin_m
@@ -43,25 +77,48 @@ def stealth_path(scenario: Scenario, world: World, cell_m: float = 2000.0,
     xs = np.arange(lo[0], hi[0] + cell_m, cell_m)
     ys = np.arange(lo[1], hi[1] + cell_m, cell_m)
     gx, gy = np.meshgrid(xs, ys, indexing="ij")
-    heights = _layers(scenario, world, gx, gy)                    # (layers, nx, ny)
+    heights = _layers(scenario, world, gx, gy, layered)           # (layers, nx, ny)
     state = np.zeros((N_STATE, heights.size))
     state[0] = np.broadcast_to(gx, heights.shape).ravel()
     state[1] = np.broadcast_to(gy, heights.shape).ravel()
     state[2] = heights.ravel()
     state[3] = scenario.uav.speed_min_mps
-    free = (world.detect(state, quiet_rcs(world.rcs)).pd_network <= scenario.game.p_low)
-    free = free.reshape(heights.shape)
+    pd = world.detect(state, quiet_rcs(world.rcs)).pd_network.reshape(heights.shape)
     climb = math.tan(math.radians(min(scenario.uav.gamma_max_deg, -scenario.uav.gamma_min_deg)))
-    graph = _grid_graph(free, heights, cell_m, climb)
-    n_cells, ny = gx.size, ys.size
+    return Grid(xs, ys, heights, pd, cell_m, climb)
+
+
+def start_node(grid: Grid, scenario: Scenario) -> int:
+    """The route's start on the grid, on the layer nearest its altitude."""
+    cell = grid.nearest(scenario.route.points_m()[0])
+    column = grid.heights.reshape(grid.heights.shape[0], -1)[:, cell]
+    return cell + int(np.argmin(np.abs(column - scenario.route.start.altitude_m))) * grid.n_cells
+
+
+def polyline(grid: Grid, nodes: list[int], a, b) -> np.ndarray:
+    """The (3, n) smoothed polyline of grid nodes from point ``a`` to point ``b``."""
+    poly = np.array([grid.xyz(n) for n in nodes])
+    poly[0, :2], poly[-1, :2] = a, b
+    for _ in range(_SMOOTHING_PASSES):
+        poly[1:-1] = 0.5 * poly[1:-1] + 0.25 * (poly[:-2] + poly[2:])
+    return poly.T
+
+
+def stealth_path(scenario: Scenario, world: World, cell_m: float = 2000.0,
+                 margin_m: float = 150e3) -> list[np.ndarray] | None:
+    """Per leg, the (3, n) polyline (x, y, h) of the shortest route through grid points
+    where the quiet network Pd is at most p_low; None when some leg has no such route."""
+    grid = grid_of(scenario, world, cell_m, margin_m)
+    graph = grid.edges(grid.pd <= scenario.game.p_low)
+    pts = np.array(scenario.route.points_m())
+    layers = grid.heights.shape[0]
     legs = []
-    cell_a = _nearest(xs, ys, pts[0])
-    starts = [cell_a + _start_layer(heights, cell_a, scenario) * n_cells]
+    starts = [start_node(grid, scenario)]
     for a, b in zip(pts[:-1], pts[1:], strict=True):
-        cell_b = _nearest(xs, ys, b)
+        cell_b = grid.nearest(b)
         dist, pred, source = dijkstra(graph, directed=False, indices=starts,
                                       return_predecessors=True, min_only=True)
-        best = min((cell_b + layer * n_cells for layer in range(heights.shape[0])),
+        best = min((cell_b + layer * grid.n_cells for layer in range(layers)),
                    key=lambda n: dist[n])
         if not np.isfinite(dist[best]):
             return None
@@ -69,12 +126,7 @@ def stealth_path(scenario: Scenario, world: World, cell_m: float = 2000.0,
         while nodes[-1] != source[best]:
             nodes.append(int(pred[nodes[-1]]))
         nodes.reverse()
-        poly = np.array([[xs[(n % n_cells) // ny], ys[(n % n_cells) % ny], heights.flat[n]]
-                         for n in nodes])
-        poly[0, :2], poly[-1, :2] = a, b
-        for _ in range(_SMOOTHING_PASSES):
-            poly[1:-1] = 0.5 * poly[1:-1] + 0.25 * (poly[:-2] + poly[2:])
-        legs.append(poly.T)
+        legs.append(polyline(grid, nodes, a, b))
         starts = [best]   # the next leg climbs on from where this one arrived
     return legs
 
@@ -83,24 +135,22 @@ def _nearest(xs: np.ndarray, ys: np.ndarray, point) -> int:
     return int(np.argmin(np.abs(xs - point[0]))) * ys.size + int(np.argmin(np.abs(ys - point[1])))
 
 
-def _layers(scenario: Scenario, world: World, gx, gy) -> np.ndarray:
+def _layers(scenario: Scenario, world: World, gx, gy, layered: bool = False) -> np.ndarray:
     """Altitudes of the grid's layers at each point: one layer at the start altitude
-    where nothing can hide the aircraft (a flat Earth, no terrain), else a few
-    terrain-following ones, the start altitude's among them."""
+    where nothing can hide the aircraft (a flat Earth, no terrain) unless ``layered``,
+    else a few terrain-following ones, the start altitude's among them."""
     u = scenario.uav
     start = scenario.route.start.altitude_m
-    if not world.masks:
+    if not world.masks and not layered:
         return np.full((1, *gx.shape), start)
     ground = world.ground_m(gx, gy) + (u.min_agl_m if world.terrain is not None else 0.0)
     lowest = np.maximum(ground, u.altitude_min_m) + 0.05 * (u.altitude_max_m - u.altitude_min_m)
-    offsets = sorted({*_LAYER_OFFSETS_M, max(start - float(np.median(lowest)), 0.0)})
     top = u.altitude_max_m - 0.05 * (u.altitude_max_m - u.altitude_min_m)
+    if layered:   # evenly up to the ceiling, each within a climb of the next
+        return np.stack([lowest + f * np.maximum(top - lowest, 0.0)
+                         for f in np.linspace(0.0, 1.0, LAYERED_COUNT)])
+    offsets = sorted({*_LAYER_OFFSETS_M, max(start - float(np.median(lowest)), 0.0)})
     return np.stack([np.minimum(lowest + dz, top) for dz in offsets])
-
-
-def _start_layer(heights: np.ndarray, cell: int, scenario: Scenario) -> int:
-    column = heights.reshape(heights.shape[0], -1)[:, cell]
-    return int(np.argmin(np.abs(column - scenario.route.start.altitude_m)))
 
 
 def _grid_graph(free: np.ndarray, heights: np.ndarray, cell_m: float, climb: float):

@@ -6,11 +6,17 @@ import os
 import time
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from radarplan import ocp
 from radarplan.interrupt import Interrupted
+from radarplan.planner import route_search
+from radarplan.planner.corridor import sampled as corridor_sampled
+from radarplan.planner.formulation import plan_controls
 from radarplan.planner.session import (
     BudgetSpent,
     CandidateRecord,
+    CorridorRecord,
     Plan,
     PlannerSession,
     PlanningError,
@@ -22,6 +28,9 @@ from radarplan.planner.types import Sampled
 from radarplan.scenario import Scenario
 from radarplan.text import count
 from radarplan.world import World, build_world
+
+# A corridor whose every point lies this close to the first plan is that plan's.
+SAME_CORRIDOR_M = 5000.0
 
 __all__ = ["CandidateRecord", "Options", "Plan", "PlanningError", "Reporter", "StageRecord",
            "plan"]
@@ -58,20 +67,82 @@ def plan(scenario: Scenario, world: World, options: Options | None = None) -> Pl
         unruled.no_rules = no_rules
         return unruled
 
-    if manual_phases(scenario) is None:
-        free_win = session.no_rules_plan_wins(free, no_rules)
-        if free_win is not None:
-            free_win.no_rules = no_rules
-            return free_win
-    return _along(session, opts, session.sampled(no_rules), no_rules)
+    if manual_phases(scenario) is not None:
+        return _along(session, opts, session.sampled(no_rules), no_rules)
+    free_win = session.no_rules_plan_wins(free, no_rules)
+    if free_win is not None:
+        free_win.no_rules = no_rules
+        return free_win
+    try:
+        first, failure = _along(session, opts, session.sampled(no_rules), no_rules), None
+    except BudgetSpent:
+        raise
+    except PlanningError as exc:
+        first, failure = None, exc
+    return _other_corridors(session, opts, no_rules, first, failure)
+
+
+def _other_corridors(session: PlannerSession, opts: Options, no_rules: ocp.Result,
+                     first: Plan | None, failure: PlanningError | None) -> Plan:
+    """With ``solver.corridors`` above 1: the corridor search's other routes (past other
+    sides of a radar, through a gap, across coverage in short exposures), each planned
+    like the first; the best verified plan is kept, and every corridor recorded."""
+    scenario = session.scenario
+    records = [CorridorRecord("the no-rules solve's (or the stealthy grid route)", None, None,
+                              None, None if first is None else first.result.objective,
+                              "none" if first is None else first.verdict.label,
+                              "" if failure is None else str(failure))]
+    best = first
+    if scenario.solver.corridors > 1 and session.remaining_s() > 0:
+        session.reporter.stage("corridor search")
+        t0 = time.perf_counter()
+        found = route_search.find(scenario, session.world, scenario.solver.corridors)
+        session.record(StageRecord("corridor search", time.perf_counter() - t0,
+                                   detail=f"{count(len(found), 'corridor')} found"))
+        speed = 0.5 * (scenario.uav.speed_min_mps + scenario.uav.speed_max_mps)
+        for k, c in enumerate(found, start=1):
+            record = CorridorRecord(f"corridor {k}", c.length_m / 1e3, c.exposures, c.cost_s,
+                                    None, "none")
+            records.append(record)
+            if first is not None and _same_corridor(c, first):
+                record.note = "the first plan's corridor: not planned again"
+                continue
+            if session.remaining_s() <= 0:
+                record.note = "planning budget spent"
+                continue
+            t, x, ends = corridor_sampled(c.legs, speed)
+            path = Sampled(t, x, plan_controls(np.vstack([np.zeros_like(t), np.zeros_like(t),
+                                                          np.ones_like(t)])), ends)
+            try:
+                planned = _along(session, opts, path, no_rules, reroute=False)
+            except PlanningError as exc:
+                record.note = str(exc)
+                continue
+            record.objective, record.verdict = planned.result.objective, planned.verdict.label
+            if best is None or _better(planned, best):
+                best = planned
+    if best is None:
+        raise failure or PlanningError(session.diagnose())
+    best.corridors = records
+    best.stages = session.stages
+    return best
+
+
+def _same_corridor(c, plan: Plan) -> bool:
+    """Whether every node of corridor ``c`` lies within SAME_CORRIDOR_M of the plan."""
+    xy = np.array([c.legs[0][:2, 0], *(p for leg in c.legs for p in leg[:2].T)])
+    track = plan.track.x[:2, ::10]
+    gaps = np.min(np.hypot(xy[:, 0, None] - track[0][None], xy[:, 1, None] - track[1][None]),
+                  axis=1)
+    return bool(gaps.max() <= SAME_CORRIDOR_M)
 
 
 def _along(session: PlannerSession, opts: Options, path: Sampled,
-           no_rules: ocp.Result | None) -> Plan:
-    """The radar stages, scheduled along ``path`` (or the stealthy grid route, when it
-    sits in quiet-aspect coverage too long)."""
+           no_rules: ocp.Result | None, reroute: bool = True) -> Plan:
+    """The radar stages, scheduled along ``path`` (or, with ``reroute``, the stealthy
+    grid route, when the path sits in quiet-aspect coverage too long)."""
     scenario = session.scenario
-    routed = session.stealth_route_solve(path)
+    routed = session.stealth_route_solve(path) if reroute else None
     source = path if routed is None else session.sampled(routed)
     session.reporter.stage("schedule")
     profile, samples = session.profile(source)

@@ -145,6 +145,17 @@ class CandidateRecord:
 
 
 @dataclass
+class CorridorRecord:
+    label: str
+    length_km: float | None      # of the corridor as searched (None: the first plan's)
+    tracks: int | None
+    search_cost_s: float | None  # its cost in the search (cruise time, a track worth t_exposure)
+    objective: float | None
+    verdict: str
+    note: str = ""
+
+
+@dataclass
 class Plan:
     scenario: Scenario
     world: World
@@ -159,6 +170,7 @@ class Plan:
     continuation: list[str] = field(default_factory=list)
     rules: bool = True
     no_rules: ocp.Result | None = None   # the no-rules solve this plan started from
+    corridors: list[CorridorRecord] = field(default_factory=list)
 
     @property
     def won(self) -> bool:
