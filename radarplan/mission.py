@@ -338,9 +338,7 @@ def _course(known: Scenario, world_known: World, current: Flown, start: float,
     legs = stealth_path(rest, world_known)
     if legs is None:
         return None
-    t, x, ends = sampled(legs, float(x0[3]))
-    return Sampled(t, x, plan_controls(np.vstack([np.zeros_like(t), np.zeros_like(t),
-                                                  np.ones_like(t)])), ends)
+    return sampled(legs, float(x0[3]))
 
 
 def _reference(original: Flown, x0: np.ndarray) -> Sampled:

@@ -22,6 +22,8 @@ from scipy.sparse.csgraph import dijkstra
 
 from radarplan.models.aircraft import N_STATE
 from radarplan.models.rcs import quiet_rcs
+from radarplan.planner.formulation import plan_controls
+from radarplan.planner.types import Sampled
 from radarplan.scenario import Scenario
 from radarplan.world import World
 
@@ -177,8 +179,9 @@ def _grid_graph(free: np.ndarray, heights: np.ndarray, cell_m: float, climb: flo
                       shape=(free.size, free.size)).tocsr()
 
 
-def sampled(legs: list[np.ndarray], speed_mps: float):
-    """Times, states and leg end times of flying the (x, y, h) polylines at one speed."""
+def sampled(legs: list[np.ndarray], speed_mps: float) -> Sampled:
+    """The (x, y, h) polylines flown at one speed, in level unaccelerated flight's
+    controls: a path to schedule along and warm-start from."""
     times, states, ends, t0 = [], [], [], 0.0
     for poly in legs:
         seg = np.hypot(*np.diff(poly[:2], axis=1))
@@ -194,4 +197,6 @@ def sampled(legs: list[np.ndarray], speed_mps: float):
         ends.append(t0)
     x = np.hstack(states)
     x[4] = np.unwrap(x[4])
-    return np.concatenate(times), x, ends
+    t = np.concatenate(times)
+    level = np.vstack([np.zeros_like(t), np.zeros_like(t), np.ones_like(t)])
+    return Sampled(t, x, plan_controls(level), ends)

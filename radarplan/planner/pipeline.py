@@ -12,7 +12,6 @@ from radarplan import ocp
 from radarplan.interrupt import Interrupted
 from radarplan.planner import route_search
 from radarplan.planner.corridor import sampled as corridor_sampled
-from radarplan.planner.formulation import plan_controls
 from radarplan.planner.session import (
     BudgetSpent,
     CandidateRecord,
@@ -110,9 +109,7 @@ def _other_corridors(session: PlannerSession, opts: Options, no_rules: ocp.Resul
             if session.remaining_s() <= 0:
                 record.note = "planning budget spent"
                 continue
-            t, x, ends = corridor_sampled(c.legs, speed)
-            path = Sampled(t, x, plan_controls(np.vstack([np.zeros_like(t), np.zeros_like(t),
-                                                          np.ones_like(t)])), ends)
+            path = corridor_sampled(c.legs, speed)
             try:
                 planned = _along(session, opts, path, no_rules, reroute=False)
             except PlanningError as exc:

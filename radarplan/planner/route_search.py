@@ -61,20 +61,25 @@ class Corridor:
         return len(self.tracks)
 
 
-def search(grid: Grid, starts: list[int], goals: list[int], covered: np.ndarray,
-           passable: np.ndarray, rules: Rules, blocked: np.ndarray | None = None,
-           initial: tuple[float, float] = (FREE, math.inf)) -> tuple[list[int], float, tuple]:
-    """The cheapest node sequence from one of ``starts`` to one of ``goals`` through
-    ``passable`` nodes (less ``blocked``) that keeps the track rules in ``covered`` ones;
-    its cost and the (age, gap) it arrives with.  Empty when none exists."""
-    one_way = grid.edges(passable if blocked is None else passable & ~blocked)
-    graph = (one_way + one_way.T).tocsr()   # stored one way (scipy's undirected form)
+def graph_of(grid: Grid, passable: np.ndarray):
+    """The grid's edges between ``passable`` points, both ways (the grid stores them one
+    way, scipy's undirected form)."""
+    one_way = grid.edges(passable)
+    return (one_way + one_way.T).tocsr()
+
+
+def search(grid: Grid, graph, starts: list[int], goals: list[int], covered: np.ndarray,
+           rules: Rules, initial: tuple[float, float] = (FREE, math.inf)
+           ) -> tuple[list[int], float, tuple]:
+    """The cheapest node sequence along ``graph`` (``graph_of``) from one of ``starts``
+    to one of ``goals`` that keeps the track rules in ``covered`` points; its cost and the
+    (age, gap) it arrives with.  Empty when none exists."""
     indptr, indices, lengths = graph.indptr, graph.indices, graph.data
     flat_cov = covered.ravel()
     goal_set = set(goals)
     # A*: the grid distance to the goal with coverage ignored, at cruise speed, never
     # overestimates the cost, and is exact where no coverage is in the way.
-    to_goal = dijkstra(one_way, directed=False, indices=goals, min_only=True) / rules.cruise_mps
+    to_goal = dijkstra(graph, indices=goals, min_only=True) / rules.cruise_mps
     labels: list[tuple[int, float, float, int]] = []   # node, age, gap, parent label
     kept: dict[int, list[tuple[float, float, float]]] = {}
     heap = []
@@ -172,7 +177,8 @@ def corridors(grid: Grid, points_m: list, start: int, p_low: float, p_high: floa
     for _ in range(count):
         blocked = np.broadcast_to(blocked_cells & ~near_points,
                                   (layers, grid.n_cells)).reshape(grid.pd.shape)
-        route = _along(grid, points_m, start, covered, passable, rules, blocked)
+        route = _along(grid, graph_of(grid, passable & ~blocked), points_m, start, covered,
+                       rules)
         if route is None:
             break
         found.append(route)
@@ -184,17 +190,17 @@ def corridors(grid: Grid, points_m: list, start: int, p_low: float, p_high: floa
     return found
 
 
-def _along(grid: Grid, points_m: list, start: int, covered, passable, rules: Rules,
-           blocked) -> Corridor | None:
+def _along(grid: Grid, graph, points_m: list, start: int, covered, rules: Rules
+           ) -> Corridor | None:
     """The route leg by leg, each leg starting in the state the last one arrived in."""
     layers = grid.heights.shape[0]
     starts, state = [start], (FREE, math.inf)
     nodes_all, legs, cost = [], [], 0.0
     for a, b in zip(points_m[:-1], points_m[1:], strict=True):
         cell = grid.nearest(b)
-        nodes, leg_cost, state = search(grid, starts, [cell + k * grid.n_cells
-                                                       for k in range(layers)],
-                                        covered, passable, rules, blocked, state)
+        nodes, leg_cost, state = search(grid, graph, starts,
+                                        [cell + k * grid.n_cells for k in range(layers)],
+                                        covered, rules, state)
         if not nodes:
             return None
         cost += leg_cost

@@ -24,7 +24,6 @@ from radarplan.planner.corridor import sampled, stealth_path
 from radarplan.planner.formulation import (
     aircraft_controls,
     build_problem,
-    plan_controls,
     references,
     stealth_pd_bound,
 )
@@ -282,9 +281,8 @@ class PlannerSession:
             self.reporter.note("no stealthy grid route: scheduling on the no-rules solve")
             return None
         speed = 0.5 * (scenario.uav.speed_min_mps + scenario.uav.speed_max_mps)
-        t_g, x_g, ends = sampled(legs, speed)
-        u_g = plan_controls(np.vstack([np.zeros_like(t_g), np.zeros_like(t_g),
-                                       np.ones_like(t_g)]))
+        grid_path = sampled(legs, speed)
+        t_g, x_g, u_g, ends = grid_path.t, grid_path.x, grid_path.u, grid_path.leg_ends
         starts = [0.0, *ends[:-1]]
         schedule = Schedule([PhasePlan(PhaseKind.STEALTH, k, e - b) for k, (b, e) in
                              enumerate(zip(starts, ends, strict=True))])
