@@ -67,9 +67,11 @@ def winnable(scenario, takeoff, threat) -> bool:
 
 # (label, deadline_s, fallback_s, horizon_s, plan kept): the default (the plan flown on
 # while the threat cannot see it, else a horizon manoeuvre, within 1 s; the rest planned
-# meanwhile), the horizon NLP alone (the plan never kept: what the manoeuvre itself
-# does), and the whole rest re-planned at once with a deadline long enough for it.
+# meanwhile), the previous default (the whole rest re-planned at once within 1 s), the
+# horizon NLP alone (the plan never kept: what the manoeuvre itself does), and the whole
+# rest re-planned at once with a deadline long enough for it.
 CONFIGURATIONS = (("horizon", 1.0, 0.0, 60.0, True),
+                  ("whole_rest_default_deadline", 1.0, 0.0, 0.0, True),   # the code before
                   ("horizon_manoeuvre_only", 1.0, 0.0, 60.0, False),
                   ("whole_rest_long_deadline", 60.0, 0.0, 0.0, True))
 
