@@ -203,12 +203,25 @@ def main(argv=None) -> dict:
                          "exit_status": r["exit_status"], "wall_s": float(r["solve_wall_s"]),
                          "distance_km": dist, "grid_bound_km": bound,
                          "winnable_by_grid": bound is not None,
+                         **_solved(args.out / "runs" / stem / "summary.json"),
                          "message": r["message"].replace(here, "")})
     result = {"seed": args.seed, "budget_s": args.budget_s, "count": args.count,
               "wall_s": time.perf_counter() - t0, "rows": rows}
     (ROOT / "benchmarks" / "corpus.json").write_text(json.dumps(result, indent=2) + "\n")
     _write_doc(result)
     return result
+
+
+def _solved(summary: Path) -> dict:
+    """Objective and IPOPT iterations by stage of a run that wrote its summary."""
+    if not summary.is_file():
+        return {"objective": None, "iterations": None}
+    data = json.loads(summary.read_text())
+    by_stage: dict[str, int] = {}
+    for stage in data["solver"]["stages"]:
+        if stage["iterations"]:
+            by_stage[stage["name"]] = by_stage.get(stage["name"], 0) + stage["iterations"]
+    return {"objective": data["objective"]["value"], "iterations": by_stage}
 
 
 def _write_doc(result: dict) -> None:
@@ -230,14 +243,17 @@ def _write_doc(result: dict) -> None:
              f"- won where the grid check finds a never-exposed route at the quiet aspect: "
              f"{len(won_winnable)} of {len(winnable)}",
              f"- median wall time {median:.1f} s; longest {max(walls, default=0):.1f} s", "",
-             "| scenario | kind | verdict | wall (s) | distance (km) | grid bound (km) | what failed |",
-             "|---|---|---|---|---|---|---|"]
+             "| scenario | kind | verdict | wall (s) | objective | distance (km) | grid bound (km) "
+             "| IPOPT iterations by stage | what failed |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         dist = "-" if r["distance_km"] is None else f"{r['distance_km']:.1f}"
         bound = "none" if r["grid_bound_km"] is None else f"{r['grid_bound_km']:.1f}"
         why = "" if r["verdict"] == "won" else r["message"].replace("|", "/")[:160]
+        objective = "-" if r.get("objective") is None else f"{r['objective']:.4f}"
+        iterations = ", ".join(f"{k} {v}" for k, v in (r.get("iterations") or {}).items()) or "-"
         lines.append(f"| {r['scenario']} | {r['kind']} | {r['verdict']} | {r['wall_s']:.1f} | "
-                     f"{dist} | {bound} | {why} |")
+                     f"{objective} | {dist} | {bound} | {iterations} | {why} |")
     (ROOT / "docs" / "robustness.md").write_text("\n".join(lines) + "\n")
 
 

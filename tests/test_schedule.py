@@ -38,16 +38,30 @@ def test_crossings_together_in_a_long_event_are_shared_by_two_exposures():
     assert sorted(i for e in ex for i in e.crossings) == [0, 1]
 
 
-def test_exposures_too_close_for_a_stealth_phase_move_apart():
-    # Short events at 100 s and 130 s, 4.5 s exposures: the gap is 30 - 4.5 = 25.5 s,
-    # too short for t_loss and too far to merge, so the second moves 34.5 s later.
+def test_exposures_too_close_for_a_stealth_phase_merge_when_that_moves_crossings_least():
+    # Short events at 100 s and 130 s, 4.5 s exposures (97.75-102.25, 127.75-132.25).
+    # Apart, the gap of 25.5 s must grow to t_loss: 34.5 s of moves, 17.25 s each, cost
+    # 2 x 17.25^2 = 595.  Merged in one 12 s window (0.8 t_exposure), the span of 34.5 s
+    # must shrink by 22.5 s, 11.25 s each: 2 x 11.25^2 = 253, the cheaper, centred at 115 s.
     crossings = [crossing(0, 100.0), crossing(1, 130.0)]
     ex = propose(profile(400.0, [(99.0, 101.0), (129.0, 131.0)]), crossings, P_LOW,
                  T_EXPOSURE, T_LOSS)
-    assert len(ex) == 2
+    assert len(ex) == 1 and ex[0].crossings == (0, 1)
+    assert ex[0].centre_s == pytest.approx(115.0)
+    assert ex[0].length_s == pytest.approx(0.8 * T_EXPOSURE)
+
+
+def test_exposures_too_close_for_a_stealth_phase_move_apart_when_that_moves_least():
+    # Events at 100 s and 150 s: merged, a span of 54.5 s shrinks to 12 s (2 x 21.25^2 =
+    # 903); apart, the gap of 45.5 s grows to 60 s (2 x 7.25^2 = 105): the first moves
+    # 7.25 s earlier, the second 7.25 s later, exactly t_loss between them.
+    crossings = [crossing(0, 100.0), crossing(1, 150.0)]
+    ex = propose(profile(400.0, [(99.0, 101.0), (149.0, 151.0)]), crossings, P_LOW,
+                 T_EXPOSURE, T_LOSS)
+    assert [e.crossings for e in ex] == [(0,), (1,)]
+    assert [e.centre_s for e in ex] == pytest.approx([92.75, 157.25])
     gap = (ex[1].centre_s - ex[1].length_s / 2) - (ex[0].centre_s + ex[0].length_s / 2)
     assert gap == pytest.approx(T_LOSS)
-    assert ex[0].centre_s == pytest.approx(100.0, abs=0.11)
 
 
 def test_close_exposures_merge_when_they_fit_one():
@@ -124,3 +138,33 @@ def test_an_event_made_by_peaks_alone_gets_no_exposure_but_base_coverage_does():
     prof.quiet_pd[(prof.t >= 100.0) & (prof.t <= 110.0)] = 0.5
     ex = propose(prof, [], P_LOW, T_EXPOSURE, T_LOSS)
     assert len(ex) == 1 and ex[0].centre_s == pytest.approx(105.0, abs=0.11)
+
+
+def turning(radar: int, time_s: float, change_deg: float, rate_deg_s: float) -> Crossing:
+    return Crossing(radar, time_s, 0, 1, True, np.radians(change_deg), np.radians(rate_deg_s))
+
+
+def test_one_turn_carries_crossings_that_go_the_same_way():
+    from radarplan.planner.schedule import one_window
+
+    assert one_window([turning(0, 0, 8.0, 0.1), turning(1, 0, 8.0, -0.1)], 12.0)
+
+
+def test_crossings_going_opposite_ways_share_a_window_only_when_the_sight_lines_carry_them():
+    from radarplan.planner.schedule import one_window
+
+    # 12 s at 0.1 deg/s moves each aspect 1.2 deg: +8 needs a turn of at least +6.8 deg,
+    # -8 one of at most -6.8 deg, so no one turn does both.  At 1 deg/s the sight lines
+    # move 12 deg, more than the 8 each needs: any turn from -4 to +4 deg does both.
+    assert not one_window([turning(0, 0, 8.0, 0.1), turning(1, 0, -8.0, -0.1)], 12.0)
+    assert one_window([turning(0, 0, 8.0, 1.0), turning(1, 0, -8.0, -1.0)], 12.0)
+
+
+def test_crossings_one_window_cannot_carry_get_their_own_exposures():
+    # At 100 s and 106 s, 4.5 s windows 1.5 s apart, opposite ways at 0.1 deg/s: they
+    # cannot share, so the gap grows to t_loss, 58.5 s of moves, 29.25 s each.
+    crossings = [turning(0, 100.0, 8.0, 0.1), turning(1, 106.0, -8.0, -0.1)]
+    ex = propose(profile(400.0, [(99.0, 101.0), (105.0, 107.0)]), crossings, P_LOW,
+                 T_EXPOSURE, T_LOSS)
+    assert [e.crossings for e in ex] == [(0,), (1,)]
+    assert [e.centre_s for e in ex] == pytest.approx([70.75, 135.25])

@@ -20,6 +20,9 @@ class Profile:
     leg_ends: list[float]
     aspect: np.ndarray | None = None   # (radars, samples) radians
     quiet_pd: np.ndarray | None = None  # network Pd with the peak-free RCS
+    # (radars, samples) rad/s: how fast each aspect moves with the nose held (the line of
+    # sight turning as the aircraft flies on); a turn adds its rate to every aspect.
+    sight_rate: np.ndarray | None = None
 
 
 def quiet_arcs(rcs: RcsModel, step_deg: float = 0.05) -> list[tuple[float, float]]:
@@ -65,7 +68,14 @@ def profile_of(world: World, t: np.ndarray, x: np.ndarray, leg_ends: list[float]
     """Network Pd, quiet-arc index and worst-aspect Pd of each radar along states ``x``."""
     seen = world.detect(x)
     aspect = np.arctan2(seen.sin_az, seen.cos_az)
+    sight_rate = None
+    if t.size > 1:
+        # aspect = heading - line of sight, so the line of sight's share of the aspect
+        # rate is the aspect rate less the turn rate.
+        sight_rate = (np.gradient(np.unwrap(aspect, axis=1), t, axis=1)
+                      - np.gradient(np.unwrap(x[4]), t)[None, :])
     return Profile(t=t, pd=seen.pd_network, arc=arc_index(aspect, arcs),
                    peak_pd=world.pd_at_rcs(x, loudest_rcs_m2(world.rcs)),
                    leg_ends=list(leg_ends), aspect=aspect,
-                   quiet_pd=world.detect(x, quiet_rcs(world.rcs)).pd_network)
+                   quiet_pd=world.detect(x, quiet_rcs(world.rcs)).pd_network,
+                   sight_rate=sight_rate)

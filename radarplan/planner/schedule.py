@@ -8,8 +8,12 @@ period could fit between them.
 
 The proposal puts one exposure on each group of crossings, at the guess's own crossing
 times, so that the guess already fits the sectors; exposures too close for a stealth
-phase between them merge or move apart.  Candidates around the proposal swap crossings
-between neighbouring exposures, drop an exposure or shift windows.  A guess that skims
+phase between them are grouped and moved apart so that the crossings move least.  A
+crossing far from its radar moves its aspect slowly with the nose held (about 0.1 deg/s
+at 100 km), so a short exposure carries it across a peak only by turning; crossings that
+go opposite ways share an exposure only when their sight lines move fast enough.
+Candidates around the proposal swap crossings between neighbouring exposures, drop an
+exposure or shift windows.  A guess that skims
 along a peak flips a radar's arc back and forth; excursions shallower than
 EXCURSION_DEPTH_DEG are held instead (the radar stays in the arc it left, which bends
 the path by about that much), so the first candidate needs fewer exposures.
@@ -36,6 +40,12 @@ EXCURSION_DEPTH_DEG = 20.0
 # Every node of a phase depends on its t0 and tf; a phase of 40 minutes gave MUMPS a
 # factorisation that ran for minutes and gigabytes.  Long stealth stretches are split.
 MAX_STEALTH_PHASE_S = 600.0
+# Exposure placement: window end times on this grid; each exposure kept costs this much
+# (squared seconds of crossing moved), so that of two equal placements the one with fewer wins.
+PLACEMENT_STEP_S = 0.5
+GROUP_TIE_S = 1e-3
+MIN_STEALTH_S = 2.0   # the shortest stealth phase the layout leaves before or after one
+SECTOR_MARGIN_RAD = math.radians(0.5)   # a sector stops this far inside its quiet arc
 
 
 @dataclass(frozen=True)
@@ -45,6 +55,11 @@ class Crossing:
     from_arc: int
     to_arc: int
     needs_exposure: bool
+    # The aspect change the crossing needs (rad, signed: from the last sample in the old
+    # arc to the first in the new one, plus the sectors' margins) and, at the crossing,
+    # how fast the aspect moves with the nose held (rad/s).  None: not known.
+    change_rad: float | None = None
+    sight_rate: float | None = None
 
 
 @dataclass(frozen=True)
@@ -73,8 +88,13 @@ def find_crossings(profile: Profile, p_low: float) -> list[Crossing]:
         for c in changes:
             a, b = known[c], known[c + 1]
             mid = (a + b) // 2
+            change = rate = None
+            if profile.aspect is not None and profile.sight_rate is not None:
+                step = float(np.angle(np.exp(1j * (profile.aspect[r, b] - profile.aspect[r, a]))))
+                change = step + math.copysign(2 * SECTOR_MARGIN_RAD, step)
+                rate = float(profile.sight_rate[r, mid])
             out.append(Crossing(r, float(profile.t[mid]), int(seq[a]), int(seq[b]),
-                                bool(profile.peak_pd[r, a:b + 1].max() > p_low)))
+                                bool(profile.peak_pd[r, a:b + 1].max() > p_low), change, rate))
     return sorted(out, key=lambda c: (c.time_s, c.radar))
 
 
@@ -92,8 +112,8 @@ def propose(profile: Profile, crossings: list[Crossing], p_low: float, t_exposur
     """One exposure per event that fits one.  A longer event whose crossings come together
     gets two exposures sharing them; one whose crossings are spread gets one exposure per
     group of crossings at the guess's own crossing times, so the guess fits the sectors.
-    Exposures closer than t_loss, where no stealth phase fits between them, merge when
-    the merged span still fits an exposure; otherwise the later one moves back.
+    Exposures closer than t_loss, where no stealth period fits between them, are then
+    grouped and moved apart by ``placed``.
     """
     exposures, taken = [], set()
     for start, end in find_events(profile, p_low, t_loss):
@@ -103,9 +123,11 @@ def propose(profile: Profile, crossings: list[Crossing], p_low: float, t_exposur
         if not inside and _peaks_only(profile, start, end, p_low):
             continue  # the sectors keep every radar off the peak it touched here
         times = [crossings[i].time_s for i in inside]
-        if end - start <= t_exposure or not inside:
+        if not inside or end - start <= t_exposure and one_window(
+                [crossings[i] for i in inside], min(0.8 * t_exposure, end - start)):
             exposures.append(_exposure(start, end, tuple(inside), t_exposure, profile))
-        elif len(inside) >= 2 and max(times) - min(times) <= 0.8 * t_exposure:
+        elif end - start > t_exposure and len(inside) >= 2 and \
+                max(times) - min(times) <= 0.8 * t_exposure:
             # Crossings together in an event too long for one exposure: two exposures a
             # stealth period apart share them (both crossings at once is rarely feasible).
             centre, offset = 0.5 * (start + end), 0.5 * (t_loss + 0.8 * t_exposure)
@@ -116,23 +138,99 @@ def propose(profile: Profile, crossings: list[Crossing], p_low: float, t_exposur
             exposures += _grouped(crossings, inside, t_exposure, profile)
     exposures += _grouped(crossings, [i for i, c in enumerate(crossings)
                                       if c.needs_exposure and i not in taken], t_exposure, profile)
-    exposures.sort(key=lambda e: e.centre_s)
-    spaced: list[Exposure] = []
-    for ex in exposures:
-        if spaced:
-            prev = spaced[-1]
-            gap = (ex.centre_s - ex.length_s / 2) - (prev.centre_s + prev.length_s / 2)
-            if gap < t_loss:
-                first = prev.centre_s - prev.length_s / 2
-                last = max(ex.centre_s + ex.length_s / 2, prev.centre_s + prev.length_s / 2)
-                if last - first <= 0.9 * t_exposure:
-                    spaced[-1] = replace(prev, centre_s=0.5 * (first + last), length_s=last - first,
-                                         crossings=prev.crossings + ex.crossings)
-                    continue
-                centre = ex.centre_s + t_loss - gap
-                ex = replace(ex, centre_s=centre, leg=_leg_of(centre, profile.leg_ends))
-        spaced.append(ex)
-    return spaced
+    return placed(exposures, crossings, t_exposure, t_loss, float(profile.t[0]),
+                  float(profile.t[-1]), profile.leg_ends)
+
+
+def placed(exposures: list[Exposure], crossings: list[Crossing], t_exposure: float,
+           t_loss: float, t_start: float, t_end: float, leg_ends: list[float]) -> list[Exposure]:
+    """The exposures grouped and placed, t_loss apart, so that the crossings move least.
+
+    Each exposure wants its window where the guess crosses; windows closer than t_loss
+    cannot all stay.  Moving a crossing by d seconds bends the path (the radar is held in
+    its arc d seconds longer or shorter), so the placement minimises the sum of the
+    squared moves: consecutive exposures are grouped into windows of at most 0.8 t_exposure, each
+    window at least t_loss after the previous one (and only crossings that one window can
+    carry share it: ``one_window``), by dynamic programming over groups and
+    window end times on a PLACEMENT_STEP_S grid.  Squared moves share a move out between
+    the crossings rather than putting it all on one.  Ties go to fewer exposures.
+    """
+    items = sorted(exposures, key=lambda e: e.centre_s)
+    if len(items) < 2:
+        return items
+    cap = 0.8 * t_exposure
+    lo = np.array([e.centre_s - e.length_s / 2 for e in items])
+    hi = np.array([e.centre_s + e.length_s / 2 for e in items])
+    first, last = t_start + MIN_STEALTH_S, t_end - MIN_STEALTH_S
+    # The grid holds every exposure's own end, so one left where it is moves nothing.
+    ends = np.unique(np.concatenate([np.arange(first, last, PLACEMENT_STEP_S), [last],
+                                     hi[(hi >= first) & (hi <= last)]]))
+    n, m = len(items), ends.size
+    cost = np.full((n, m), np.inf)      # items 0..i placed, window i ending at ends[k]
+    start_of = np.zeros((n, m), dtype=int)
+    best = np.full((n, m), np.inf)      # the least cost of cost[i, :k + 1] ...
+    best_at = np.zeros((n, m), dtype=int)   # ... and where it is
+    for i in range(n):
+        for j in range(i, -1, -1):
+            length = min(cap, max(float((hi[j:i + 1] - lo[j:i + 1]).max()),
+                                  float(hi[j:i + 1].max() - lo[j:i + 1].min())))
+            if j < i and not one_window([crossings[c] for e in items[j:i + 1]
+                                         for c in e.crossings], length):
+                break
+            early = np.maximum(0.0, (ends[:, None] - length) - lo[None, j:i + 1])
+            late = np.maximum(0.0, hi[None, j:i + 1] - ends[:, None])
+            moved = (early ** 2 + late ** 2).sum(axis=1) + GROUP_TIE_S
+            if j == 0:
+                total = np.where(ends - length >= first - 1e-9, moved, np.inf)
+            else:
+                prev = _latest_end(ends, length + t_loss)
+                total = moved + np.where(prev >= 0, best[j - 1, np.maximum(prev, 0)], np.inf)
+            better = total < cost[i]
+            cost[i, better], start_of[i, better] = total[better], j
+        best[i] = np.minimum.accumulate(cost[i])
+        best_at[i] = _running_argmin(cost[i])
+    k = int(np.argmin(cost[-1]))
+    if not np.isfinite(cost[-1, k]):
+        return items   # no room for them all t_loss apart: the layout drops what does not fit
+    out, i = [], n - 1
+    while i >= 0:
+        j = int(start_of[i, k])
+        group = items[j:i + 1]
+        length = min(cap, max(max(e.length_s for e in group),
+                              float(hi[j:i + 1].max() - lo[j:i + 1].min())))
+        centre = float(ends[k]) - length / 2
+        out.append(Exposure(centre, length, _leg_of(centre, leg_ends),
+                            tuple(c for e in group for c in e.crossings)))
+        if j > 0:
+            k = int(best_at[j - 1, _latest_end(ends, length + t_loss)[k]])
+        i = j - 1
+    return out[::-1]
+
+
+def one_window(group: list[Crossing], length_s: float) -> bool:
+    """Whether one exposure ``length_s`` long can carry every crossing of ``group``.
+
+    In the window each aspect moves by its line-of-sight share (rate x length) plus the
+    nose's turn, the same for all.  A turn alone carries crossings that all go one way;
+    crossings going opposite ways need a turn psi with rate_i L + psi >= change_i for
+    those turning up and rate_j L + psi <= change_j for those turning down.
+    """
+    known = [c for c in group if c.change_rad is not None and c.sight_rate is not None]
+    up = [c.change_rad - c.sight_rate * length_s for c in known if c.change_rad > 0]
+    down = [c.change_rad - c.sight_rate * length_s for c in known if c.change_rad < 0]
+    return not (up and down) or max(up) <= min(down)
+
+
+def _latest_end(ends: np.ndarray, before_s: float) -> np.ndarray:
+    """For each end time, the index of the last end at least ``before_s`` earlier (or -1)."""
+    return np.searchsorted(ends, ends - before_s + 1e-9, side="right") - 1
+
+
+def _running_argmin(values: np.ndarray) -> np.ndarray:
+    """Index of the least of values[:k + 1], for every k."""
+    idx = np.arange(values.size)
+    is_new = np.concatenate([[True], values[1:] < np.minimum.accumulate(values)[:-1]])
+    return np.maximum.accumulate(np.where(is_new, idx, 0))
 
 
 def _peaks_only(profile: Profile, start: float, end: float, p_low: float) -> bool:
@@ -144,16 +242,9 @@ def _peaks_only(profile: Profile, start: float, end: float, p_low: float) -> boo
 
 def _grouped(crossings: list[Crossing], chosen: list[int], t_exposure: float,
              profile: Profile) -> list[Exposure]:
-    """Crossings within 0.8 t_exposure of a group's first share that group's exposure."""
-    groups: list[list] = []  # [first time, last time, crossing indices]
-    for i in chosen:
-        t = crossings[i].time_s
-        if groups and t - groups[-1][0] <= 0.8 * t_exposure:
-            groups[-1][1] = t
-            groups[-1][2].append(i)
-        else:
-            groups.append([t, t, [i]])
-    return [_exposure(a, b, tuple(idx), t_exposure, profile) for a, b, idx in groups]
+    """An exposure for each crossing, at its time (``placed`` groups them)."""
+    return [_exposure(crossings[i].time_s, crossings[i].time_s, (i,), t_exposure, profile)
+            for i in chosen]
 
 
 def _exposure(first: float, last: float, crossings: tuple[int, ...], t_exposure: float,
@@ -234,7 +325,7 @@ def _depth(profile: Profile, radar: int, a: Crossing, b: Crossing, arc) -> float
 
 def build_schedule(candidate: Candidate, profile: Profile, arcs: list[tuple[float, float]],
                    p_low: float,
-                   min_stealth_s: float = 2.0) -> tuple[Schedule, list[float]]:
+                   min_stealth_s: float = MIN_STEALTH_S) -> tuple[Schedule, list[float]]:
     """Phases and their end times (on the guess's clock), with each stealth phase's sectors."""
     phases, ends = [], []
     leg_start = 0.0
@@ -321,7 +412,7 @@ def _assign_sectors(schedule: Schedule, ends: list[float], profile: Profile,
                     profile.peak_pd[r, inside].max() <= RELEVANT_FRACTION * p_low:
                 continue
             centre, half = arcs[current[r]]
-            sectors.append(Sector(r, centre, max(half - math.radians(0.5), 0.0)))
+            sectors.append(Sector(r, centre, max(half - SECTOR_MARGIN_RAD, 0.0)))
         plan.sectors = tuple(sectors)
         start = end
 
