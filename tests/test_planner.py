@@ -245,6 +245,24 @@ def test_the_planning_budget_bounds_the_whole_run(tmp_path):
     assert time.perf_counter() - start < 30.0
 
 
+def test_a_corridor_share_is_its_fraction_of_what_is_left_and_never_more():
+    from radarplan.planner.session import PlannerSession
+
+    scenario = load_scenario(SMALL)
+    scenario = scenario.model_copy(update={"solver": scenario.solver.model_copy(
+        update={"planning_budget_s": 100.0})})
+    session = PlannerSession(scenario, build_world(scenario), scenario.objective.resolved())
+    session.started -= 20.0                      # 80 s left of the run's 100 s
+    session.share(0.25)                          # a quarter of that: 20 s
+    assert session.remaining_s() == pytest.approx(20.0, abs=0.5)
+    assert "share" in session.budget_name()
+    session.share_ends -= 30.0                   # the share spent 10 s ago
+    assert session.remaining_s() == pytest.approx(-10.0, abs=0.5)
+    session.share(1.0)                           # the whole rest again
+    assert session.remaining_s() == pytest.approx(80.0, abs=0.5)
+    assert session.budget_name() == "planning budget 100 s"
+
+
 def test_a_stalled_solve_is_stopped_with_its_reason():
     from radarplan.planner.session import StallWatch
     watch = StallWatch()

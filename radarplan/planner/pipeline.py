@@ -72,12 +72,17 @@ def plan(scenario: Scenario, world: World, options: Options | None = None) -> Pl
     if free_win is not None:
         free_win.no_rules = no_rules
         return free_win
+    # With other corridors to plan, the first gets its share of the budget, not all of it.
+    session.share(1.0 / scenario.solver.corridors)
     try:
         first, failure = _along(session, opts, session.sampled(no_rules), no_rules), None
-    except BudgetSpent:
-        raise
+    except BudgetSpent as exc:
+        if session.share_ends is None:
+            raise
+        first, failure = None, exc
     except PlanningError as exc:
         first, failure = None, exc
+    session.share(1.0)
     return _other_corridors(session, opts, no_rules, first, failure)
 
 
@@ -107,19 +112,24 @@ def _other_corridors(session: PlannerSession, opts: Options, no_rules: ocp.Resul
                 record.note = "the first plan's corridor: not planned again"
                 continue
             if session.remaining_s() <= 0:
-                record.note = "planning budget spent"
+                record.note = f"{session.budget_name()} spent"
                 continue
             path = corridor_sampled(c.legs, speed)
+            session.share(1.0 / (len(found) - k + 1))
             try:
                 planned = _along(session, opts, path, no_rules, reroute=False)
             except PlanningError as exc:
                 record.note = str(exc)
                 continue
+            finally:
+                session.share(1.0)
             record.objective, record.verdict = planned.result.objective, planned.verdict.label
             if best is None or _better(planned, best):
                 best = planned
     if best is None:
-        raise failure or PlanningError(session.diagnose())
+        # A share running out says nothing of the scenario: the diagnosis says more.
+        raise failure if failure is not None and not isinstance(failure, BudgetSpent) \
+            else PlanningError(session.diagnose())
     best.corridors = records
     best.stages = session.stages
     return best
@@ -182,10 +192,9 @@ def workers(jobs: int) -> int:
 def serial_candidates(session: PlannerSession, tried, shared):
     """Each candidate's (record, verified plan or None) in order; None once the budget
     is spent."""
-    budget = session.scenario.solver.planning_budget_s
     for k, cand in enumerate(tried, start=1):
         if k > 1 and session.remaining_s() <= 0:
-            session.reporter.note(f"planning budget {budget:g} s spent: "
+            session.reporter.note(f"{session.budget_name()} spent: "
                                   f"{count(len(tried) - k + 1, 'candidate')} not tried")
             yield None
             return
@@ -206,7 +215,8 @@ def parallel_candidates(session: PlannerSession, tried, shared, jobs: int):
     import multiprocessing
 
     session.reporter.stage(f"candidates 1-{len(tried)} in {jobs} worker processes")
-    spent = time.perf_counter() - session.started
+    # What the workers may use is what is left here (of a corridor's share, too).
+    spent = session.scenario.solver.planning_budget_s - session.remaining_s()
     context = multiprocessing.get_context("spawn")
     pool = context.Pool(jobs)
     try:

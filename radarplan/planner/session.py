@@ -189,6 +189,8 @@ class PlannerSession:
         self.cache = cache if cache is not None else ocp.SolverCache()
         self.stages: list[StageRecord] = []
         self.started = time.perf_counter()
+        # The end (perf_counter) of the share of the budget the current corridor may use.
+        self.share_ends: float | None = None
 
     def record(self, stage: StageRecord) -> None:
         self.stages.append(stage)
@@ -202,8 +204,24 @@ class PlannerSession:
                              refs=self.refs, **overrides)
 
     def remaining_s(self) -> float:
-        """What is left of the planning budget, which bounds the whole run."""
-        return self.scenario.solver.planning_budget_s - (time.perf_counter() - self.started)
+        """What is left of the planning budget, which bounds the whole run (and of the
+        current corridor's share of it)."""
+        now = time.perf_counter()
+        left = self.scenario.solver.planning_budget_s - (now - self.started)
+        return left if self.share_ends is None else min(left, self.share_ends - now)
+
+    def budget_name(self) -> str:
+        """The budget that runs out first: the whole run's or the corridor's share."""
+        left = self.scenario.solver.planning_budget_s - (time.perf_counter() - self.started)
+        if self.share_ends is not None and self.share_ends - time.perf_counter() < left:
+            return "this corridor's share of the planning budget"
+        return f"planning budget {self.scenario.solver.planning_budget_s:g} s"
+
+    def share(self, fraction: float) -> None:
+        """From now on, until ``share(1)``, the stages may use ``fraction`` of what is left."""
+        self.share_ends = None
+        if fraction < 1.0:
+            self.share_ends = time.perf_counter() + fraction * max(self.remaining_s(), 0.0)
 
     def solve(self, problem: ocp.Problem, guess, label: str, **kwargs) -> ocp.Result:
         """One solve, given what is left of the budget (never more than
@@ -211,8 +229,7 @@ class PlannerSession:
         solver = self.scenario.solver
         t0 = time.perf_counter()
         if self.remaining_s() <= 0:
-            raise BudgetSpent(f"planning budget {solver.planning_budget_s:g} s spent "
-                              f"before {label}")
+            raise BudgetSpent(f"{self.budget_name()} spent before {label}")
         stall = StallWatch()
         over = []
 
