@@ -432,3 +432,28 @@ def test_candidates_solved_in_worker_processes_give_the_serial_plan(tmp_path):
     ca_, cb = (read_columns(d / "trajectory.csv") for d in (serial, parallel))
     for column in ("time_s", "x_km", "y_km", "h_m", "pd_network"):
         assert np.array_equal(ca_[column], cb[column]), column
+
+
+def test_a_failed_plan_names_the_radar_it_broke_most(tmp_path):
+    # Flying east along y = 0 from x = 0 to 40 km, a radar 200 km off at (40, 200) km is
+    # seen at an aspect of -(90 - atan(40/200)) = -78.7 deg at the start and -90 deg at the
+    # end: 45 deg outside a nose sector of +-45 deg, while far too far for its Pd to count.
+    from types import SimpleNamespace
+
+    from radarplan.planner.session import PlannerSession
+    from radarplan.planner.types import Sector
+
+    data = yaml.safe_load((SCENARIOS / "paper_scenario1.yaml").read_text())
+    data["radars"] = [{**data["radars"][0], "name": "Far", "x_km": 40.0, "y_km": 200.0}]
+    path = tmp_path / "far.yaml"
+    path.write_text(yaml.safe_dump(data))
+    scenario = load_scenario(path)
+    session = PlannerSession(scenario, build_world(scenario), scenario.objective.resolved())
+    t = np.linspace(0.0, 200.0, 41)
+    x = np.vstack([200.0 * t, 0 * t, 1000.0 + 0 * t, 200.0 + 0 * t, 0 * t, 0 * t])
+    schedule = Schedule([PhasePlan(PhaseKind.STEALTH, 0, 200.0,
+                                   sectors=(Sector(0, 0.0, math.radians(45.0)),))])
+    failed = SimpleNamespace(phases=[SimpleNamespace(name="leg1_stealth1", x=x)])
+    said = session.hardest_radar(schedule, failed)
+    assert said.startswith("hardest radar Far: aspect 45.0 deg outside")
+    assert "leg1_stealth1" in said

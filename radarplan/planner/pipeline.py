@@ -168,6 +168,7 @@ def _along(session: PlannerSession, opts: Options, path: Sampled,
         record, candidate = outcome
         records.append(record)
         if candidate is None:
+            session.hardest = next(iter(record.reasons), session.hardest)
             continue
         if best is None or _better(candidate, best):
             best = candidate

@@ -191,6 +191,7 @@ class PlannerSession:
         self.started = time.perf_counter()
         # The end (perf_counter) of the share of the budget the current corridor may use.
         self.share_ends: float | None = None
+        self.hardest = ""   # the radar whose rules the last failed candidate broke most
 
     def record(self, stage: StageRecord) -> None:
         self.stages.append(stage)
@@ -352,8 +353,10 @@ class PlannerSession:
         schedule, ends = self.layout(cand, profile, crossings, manual, samples[3])
         result, steps = self.solve_candidate(schedule, ends, profile, samples)
         if not result.success:
+            self.hardest = self.hardest_radar(schedule, result)
             return CandidateRecord(cand.label, schedule.describe(), "failed", None, "none",
-                                   time.perf_counter() - t0), None
+                                   time.perf_counter() - t0,
+                                   [self.hardest] if self.hardest else []), None
         plan = self.refine(self.verify(schedule, result, steps))
         return CandidateRecord(cand.label, schedule.describe(), plan.result.status.value,
                                plan.result.objective, plan.verdict.label,
@@ -439,6 +442,31 @@ class PlannerSession:
                                plan.rules)
         return plan
 
+    def hardest_radar(self, schedule: Schedule, result: ocp.Result) -> str:
+        """Which radar the failed plan's stealth phases fail most at their nodes: the
+        highest Pd over p_low, or else the aspect furthest outside its sector."""
+        p_low = self.scenario.game.p_low
+        pd_worst, sector_worst = (0.0, ""), (0.0, "")
+        for plan, ph in zip(schedule.phases, result.phases, strict=True):
+            if plan.kind != PhaseKind.STEALTH:
+                continue
+            seen = self.world.detect(ph.x)
+            names = [r.name for r in self.world.radars]
+            for r, name in enumerate(names):
+                peak = float(np.max(seen.pd[r]))
+                if peak - p_low > pd_worst[0]:
+                    pd_worst = (peak - p_low, f"hardest radar {name}: Pd {peak:.2f} over "
+                                              f"p_low {p_low:g} in {ph.name}")
+            aspect = np.arctan2(seen.sin_az, seen.cos_az)
+            for sec in plan.sectors:
+                off = float(np.max(np.abs(np.angle(np.exp(1j * (aspect[sec.radar]
+                                                                 - sec.centre_rad))))))
+                out = np.degrees(off - sec.half_rad)
+                if out > sector_worst[0]:
+                    sector_worst = (out, f"hardest radar {names[sec.radar]}: aspect {out:.1f} "
+                                         f"deg outside its quiet sector in {ph.name}")
+        return pd_worst[1] or sector_worst[1]
+
     def diagnose(self) -> str:
         failed = [s for s in self.stages if s.status and s.status not in (
             "converged", "acceptable", "won", "lost")]
@@ -446,6 +474,8 @@ class PlannerSession:
         what = f"{last.name}: {last.status}" if last else "no candidate schedule could be solved"
         if last is not None and last.detail:
             what += f", worst: {last.detail}"
+        if self.hardest:
+            what += f"; {self.hardest}"
         return (f"no plan found within the budget ({what}); this is not a proof of "
                 "infeasibility (docs/planner.md says what is)")
 
