@@ -377,10 +377,21 @@ class PlannerSession:
                         samples) -> tuple[ocp.Result, list[str]]:
         t, x, u, _ = samples
         guess = guesses.split(schedule, t, x, u, profile.leg_ends, ends)
-        return continue_to_full_rules(lambda **kw: self.problem(schedule, **kw), self.solve,
-                                      guess, ends, self.scenario.game.p_low,
-                                      self.reporter.note,
-                                      lambda r: self.meets_pd_limits(schedule, r))
+        tried: list[ocp.Result] = []
+
+        def solve(problem, guess, label, **kwargs):
+            tried.append(self.solve(problem, guess, label, **kwargs))
+            return tried[-1]
+        try:
+            return continue_to_full_rules(lambda **kw: self.problem(schedule, **kw), solve,
+                                          guess, ends, self.scenario.game.p_low,
+                                          self.reporter.note,
+                                          lambda r: self.meets_pd_limits(schedule, r))
+        except BudgetSpent:
+            # The budget ran out between steps: the last step's plan says what was hard.
+            if tried and not tried[-1].success:
+                self.hardest = self.hardest_radar(schedule, tried[-1])
+            raise
 
     def meets_pd_limits(self, schedule: Schedule, result: ocp.Result,
                         per_interval: int = 4) -> bool:
