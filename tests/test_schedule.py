@@ -168,3 +168,26 @@ def test_crossings_one_window_cannot_carry_get_their_own_exposures():
                  T_EXPOSURE, T_LOSS)
     assert [e.crossings for e in ex] == [(0,), (1,)]
     assert [e.centre_s for e in ex] == pytest.approx([70.75, 135.25])
+
+
+def test_the_sight_rate_is_speed_over_range_abeam(tmp_path):
+    # Flying east at 200 m/s past a radar 50 km to the left: abeam, its line of sight
+    # turns anticlockwise at v / d = 0.004 rad/s, so its aspect (heading less the line of
+    # sight) falls at that rate with the nose held; a steady left turn does not change it.
+    import yaml
+    from conftest import SCENARIOS
+
+    from radarplan.loader import load_scenario
+    from radarplan.planner.profile import profile_of
+    from radarplan.world import build_world
+
+    data = yaml.safe_load((SCENARIOS / "paper_scenario1.yaml").read_text())
+    data["radars"] = [{**data["radars"][0], "x_km": 0.0, "y_km": 50.0}]
+    path = tmp_path / "abeam.yaml"
+    path.write_text(yaml.safe_dump(data))
+    world = build_world(load_scenario(path))
+    t = np.linspace(-50.0, 50.0, 1001)
+    for turn_rate in (0.0, 0.01):
+        x = np.vstack([200.0 * t, 0 * t, 1000.0 + 0 * t, 200.0 + 0 * t, turn_rate * t, 0 * t])
+        prof = profile_of(world, t, x, [float(t[-1])], ARCS)
+        assert prof.sight_rate[0, 500] == pytest.approx(-200.0 / 50e3, rel=1e-3)
