@@ -24,6 +24,7 @@ import argparse
 import csv
 import json
 import math
+import shutil
 import subprocess
 import sys
 import time
@@ -187,6 +188,9 @@ def main(argv=None) -> dict:
         bounds[path.stem] = (kind, grid_bound_km(scenario, table))
     if args.only_write:
         return {"written": len(bounds)}
+    # A scenario with no plan writes no folder: one left from an earlier run must not
+    # lend it that run's objective.
+    shutil.rmtree(args.out / "runs", ignore_errors=True)
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-m", "radarplan.cli", "batch", str(folder), "-o",
                     str(args.out / "runs"), "--jobs", str(args.jobs), "--timeout-s",
@@ -203,7 +207,7 @@ def main(argv=None) -> dict:
                          "exit_status": r["exit_status"], "wall_s": float(r["solve_wall_s"]),
                          "distance_km": dist, "grid_bound_km": bound,
                          "winnable_by_grid": bound is not None,
-                         **_solved(args.out / "runs" / stem / "summary.json"),
+                         **_solved(args.out / "runs" / stem / "summary.json", r["verdict"]),
                          "message": r["message"].replace(here, "")})
     result = {"seed": args.seed, "budget_s": args.budget_s, "count": args.count,
               "wall_s": time.perf_counter() - t0, "rows": rows}
@@ -212,9 +216,9 @@ def main(argv=None) -> dict:
     return result
 
 
-def _solved(summary: Path) -> dict:
+def _solved(summary: Path, verdict: str) -> dict:
     """Objective and IPOPT iterations by stage of a run that wrote its summary."""
-    if not summary.is_file():
+    if verdict not in ("won", "lost") or not summary.is_file():
         return {"objective": None, "iterations": None}
     data = json.loads(summary.read_text())
     by_stage: dict[str, int] = {}
