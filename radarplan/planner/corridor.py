@@ -33,6 +33,7 @@ _SMOOTHING_PASSES = 20
 # Heights of the layers above the lowest one (m); the start altitude is one more.
 _LAYER_OFFSETS_M = (0.0, 400.0, 1200.0, 3000.0)
 LAYERED_COUNT = 6   # layers from the lowest to the ceiling, for the corridor search
+MARGIN_M = 150e3    # the grid reaches this far round the route's points
 
 
 @dataclass(frozen=True)
@@ -67,7 +68,7 @@ class Grid:
 
 
 def grid_of(scenario: Scenario, world: World, cell_m: float = 2000.0,
-            margin_m: float = 150e3, layered: bool = False) -> Grid:
+            margin_m: float = MARGIN_M, layered: bool = False) -> Grid:
     """The grid over the route's box (``margin_m`` round it, over the DEM if any);
     ``layered``: altitude layers even where nothing hides the aircraft (the slant range
     alone opens a gap higher up)."""
@@ -107,7 +108,7 @@ def polyline(grid: Grid, nodes: list[int], a, b) -> np.ndarray:
 
 
 def stealth_path(scenario: Scenario, world: World, cell_m: float = 2000.0,
-                 margin_m: float = 150e3) -> list[np.ndarray] | None:
+                 margin_m: float = MARGIN_M) -> list[np.ndarray] | None:
     """Per leg, the (3, n) polyline (x, y, h) of the shortest route through grid points
     where the quiet network Pd is at most p_low; None when some leg has no such route."""
     grid = grid_of(scenario, world, cell_m, margin_m)

@@ -168,6 +168,7 @@ def _along(session: PlannerSession, opts: Options, path: Sampled,
         record, candidate = outcome
         records.append(record)
         if candidate is None:
+            # What a worker found hard comes back in its record.
             session.hardest = next(iter(record.reasons), session.hardest)
             continue
         if best is None or _better(candidate, best):

@@ -56,6 +56,12 @@ def quiet_arcs(rcs: RcsModel, step_deg: float = 0.05) -> list[tuple[float, float
     return arcs
 
 
+def beyond_arc(aspect_rad: np.ndarray, centre_rad: float, half_rad: float) -> np.ndarray:
+    """How far each aspect lies outside the arc ``centre_rad`` +- ``half_rad`` (rad;
+    negative inside)."""
+    return np.arccos(np.clip(np.cos(aspect_rad - centre_rad), -1.0, 1.0)) - half_rad
+
+
 def arc_index(aspect_rad: np.ndarray, arcs: list[tuple[float, float]]) -> np.ndarray:
     idx = np.full(aspect_rad.shape, -1)
     for k, (c, h) in enumerate(arcs):

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.sparse.csgraph import dijkstra
 
-from radarplan.planner.corridor import Grid, grid_of, polyline, start_node
+from radarplan.planner.corridor import MARGIN_M, Grid, grid_of, polyline, start_node
 from radarplan.scenario import Scenario
 from radarplan.world import World
 
@@ -232,7 +232,7 @@ def _tracks(grid: Grid, nodes: list[int], covered, rules: Rules) -> list[tuple[f
 def find(scenario: Scenario, world: World, count: int) -> list[Corridor]:
     """Up to ``count`` distinct corridors of ``scenario``, best first."""
     pts = np.array(scenario.route.points_m())
-    span = pts.max(axis=0) - pts.min(axis=0) + 2 * 150e3
+    span = pts.max(axis=0) - pts.min(axis=0) + 2 * MARGIN_M
     cell = max(2000.0, math.sqrt(span[0] * span[1] / MAX_GRID_POINTS))
     grid = grid_of(scenario, world, cell, layered=True)
     u, game = scenario.uav, scenario.game

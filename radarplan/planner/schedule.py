@@ -28,7 +28,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from radarplan.planner.profile import Profile
+from radarplan.planner.profile import Profile, beyond_arc
 from radarplan.planner.types import PhasePlan, Schedule, Sector
 from radarplan.scenario import PhaseKind
 from radarplan.verify import above_intervals, merge_close
@@ -109,9 +109,10 @@ def _leg_of(time_s: float, leg_ends: list[float]) -> int:
 
 def propose(profile: Profile, crossings: list[Crossing], p_low: float, t_exposure: float,
             t_loss: float) -> list[Exposure]:
-    """One exposure per event that fits one.  A longer event whose crossings come together
-    gets two exposures sharing them; one whose crossings are spread gets one exposure per
-    group of crossings at the guess's own crossing times, so the guess fits the sectors.
+    """One exposure per event that fits one (and whose crossings ``one_window`` can
+    carry).  A longer event whose crossings come together gets two exposures sharing them;
+    otherwise each crossing gets an exposure at the guess's own crossing time, so the guess
+    fits the sectors.
     Exposures closer than t_loss, where no stealth period fits between them, are then
     grouped and moved apart by ``placed``.
     """
@@ -172,8 +173,7 @@ def placed(exposures: list[Exposure], crossings: list[Crossing], t_exposure: flo
     best_at = np.zeros((n, m), dtype=int)   # ... and where it is
     for i in range(n):
         for j in range(i, -1, -1):
-            length = min(cap, max(float((hi[j:i + 1] - lo[j:i + 1]).max()),
-                                  float(hi[j:i + 1].max() - lo[j:i + 1].min())))
+            length = min(cap, float(hi[j:i + 1].max() - lo[j:i + 1].min()))
             if j < i and not one_window([crossings[c] for e in items[j:i + 1]
                                          for c in e.crossings], length):
                 break
@@ -196,8 +196,7 @@ def placed(exposures: list[Exposure], crossings: list[Crossing], t_exposure: flo
     while i >= 0:
         j = int(start_of[i, k])
         group = items[j:i + 1]
-        length = min(cap, max(max(e.length_s for e in group),
-                              float(hi[j:i + 1].max() - lo[j:i + 1].min())))
+        length = min(cap, float(hi[j:i + 1].max() - lo[j:i + 1].min()))
         centre = float(ends[k]) - length / 2
         out.append(Exposure(centre, length, _leg_of(centre, leg_ends),
                             tuple(c for e in group for c in e.crossings)))
@@ -318,8 +317,7 @@ def hold_shallow_excursions(crossings: list[Crossing], profile: Profile, arcs,
 
 def _depth(profile: Profile, radar: int, a: Crossing, b: Crossing, arc) -> float:
     inside = (profile.t >= a.time_s) & (profile.t <= b.time_s)
-    centre, half = arc
-    off = np.arccos(np.clip(np.cos(profile.aspect[radar, inside] - centre), -1.0, 1.0)) - half
+    off = beyond_arc(profile.aspect[radar, inside], *arc)
     return float(off.max()) if off.size else 0.0
 
 

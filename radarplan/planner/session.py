@@ -27,7 +27,7 @@ from radarplan.planner.formulation import (
     references,
     stealth_pd_bound,
 )
-from radarplan.planner.profile import Profile, profile_of, quiet_arcs
+from radarplan.planner.profile import Profile, beyond_arc, profile_of, quiet_arcs
 from radarplan.planner.schedule import (
     Candidate,
     build_schedule,
@@ -207,14 +207,18 @@ class PlannerSession:
     def remaining_s(self) -> float:
         """What is left of the planning budget, which bounds the whole run (and of the
         current corridor's share of it)."""
+        return min(self._left_s())
+
+    def _left_s(self) -> tuple[float, float]:
+        """(left of the whole run's budget, left of the share: inf without one)."""
         now = time.perf_counter()
-        left = self.scenario.solver.planning_budget_s - (now - self.started)
-        return left if self.share_ends is None else min(left, self.share_ends - now)
+        share = np.inf if self.share_ends is None else self.share_ends - now
+        return self.scenario.solver.planning_budget_s - (now - self.started), share
 
     def budget_name(self) -> str:
         """The budget that runs out first: the whole run's or the corridor's share."""
-        left = self.scenario.solver.planning_budget_s - (time.perf_counter() - self.started)
-        if self.share_ends is not None and self.share_ends - time.perf_counter() < left:
+        run, share = self._left_s()
+        if share < run:
             return "this corridor's share of the planning budget"
         return f"planning budget {self.scenario.solver.planning_budget_s:g} s"
 
@@ -353,7 +357,6 @@ class PlannerSession:
         schedule, ends = self.layout(cand, profile, crossings, manual, samples[3])
         result, steps = self.solve_candidate(schedule, ends, profile, samples)
         if not result.success:
-            self.hardest = self.hardest_radar(schedule, result)
             return CandidateRecord(cand.label, schedule.describe(), "failed", None, "none",
                                    time.perf_counter() - t0,
                                    [self.hardest] if self.hardest else []), None
@@ -387,11 +390,10 @@ class PlannerSession:
                                           guess, ends, self.scenario.game.p_low,
                                           self.reporter.note,
                                           lambda r: self.meets_pd_limits(schedule, r))
-        except BudgetSpent:
-            # The budget ran out between steps: the last step's plan says what was hard.
+        finally:
+            # Failed, or the budget ran out between steps: the last step says what was hard.
             if tried and not tried[-1].success:
                 self.hardest = self.hardest_radar(schedule, tried[-1])
-            raise
 
     def meets_pd_limits(self, schedule: Schedule, result: ocp.Result,
                         per_interval: int = 4) -> bool:
@@ -457,12 +459,12 @@ class PlannerSession:
         """Which radar the failed plan's stealth phases fail most at their nodes: the
         highest Pd over p_low, or else the aspect furthest outside its sector."""
         p_low = self.scenario.game.p_low
+        names = [r.name for r in self.world.radars]
         pd_worst, sector_worst = (0.0, ""), (0.0, "")
         for plan, ph in zip(schedule.phases, result.phases, strict=True):
             if plan.kind != PhaseKind.STEALTH:
                 continue
             seen = self.world.detect(ph.x)
-            names = [r.name for r in self.world.radars]
             for r, name in enumerate(names):
                 peak = float(np.max(seen.pd[r]))
                 if peak - p_low > pd_worst[0]:
@@ -470,9 +472,8 @@ class PlannerSession:
                                               f"p_low {p_low:g} in {ph.name}")
             aspect = np.arctan2(seen.sin_az, seen.cos_az)
             for sec in plan.sectors:
-                off = float(np.max(np.abs(np.angle(np.exp(1j * (aspect[sec.radar]
-                                                                 - sec.centre_rad))))))
-                out = np.degrees(off - sec.half_rad)
+                out = float(np.degrees(beyond_arc(aspect[sec.radar], sec.centre_rad,
+                                                  sec.half_rad).max()))
                 if out > sector_worst[0]:
                     sector_worst = (out, f"hardest radar {names[sec.radar]}: aspect {out:.1f} "
                                          f"deg outside its quiet sector in {ph.name}")
