@@ -160,6 +160,31 @@ class World:
                         for r in self.radars])
         return pd * self.visible(x, pd) if self.masks else pd
 
+    def network_pd_headings(self, x: np.ndarray, headings, rcs: RcsModel,
+                            step_deg: float = 0.25) -> np.ndarray:
+        """(headings, n) network Pd at the positions of states ``x`` flown level at each
+        heading, the RCS read from a ``step_deg`` table of ``rcs``: a grid's every
+        heading at numpy speed (``detect`` per heading took 0.6 s on 35,000 points)."""
+        x = np.atleast_2d(np.asarray(x, dtype=float))
+        table_az = np.arange(0.0, 360.0 + step_deg, step_deg)
+        table_db = rcs.dbsm_at(table_az)
+        miss = np.ones((len(headings), x.shape[1]))
+        if not self.radars:
+            return 1.0 - miss
+        ranges = [self._slant_range_sq(r, x[0], x[1], x[2]) for r in self.radars]
+        seen = np.ones((len(self.radars), x.shape[1]), dtype=bool)
+        if self.masks:
+            loud = float(db_to_linear(table_db.max()))
+            seen = self.visible(x, np.vstack([r.pd(d, loud) for r, d in
+                                              zip(self.radars, ranges, strict=True)]))
+        for r, d, sight in zip(self.radars, ranges, seen, strict=True):
+            for k, heading in enumerate(headings):
+                cos_az, sin_az = relative_aspect(x[0], x[1], heading, r.x_m, r.y_m)
+                az = np.mod(np.degrees(np.arctan2(sin_az, cos_az)), 360.0)
+                rcs_m2 = db_to_linear(np.interp(az, table_az, table_db))
+                miss[k] *= 1.0 - r.pd(d, rcs_m2) * sight
+        return 1.0 - miss
+
     def _slant_range_sq(self, r: Radar, x, y, h):
         return self.earth.slant_range_sq((x - r.x_m) ** 2 + (y - r.y_m) ** 2, r.h_m, h)
 

@@ -10,6 +10,7 @@ from typer.testing import CliRunner
 
 from radarplan.cli import app
 from radarplan.loader import load_scenario
+from radarplan.models.aircraft import N_STATE
 from radarplan.planner.corridor import stealth_path
 from radarplan.world import build_world
 
@@ -50,3 +51,46 @@ def test_blocked_leg_is_planned_round_the_radar(tmp_path):
     assert "stealth-route solve" in [s["name"] for s in summary["solver"]["stages"]]
     assert summary["flight"]["distance_km"] > 126.0  # no shortcut through the coverage
     assert summary["verdict"]["max_exposure_s"] <= 15.0
+
+
+BEAM_END = ROOT / "tests" / "data" / "beam_end.yaml"
+
+
+def _flown(poly: np.ndarray) -> np.ndarray:
+    """States at the midpoints of a polyline's segments, flown level along each."""
+    x = np.zeros((N_STATE, poly.shape[1] - 1))
+    x[:3] = 0.5 * (poly[:, 1:] + poly[:, :-1])
+    x[3] = 200.0
+    x[4] = np.arctan2(np.diff(poly[1]), np.diff(poly[0]))
+    return x
+
+
+def test_grid_pd_at_many_headings_matches_the_detection_model():
+    s = load_scenario(BEAM_END)
+    world = build_world(s)
+    rng = np.random.default_rng(3)
+    x = np.zeros((N_STATE, 400))
+    x[0], x[1] = rng.uniform(-20e3, 100e3, 400), rng.uniform(-20e3, 80e3, 400)
+    x[2] = 1000.0
+    headings = np.radians([0.0, 37.0, 90.0, 200.0, 315.0])
+    fast = world.network_pd_headings(x, headings, world.rcs)
+    for k, heading in enumerate(headings):
+        x[4] = heading
+        assert np.max(np.abs(fast[k] - world.detect(x).pd_network)) < 2e-3
+
+
+def test_grid_route_reaches_an_end_inside_beam_coverage_nose_or_tail_on():
+    # B lies 40 km from R1: inside its range abeam (-10 dBsm, 53.3 km), outside it within
+    # 40 deg of the nose or tail (-25 dBsm, 25.2 km); the table's beam starts at 60 deg.
+    s = load_scenario(BEAM_END)
+    world = build_world(s)
+    east_into_b = np.zeros((N_STATE, 1))
+    east_into_b[:3, 0] = (60e3, 0.0, 1000.0)
+    assert world.detect(east_into_b).pd_network[0] > s.game.p_low   # abeam: seen
+    legs = stealth_path(s, world)
+    assert legs is not None
+    flown = _flown(legs[0])
+    assert world.detect(flown).pd_network.max() <= s.game.p_low + 0.02   # smoothing
+    last_heading = flown[4, -1]
+    off_axis = math.degrees(math.acos(abs(math.cos(last_heading - math.pi / 2))))
+    assert off_axis < 60.0

@@ -3,7 +3,10 @@
 When the straight warm start runs through base-level coverage for longer than an exposure
 may last, the NLP has to move the path a long way, and IPOPT wanders.  A shortest path on
 a grid whose cells are blocked where the network Pd of the base RCS (no peaks) exceeds
-p_low gives it a feasible start instead.  Where the world can hide the aircraft (the
+p_low gives it a feasible start instead.  With a peak-free RCS that still depends on the
+aspect (a measured table's broad loud beam) a point's Pd depends on the heading flown
+through it, so each of the 16 moves is judged at its own heading: the route may pass a
+radar nose- or tail-on where flying abeam would be seen.  Where the world can hide the aircraft (the
 horizon, terrain) or altitude changes the slant range enough to matter, the grid has a few
 altitude layers, terrain-following above the ground plus min_agl_m, joined where the climb
 between neighbouring cells is within the flight-path angle limits: low under the horizon,
@@ -29,6 +32,11 @@ from radarplan.world import World
 
 # Knight moves as well as king moves: 16 directions, so grid paths are not stair-cased.
 _MOVES = ((1, 0), (0, 1), (1, 1), (1, -1), (2, 1), (1, 2), (2, -1), (1, -2))
+# The heading of each move, then of each reversed: the order of a directional Pd's rows.
+MOVE_HEADINGS = np.array([math.atan2(dy, dx) for dx, dy in _MOVES]
+                         + [math.atan2(-dy, -dx) for dx, dy in _MOVES])
+# A peak-free RCS varying less than this round the circle is judged at one heading.
+ISOTROPIC_DB = 0.01
 _SMOOTHING_PASSES = 20
 # Heights of the layers above the lowest one (m); the start altitude is one more.
 _LAYER_OFFSETS_M = (0.0, 400.0, 1200.0, 3000.0)
@@ -48,6 +56,13 @@ class Grid:
     pd: np.ndarray           # (layers, nx, ny) network Pd at the quiet aspect
     cell_m: float
     climb: float             # tan of the steepest flight-path angle
+    # (16, layers, nx, ny) network Pd flying each move's heading (MOVE_HEADINGS), for a
+    # peak-free RCS that depends on the aspect; None when it does not.
+    pd_moves: np.ndarray | None = None
+
+    def below(self, limit: float) -> np.ndarray:
+        """Where the Pd is at most ``limit``: per point, or per point and move heading."""
+        return (self.pd if self.pd_moves is None else self.pd_moves) <= limit
 
     @property
     def n_cells(self) -> int:
@@ -63,7 +78,7 @@ class Grid:
                 float(self.heights.flat[node]))
 
     def edges(self, passable: np.ndarray):
-        """The symmetric edge matrix (3-D lengths) between ``passable`` points."""
+        """The directed edge matrix (3-D lengths) between ``passable`` points (``below``)."""
         return _grid_graph(passable, self.heights, self.cell_m, self.climb)
 
 
@@ -86,9 +101,16 @@ def grid_of(scenario: Scenario, world: World, cell_m: float = 2000.0,
     state[1] = np.broadcast_to(gy, heights.shape).ravel()
     state[2] = heights.ravel()
     state[3] = scenario.uav.speed_min_mps
-    pd = world.detect(state, quiet_rcs(world.rcs)).pd_network.reshape(heights.shape)
+    quiet = quiet_rcs(world.rcs)
+    pd_moves = None
+    if np.ptp(quiet.dbsm_at(np.arange(0.0, 360.0, 1.0))) < ISOTROPIC_DB:
+        pd = world.detect(state, quiet).pd_network.reshape(heights.shape)
+    else:
+        pd_moves = world.network_pd_headings(state, MOVE_HEADINGS, quiet).reshape(
+            (len(MOVE_HEADINGS), *heights.shape))
+        pd = pd_moves.min(axis=0)
     climb = math.tan(math.radians(min(scenario.uav.gamma_max_deg, -scenario.uav.gamma_min_deg)))
-    return Grid(xs, ys, heights, pd, cell_m, climb)
+    return Grid(xs, ys, heights, pd, cell_m, climb, pd_moves)
 
 
 def start_node(grid: Grid, scenario: Scenario) -> int:
@@ -112,14 +134,14 @@ def stealth_path(scenario: Scenario, world: World, cell_m: float = 2000.0,
     """Per leg, the (3, n) polyline (x, y, h) of the shortest route through grid points
     where the quiet network Pd is at most p_low; None when some leg has no such route."""
     grid = grid_of(scenario, world, cell_m, margin_m)
-    graph = grid.edges(grid.pd <= scenario.game.p_low)
+    graph = grid.edges(grid.below(scenario.game.p_low))
     pts = np.array(scenario.route.points_m())
     layers = grid.heights.shape[0]
     legs = []
     starts = [start_node(grid, scenario)]
     for a, b in zip(pts[:-1], pts[1:], strict=True):
         cell_b = grid.nearest(b)
-        dist, pred, source = dijkstra(graph, directed=False, indices=starts,
+        dist, pred, source = dijkstra(graph, indices=starts,
                                       return_predecessors=True, min_only=True)
         best = min((cell_b + layer * grid.n_cells for layer in range(layers)),
                    key=lambda n: dist[n])
@@ -157,27 +179,33 @@ def _layers(scenario: Scenario, world: World, gx, gy, layered: bool = False) -> 
 
 
 def _grid_graph(free: np.ndarray, heights: np.ndarray, cell_m: float, climb: float):
-    """Edges between free grid points: the 16 moves within a layer and, between
-    neighbouring layers, the same moves where the climb is within ``climb`` (tan gamma)."""
-    layers, nx, ny = free.shape
-    idx = np.arange(free.size).reshape(free.shape)
-    flat_free, flat_h = free.ravel(), heights.ravel()
+    """Directed edges between free grid points: the 16 moves within a layer and, between
+    neighbouring layers, the same moves where the climb is within ``climb`` (tan gamma).
+    ``free`` is per point (layers, nx, ny), or per point and move heading (16, layers, nx,
+    ny): a move is then free where both its ends are at its own heading."""
+    layers, nx, ny = heights.shape
+    idx = np.arange(heights.size).reshape(heights.shape)
+    flat_h = heights.ravel()
     rows, cols, weights = [], [], []
-    for dx, dy in _MOVES:
+    for k, (dx, dy) in enumerate(_MOVES):
+        ahead = (free[k] if free.ndim == 4 else free).ravel()
+        back = (free[k + len(_MOVES)] if free.ndim == 4 else free).ravel()
         sx, tx = (slice(0, nx - dx), slice(dx, nx))
         sy, ty = (slice(0, ny - dy), slice(dy, ny)) if dy >= 0 else (slice(-dy, ny),
                                                                        slice(0, ny + dy))
         run = cell_m * math.hypot(dx, dy)
-        for la, lb in [(k, k) for k in range(layers)] + \
-                [(k, k + 1) for k in range(layers - 1)] + [(k + 1, k) for k in range(layers - 1)]:
+        for la, lb in [(m, m) for m in range(layers)] + \
+                [(m, m + 1) for m in range(layers - 1)] + [(m + 1, m) for m in range(layers - 1)]:
             a, b = idx[la, sx, sy].ravel(), idx[lb, tx, ty].ravel()
             rise = np.abs(flat_h[b] - flat_h[a])
-            ok = flat_free[a] & flat_free[b] & (rise <= climb * run)
-            rows.append(a[ok])
-            cols.append(b[ok])
-            weights.append(np.hypot(run, rise[ok]))
+            flyable = rise <= climb * run
+            for there, frm, to in ((ahead, a, b), (back, b, a)):
+                ok = flyable & there[frm] & there[to]
+                rows.append(frm[ok])
+                cols.append(to[ok])
+                weights.append(np.hypot(run, rise[ok]))
     return coo_matrix((np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))),
-                      shape=(free.size, free.size)).tocsr()
+                      shape=(heights.size, heights.size)).tocsr()
 
 
 def sampled(legs: list[np.ndarray], speed_mps: float) -> Sampled:

@@ -150,7 +150,7 @@ def _along(session: PlannerSession, opts: Options, path: Sampled,
     grid route, when the path sits in quiet-aspect coverage too long)."""
     scenario = session.scenario
     routed = session.stealth_route_solve(path) if reroute else None
-    source = path if routed is None else session.sampled(routed)
+    source = path if routed is None else routed
     session.reporter.stage("schedule")
     profile, samples = session.profile(source)
     arcs = samples[3]

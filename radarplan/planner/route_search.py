@@ -61,17 +61,10 @@ class Corridor:
         return len(self.tracks)
 
 
-def graph_of(grid: Grid, passable: np.ndarray):
-    """The grid's edges between ``passable`` points, both ways (the grid stores them one
-    way, scipy's undirected form)."""
-    one_way = grid.edges(passable)
-    return (one_way + one_way.T).tocsr()
-
-
 def search(grid: Grid, graph, starts: list[int], goals: list[int], covered: np.ndarray,
            rules: Rules, initial: tuple[float, float] = (FREE, math.inf)
            ) -> tuple[list[int], float, tuple]:
-    """The cheapest node sequence along ``graph`` (``graph_of``) from one of ``starts``
+    """The cheapest node sequence along ``graph`` (``Grid.edges``) from one of ``starts``
     to one of ``goals`` that keeps the track rules in ``covered`` points; its cost and the
     (age, gap) it arrives with.  Empty when none exists."""
     indptr, indices, lengths = graph.indptr, graph.indices, graph.data
@@ -79,7 +72,7 @@ def search(grid: Grid, graph, starts: list[int], goals: list[int], covered: np.n
     goal_set = set(goals)
     # A*: the grid distance to the goal with coverage ignored, at cruise speed, never
     # overestimates the cost, and is exact where no coverage is in the way.
-    to_goal = dijkstra(graph, indices=goals, min_only=True) / rules.cruise_mps
+    to_goal = dijkstra(graph.T, indices=goals, min_only=True) / rules.cruise_mps
     labels: list[tuple[int, float, float, int]] = []   # node, age, gap, parent label
     kept: dict[int, list[tuple[float, float, float]]] = {}
     heap = []
@@ -166,7 +159,7 @@ def corridors(grid: Grid, points_m: list, start: int, p_low: float, p_high: floa
     next one may not come within ``buffer_m`` of those found before (but near the route
     points), so it passes the radars another way."""
     covered = grid.pd > p_low
-    passable = grid.pd <= p_high
+    passable = grid.below(p_high)
     cells_xy = np.stack(np.meshgrid(grid.xs, grid.ys, indexing="ij"), axis=-1).reshape(-1, 2)
     near_points = np.zeros(grid.n_cells, bool)
     for p in points_m:
@@ -177,7 +170,7 @@ def corridors(grid: Grid, points_m: list, start: int, p_low: float, p_high: floa
     for _ in range(count):
         blocked = np.broadcast_to(blocked_cells & ~near_points,
                                   (layers, grid.n_cells)).reshape(grid.pd.shape)
-        route = _along(grid, graph_of(grid, passable & ~blocked), points_m, start, covered,
+        route = _along(grid, grid.edges(passable & ~blocked), points_m, start, covered,
                        rules)
         if route is None:
             break

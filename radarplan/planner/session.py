@@ -41,6 +41,9 @@ from radarplan.verify import FlightPhase, Track, Verdict, exposure_intervals, ju
 from radarplan.world import World
 
 PROFILE_STEP_S = 0.1
+# The stealth-route solve only improves a start: it may use this much of the budget left
+# (a 5-radar table case took all of its 180 s there, at up to 5 s per iteration).
+STEALTH_ROUTE_SHARE = 0.25
 DYNAMICS_TOLERANCE = 1e-4  # relative error estimate an interval must meet when refining
 
 
@@ -282,13 +285,14 @@ class PlannerSession:
         plan = self.verify(free, no_rules, ["no radar rule binds: the no-rules plan wins"])
         return plan if plan.won else None
 
-    def stealth_route_solve(self, path: Sampled) -> ocp.Result | None:
+    def stealth_route_solve(self, path: Sampled) -> Sampled | None:
         """A start that stays stealthy at the quiet aspect, when ``path`` (the no-rules
         solve, or the plan being re-planned) does not.
 
         Only when the path spends longer than t_exposure in quiet-aspect coverage: then
         the shortest stealthy grid route seeds a solve with Pd <= p_low on the peak-free
-        RCS, and the schedule is planned along that instead.
+        RCS, and the schedule is planned along that instead; along the grid route itself
+        when that solve fails or outruns its STEALTH_ROUTE_SHARE of the budget left.
         """
         scenario, game = self.scenario, self.scenario.game
         quiet = quiet_rcs(self.world.rcs)
@@ -308,10 +312,19 @@ class PlannerSession:
         starts = [0.0, *ends[:-1]]
         schedule = Schedule([PhasePlan(PhaseKind.STEALTH, k, e - b) for k, (b, e) in
                              enumerate(zip(starts, ends, strict=True))])
-        result = self.solve(self.problem(schedule, rcs=quiet),
-                            guesses.split(schedule, t_g, x_g, u_g, ends, ends),
-                            "stealth-route solve")
-        return result if result.success else None
+        outer = self.share_ends
+        self.share_ends = time.perf_counter() + STEALTH_ROUTE_SHARE * max(self.remaining_s(),
+                                                                          0.0)
+        try:
+            result = self.solve(self.problem(schedule, rcs=quiet),
+                                guesses.split(schedule, t_g, x_g, u_g, ends, ends),
+                                "stealth-route solve")
+        finally:
+            self.share_ends = outer
+        if result.success:
+            return self.sampled(result)
+        self.reporter.note("stealth-route solve failed: scheduling along the grid route")
+        return grid_path
 
     @staticmethod
     def sampled(result: ocp.Result) -> Sampled:
