@@ -25,6 +25,7 @@ import csv
 import json
 import math
 import shutil
+import statistics
 import subprocess
 import sys
 import time
@@ -234,7 +235,7 @@ def _write_doc(result: dict) -> None:
     winnable = [r for r in rows if r["winnable_by_grid"]]
     won_winnable = [r for r in winnable if r["verdict"] == "won"]
     walls = sorted(r["wall_s"] for r in rows)
-    median = walls[len(walls) // 2] if walls else float("nan")
+    median = statistics.median(walls) if walls else float("nan")
     lines = ["# Robustness on a generated corpus", "",
              f"`make corpus` (`benchmarks/corpus.py`, seed {result['seed']}): "
              f"{result['count']} scenarios, planning budget {result['budget_s']:g} s each, "

@@ -75,6 +75,21 @@ def _recomputed_pd(frame, scenario, table):
 @pytest.mark.parametrize("name", ["corpus-00-layout", "corpus-08-table-spikes",
                                   "corpus-09-table-no-quiet"])
 def test_fast_corpus_cases_win_and_keep_the_rules_recomputed_from_the_csv(tmp_path, name):
+    corpus.main(["--count", "11", "--only-write", "--out", str(tmp_path)])
+    _wins_and_keeps_the_rules(tmp_path / "scenarios" / f"{name}.yaml", tmp_path / "out")
+
+
+def test_a_small_multi_target_loop_wins_and_keeps_the_rules_recomputed_from_the_csv(tmp_path):
+    # R1 lies 27.2 km from leg 1's line and R2 22 km from leg 2's: inside the 31.7 km the
+    # -7 dBsm peak reaches, outside the 15 km of the quiet aspect: both legs need exposures.
+    _wins_and_keeps_the_rules(ROOT / "tests" / "data" / "loop_small.yaml", tmp_path / "out")
+    tracks = pytest.importorskip("pandas").read_csv(tmp_path / "out" / "trajectory.csv")
+    assert {1, 2} <= set(tracks.loc[tracks["phase_kind"] == "exposure", "leg"])
+
+
+def _wins_and_keeps_the_rules(path, out):
+    """Solve ``path``; its plan wins, and the Pd recomputed from the CSV by the test's own
+    radar equation keeps every track within t_exposure."""
     import csv as csv_module
 
     import yaml
@@ -82,14 +97,11 @@ def test_fast_corpus_cases_win_and_keep_the_rules_recomputed_from_the_csv(tmp_pa
 
     from radarplan.cli import app
     pd = pytest.importorskip("pandas")
-    corpus.main(["--count", "11", "--only-write", "--out", str(tmp_path)])
-    path = tmp_path / "scenarios" / f"{name}.yaml"
     scenario = yaml.safe_load(path.read_text())
     table = None
     if "uav" in scenario and "rcs" in scenario["uav"]:
         with (path.parent / scenario["uav"]["rcs"]["file"]).open() as fh:
             table = [(float(a), float(v)) for a, v in list(csv_module.reader(fh))[1:]]
-    out = tmp_path / "out"
     result = CliRunner().invoke(app, ["solve", str(path), "-o", str(out), "-q", "--no-plots"])
     assert result.exit_code == 0, result.output
     frame = pd.read_csv(out / "trajectory.csv")

@@ -114,9 +114,14 @@ def _other_corridors(session: PlannerSession, opts: Options, no_rules: ocp.Resul
             if session.remaining_s() <= 0:
                 record.note = f"{session.budget_name()} spent"
                 continue
-            path = corridor_sampled(c.legs, speed)
             session.share(1.0 / (len(found) - k + 1))
             try:
+                # A corridor that never enters quiet-aspect coverage is flown smooth first,
+                # as the stealthy grid route is; one with tracks as its polyline.
+                path = corridor_sampled(c.legs, speed)
+                if c.exposures == 0:
+                    session.reporter.stage(f"corridor {k} stealth solve")
+                    path = session.fly_stealthy(c.legs, f"corridor {k} stealth solve")
                 planned = _along(session, opts, path, no_rules, reroute=False)
             except PlanningError as exc:
                 record.note = str(exc)

@@ -306,7 +306,13 @@ class PlannerSession:
         if legs is None:
             self.reporter.note("no stealthy grid route: scheduling on the no-rules solve")
             return None
-        speed = 0.5 * (scenario.uav.speed_min_mps + scenario.uav.speed_max_mps)
+        return self.fly_stealthy(legs, "stealth-route solve")
+
+    def fly_stealthy(self, legs: list[np.ndarray], label: str) -> Sampled:
+        """Grid polylines (one per leg) flown by a solve that keeps Pd <= p_low on the
+        peak-free RCS, within STEALTH_ROUTE_SHARE of the budget left; the polylines
+        themselves, flown at cruise speed, when it fails."""
+        speed = 0.5 * (self.scenario.uav.speed_min_mps + self.scenario.uav.speed_max_mps)
         grid_path = sampled(legs, speed)
         t_g, x_g, u_g, ends = grid_path.t, grid_path.x, grid_path.u, grid_path.leg_ends
         starts = [0.0, *ends[:-1]]
@@ -316,14 +322,13 @@ class PlannerSession:
         self.share_ends = time.perf_counter() + STEALTH_ROUTE_SHARE * max(self.remaining_s(),
                                                                           0.0)
         try:
-            result = self.solve(self.problem(schedule, rcs=quiet),
-                                guesses.split(schedule, t_g, x_g, u_g, ends, ends),
-                                "stealth-route solve")
+            result = self.solve(self.problem(schedule, rcs=quiet_rcs(self.world.rcs)),
+                                guesses.split(schedule, t_g, x_g, u_g, ends, ends), label)
         finally:
             self.share_ends = outer
         if result.success:
             return self.sampled(result)
-        self.reporter.note("stealth-route solve failed: scheduling along the grid route")
+        self.reporter.note(f"{label} failed: scheduling along the grid route")
         return grid_path
 
     @staticmethod
