@@ -377,6 +377,20 @@ def test_a_sectors_plan_that_meets_the_rules_is_the_full_optimum(monkeypatch):
     assert skipped.result.objective <= forced.result.objective * (1 + 1e-5)
 
 
+def test_a_candidate_whose_sectors_step_fails_goes_no_further():
+    from types import SimpleNamespace
+
+    from radarplan.planner.continuation import continue_to_full_rules
+    tried = []
+
+    def solve(problem, guess, label, **kwargs):
+        tried.append(label)
+        return SimpleNamespace(success=False)
+    result, steps = continue_to_full_rules(lambda **kw: kw, solve, None, [300.0, 600.0], 0.2,
+                                           lambda text: None)
+    assert tried == ["sectors"] and not result.success and steps == []
+
+
 def test_a_solve_that_is_feasible_and_only_optimising_is_not_called_stalled():
     from radarplan.planner.session import StallWatch
     # Feasible to 1e-5 from early on, the violation wobbling as the objective improves:

@@ -1,7 +1,8 @@
 """A candidate schedule solved by continuation, from its reshaped guess to the full rules.
 
 First the path that respects every quiet sector with the schedule's timing held near the
-guess (Pd left free), then the full radar rules from there.  If the full solve fails,
+guess (Pd left free), then the full radar rules from there; a candidate whose sectors step
+fails is given up (the full rules hold the sectors too).  If the full solve fails,
 relaxed p_low levels re-solve the full solve's NLP with other bounds (no new build), and
 the full rules are tried again from the last relaxed plan that converged.
 """
@@ -35,17 +36,21 @@ def continue_to_full_rules(build: Callable[..., ocp.Problem], solve, guess, ends
     # The quiet-sector step is a problem of its own: the same NLP with the Pd rows left
     # unbounded took 3x the iterations on Scenario 1 (185 against 66).
     shaped = solve(build(p_low=1.0, end_windows=windows), guess, "sectors")
-    if shaped.success:
-        guess = shaped
-        steps.append("quiet sectors with the schedule's timing held")
-        if meets_rules is not None and _windows_free(shaped, windows) and meets_rules(shaped):
-            steps.append("full rules already met: full solve skipped")
-            return shaped, steps
+    if not shaped.success:
+        # The full rules hold the sectors too: on the corpus (40 scenarios, two runs) no
+        # plan ever came from a candidate whose sectors step failed, and the full solve
+        # and relaxed steps tried after it took up to 150 s the next candidate could use.
+        return shaped, steps
+    guess = shaped
+    steps.append("quiet sectors with the schedule's timing held")
+    if meets_rules is not None and _windows_free(shaped, windows) and meets_rules(shaped):
+        steps.append("full rules already met: full solve skipped")
+        return shaped, steps
     problem = build()
     # From the sectors plan, an optimum of a neighbouring problem, IPOPT's warm start
     # (small bound pushes, small initial barrier) cut Scenario 1's full solve from 83 to
     # 30 iterations, to the same optimum.
-    full = solve(problem, guess, "full solve", warm_start=shaped.success)
+    full = solve(problem, guess, "full solve", warm_start=True)
     has_pd = any(c.name == STEALTH_PD for ph in problem.phases for c in ph.path)
     if not full.success and has_pd:
         note("full solve failed; relaxing p_low and tightening again")
