@@ -6,12 +6,12 @@ a grid whose cells are blocked where the network Pd of the base RCS (no peaks) e
 p_low gives it a feasible start instead.  With a peak-free RCS that still depends on the
 aspect (a measured table's broad loud beam) a point's Pd depends on the heading flown
 through it, so each of the 16 moves is judged at its own heading: the route may pass a
-radar nose- or tail-on where flying abeam would be seen.  Where the world can hide the aircraft (the
-horizon, terrain) or altitude changes the slant range enough to matter, the grid has a few
-altitude layers, terrain-following above the ground plus min_agl_m, joined where the climb
-between neighbouring cells is within the flight-path angle limits: low under the horizon,
-behind a ridge, or higher where a gap between radars opens.  Dijkstra runs in scipy's
-compiled graph code.
+radar nose- or tail-on where flying abeam would be seen.  Where the world can hide the
+aircraft (the horizon, terrain) or altitude changes the slant range enough to matter, the
+grid has a few altitude layers, terrain-following above the ground plus min_agl_m, joined
+where the climb between neighbouring cells is within the flight-path angle limits: low
+under the horizon, behind a ridge, or higher where a gap between radars opens.  Dijkstra
+runs in scipy's compiled graph code.
 """
 
 from __future__ import annotations
