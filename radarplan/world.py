@@ -24,10 +24,10 @@ import numpy as np
 from radarplan.models.aircraft import N_STATE
 from radarplan.models.earth import Earth, visibility_factor
 from radarplan.models.fuel import FuelModel
-from radarplan.models.geometry import relative_aspect
+from radarplan.models.geometry import azimuth_deg, relative_aspect
 from radarplan.models.numeric import evaluate
 from radarplan.models.radar import Radar, db_to_linear, network_pd, pd_from_constants
-from radarplan.models.rcs import Peak, PeaksRcs, RcsModel, TableRcs, loudest_rcs_m2
+from radarplan.models.rcs import Peak, PeaksRcs, RcsModel, TableRcs, loudest_rcs_m2, quiet_rcs
 from radarplan.models.terrain import Dem
 from radarplan.scenario import PeaksRcsSpec, Scenario
 
@@ -65,6 +65,13 @@ class World:
     def masks(self) -> bool:
         """Whether anything can hide the aircraft from a radar."""
         return self.terrain is not None or not self.earth.flat
+
+    def quiet_rcs(self) -> RcsModel:
+        """The RCS without its peaks, built once: a table's is a new spline each time it is
+        made, and a new model is a new detection Function."""
+        if "quiet_rcs" not in self._functions:
+            self._functions["quiet_rcs"] = quiet_rcs(self.rcs)
+        return self._functions["quiet_rcs"]
 
     def radar_values(self) -> np.ndarray:
         """Every radar's ``RADAR_FIELDS``, radar after radar."""
@@ -169,18 +176,15 @@ class World:
         table_az = np.arange(0.0, 360.0 + step_deg, step_deg)
         table_db = rcs.dbsm_at(table_az)
         miss = np.ones((len(headings), x.shape[1]))
-        if not self.radars:
-            return 1.0 - miss
         ranges = [self._slant_range_sq(r, x[0], x[1], x[2]) for r in self.radars]
         seen = np.ones((len(self.radars), x.shape[1]), dtype=bool)
-        if self.masks:
+        if self.masks and self.radars:
             loud = float(db_to_linear(table_db.max()))
             seen = self.visible(x, np.vstack([r.pd(d, loud) for r, d in
                                               zip(self.radars, ranges, strict=True)]))
         for r, d, sight in zip(self.radars, ranges, seen, strict=True):
             for k, heading in enumerate(headings):
-                cos_az, sin_az = relative_aspect(x[0], x[1], heading, r.x_m, r.y_m)
-                az = np.mod(np.degrees(np.arctan2(sin_az, cos_az)), 360.0)
+                az = azimuth_deg(*relative_aspect(x[0], x[1], heading, r.x_m, r.y_m))
                 rcs_m2 = db_to_linear(np.interp(az, table_az, table_db))
                 miss[k] *= 1.0 - r.pd(d, rcs_m2) * sight
         return 1.0 - miss

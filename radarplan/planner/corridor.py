@@ -24,7 +24,6 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from radarplan.models.aircraft import N_STATE
-from radarplan.models.rcs import quiet_rcs
 from radarplan.planner.formulation import plan_controls
 from radarplan.planner.types import Sampled
 from radarplan.scenario import Scenario
@@ -101,7 +100,7 @@ def grid_of(scenario: Scenario, world: World, cell_m: float = 2000.0,
     state[1] = np.broadcast_to(gy, heights.shape).ravel()
     state[2] = heights.ravel()
     state[3] = scenario.uav.speed_min_mps
-    quiet = quiet_rcs(world.rcs)
+    quiet = world.quiet_rcs()
     pd_moves = None
     if np.ptp(quiet.dbsm_at(np.arange(0.0, 360.0, 1.0))) < ISOTROPIC_DB:
         pd = world.detect(state, quiet).pd_network.reshape(heights.shape)

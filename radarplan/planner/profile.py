@@ -83,5 +83,5 @@ def profile_of(world: World, t: np.ndarray, x: np.ndarray, leg_ends: list[float]
     return Profile(t=t, pd=seen.pd_network, arc=arc_index(aspect, arcs),
                    peak_pd=world.pd_at_rcs(x, loudest_rcs_m2(world.rcs)),
                    leg_ends=list(leg_ends), aspect=aspect,
-                   quiet_pd=world.detect(x, quiet_rcs(world.rcs)).pd_network,
+                   quiet_pd=world.detect(x, world.quiet_rcs()).pd_network,
                    sight_rate=sight_rate)

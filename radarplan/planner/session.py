@@ -17,7 +17,6 @@ import numpy as np
 
 from radarplan import ocp
 from radarplan.interrupt import Interrupted
-from radarplan.models.rcs import quiet_rcs
 from radarplan.planner import guess as guesses
 from radarplan.planner.continuation import continue_to_full_rules
 from radarplan.planner.corridor import sampled, stealth_path
@@ -295,7 +294,7 @@ class PlannerSession:
         when that solve fails or outruns its STEALTH_ROUTE_SHARE of the budget left.
         """
         scenario, game = self.scenario, self.scenario.game
-        quiet = quiet_rcs(self.world.rcs)
+        quiet = self.world.quiet_rcs()
         every = max(1, int(round(1.0 / max(float(np.median(np.diff(path.t))), 1e-3))))
         t, x = path.t[::every], path.x[:, ::every]
         pd = self.world.detect(x, quiet).pd_network
@@ -322,7 +321,7 @@ class PlannerSession:
         self.share_ends = time.perf_counter() + STEALTH_ROUTE_SHARE * max(self.remaining_s(),
                                                                           0.0)
         try:
-            result = self.solve(self.problem(schedule, rcs=quiet_rcs(self.world.rcs)),
+            result = self.solve(self.problem(schedule, rcs=self.world.quiet_rcs()),
                                 guesses.split(schedule, t_g, x_g, u_g, ends, ends), label)
         finally:
             self.share_ends = outer
