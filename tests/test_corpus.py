@@ -79,6 +79,18 @@ def test_fast_corpus_cases_win_and_keep_the_rules_recomputed_from_the_csv(tmp_pa
     _wins_and_keeps_the_rules(tmp_path / "scenarios" / f"{name}.yaml", tmp_path / "out")
 
 
+def test_a_fence_gap_whose_two_sides_cross_their_peaks_in_different_exposures(tmp_path):
+    # Six radars across the route, the straight line through the 77 km gap outside their
+    # quiet-aspect coverage but inside their peaks' reach: the starboard radars' aspects
+    # cross a peak one way, the port ones' the other, and a turn moves them all alike. The
+    # schedule placed at the guess's own crossings gave no plan within 180 s.
+    corpus.main(["--count", "36", "--only-write", "--out", str(tmp_path)])
+    path = tmp_path / "scenarios" / "corpus-35-fence-gap.yaml"
+    _wins_and_keeps_the_rules(path, tmp_path / "out")
+    tracks = pytest.importorskip("pandas").read_csv(tmp_path / "out" / "trajectory.csv")
+    assert (tracks["phase_kind"] == "exposure").any()
+
+
 def test_a_small_multi_target_loop_wins_and_keeps_the_rules_recomputed_from_the_csv(tmp_path):
     # R1 lies 27.2 km from leg 1's line and R2 22 km from leg 2's: inside the 31.7 km the
     # -7 dBsm peak reaches, outside the 15 km of the quiet aspect: both legs need exposures.

@@ -28,6 +28,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from radarplan.planner import turns
 from radarplan.planner.profile import Profile, beyond_arc
 from radarplan.planner.types import PhasePlan, Schedule, Sector
 from radarplan.scenario import PhaseKind
@@ -75,6 +76,8 @@ class Candidate:
     label: str
     exposures: tuple[Exposure, ...]
     crossings: tuple[Crossing, ...] = ()   # what the exposures' indices refer to
+    # A radar gets sectors in a phase where a peak would give it this share of p_low.
+    relevant_fraction: float = RELEVANT_FRACTION
 
 
 def find_crossings(profile: Profile, p_low: float) -> list[Crossing]:
@@ -283,14 +286,32 @@ def search_order(profile: Profile, crossings: list[Crossing], arcs, p_low: float
     """Candidates in the order they are tried: with shallow excursions held (when there
     are any), then the guess's own crossings and that proposal's neighbours."""
     held = hold_shallow_excursions(crossings, profile, arcs)
-    own = candidates(propose(profile, crossings, p_low, t_exposure, t_loss), crossings,
-                     t_exposure, budget)
-    if len(held) == len(crossings):
-        return own
-    first = candidates(propose(profile, held, p_low, t_exposure, t_loss), held, t_exposure, 1,
-                       f"proposal, {(len(crossings) - len(held)) // 2} shallow excursion(s) "
-                       "held")
-    return (first + own)[:max(1, budget)]
+    order = candidates(propose(profile, crossings, p_low, t_exposure, t_loss), crossings,
+                       t_exposure, budget)
+    if len(held) != len(crossings):
+        order = candidates(propose(profile, held, p_low, t_exposure, t_loss), held, t_exposure,
+                           1, f"proposal, {(len(crossings) - len(held)) // 2} shallow "
+                           "excursion(s) held") + order
+    turn = turned_candidate(profile, held, arcs, p_low, t_exposure, t_loss)
+    if turn is not None:
+        # A first candidate whose sectors no turn can keep goes after the one that can.
+        at = 0 if not turns.fits(*build_schedule(order[0], profile, arcs, p_low), profile) else 1
+        order.insert(at, turn)
+    return order[:max(1, budget)]
+
+
+def turned_candidate(profile: Profile, crossings: list[Crossing], arcs, p_low: float,
+                     t_exposure: float, t_loss: float) -> Candidate | None:
+    """The windows ``turns.turned`` finds, as a candidate; sectors only where a peak
+    would reach p_low, as the search assumed."""
+    windows = turns.turned(profile, crossings, arcs, p_low, 1.0, SECTOR_MARGIN_RAD,
+                           t_exposure, t_loss)
+    if not windows:
+        return None
+    exposures = tuple(Exposure(0.5 * (a + b), b - a, _leg_of(0.5 * (a + b), profile.leg_ends),
+                               taken) for a, b, taken in windows)
+    return Candidate(f"turns: {len(exposures)} exposure(s) a turn can fly", exposures,
+                     tuple(crossings), relevant_fraction=1.0)
 
 
 def hold_shallow_excursions(crossings: list[Crossing], profile: Profile, arcs,
@@ -342,7 +363,8 @@ def build_schedule(candidate: Candidate, profile: Profile, arcs: list[tuple[floa
         _stealth(phases, ends, leg, cursor, leg_end)
         leg_start = leg_end
     schedule = Schedule(phases)
-    _assign_sectors(schedule, ends, profile, list(candidate.crossings), arcs, p_low)
+    _assign_sectors(schedule, ends, profile, list(candidate.crossings), arcs,
+                    candidate.relevant_fraction * p_low)
     return schedule, ends
 
 
@@ -379,12 +401,12 @@ def manual_schedule(leg_kinds: list[list[str]], profile: Profile, crossings: lis
             k = min(exposure_times, key=lambda e: abs(e[1] - c.time_s))[0]
             phases[k].crossings += (i,)
     schedule = Schedule(phases)
-    _assign_sectors(schedule, ends, profile, crossings, arcs, p_low)
+    _assign_sectors(schedule, ends, profile, crossings, arcs, RELEVANT_FRACTION * p_low)
     return schedule, ends
 
 
 def _assign_sectors(schedule: Schedule, ends: list[float], profile: Profile,
-                    crossings: list[Crossing], arcs, p_low: float) -> None:
+                    crossings: list[Crossing], arcs, relevant_pd: float) -> None:
     n_radars = profile.arc.shape[0]
     current = [_first_arc(profile.arc[r]) for r in range(n_radars)]
     taken = {i for plan in schedule.phases if plan.kind == PhaseKind.EXPOSURE
@@ -407,7 +429,7 @@ def _assign_sectors(schedule: Schedule, ends: list[float], profile: Profile,
                 current[r] = here[-1].to_arc
                 continue
             if current[r] < 0 or not inside.any() or \
-                    profile.peak_pd[r, inside].max() <= RELEVANT_FRACTION * p_low:
+                    profile.peak_pd[r, inside].max() <= relevant_pd:
                 continue
             centre, half = arcs[current[r]]
             sectors.append(Sector(r, centre, max(half - SECTOR_MARGIN_RAD, 0.0)))

@@ -1,0 +1,217 @@
+"""Where a turn can carry the peak crossings: the schedule's heading-offset model.
+
+A turn moves every radar's aspect by the same angle; only the lines of sight, as the
+aircraft flies on, move them apart.  So along a guess path, a stealth period can keep
+each radar in its quiet arc exactly when, at every moment, some heading offset psi from
+the guess puts every radar in reach inside its arc: the offsets that keep radar r in
+arc (c, h) are ``[-h - d_r, h - d_r]`` with ``d_r`` the guess aspect's angle from c, and
+the period needs their intersection non-empty throughout.  Two radars crossing opposite
+ways (either side of a gap) can then only both cross once their sight lines have moved
+the two peaks' widths apart, however the windows are placed.
+
+``fits`` checks a laid-out schedule against that; ``turned`` builds exposures from it:
+flying the guess with the offset free, a window is placed just before the offsets run
+out, and the radar whose arc ran out crosses there (with the others about to cross the
+same way), each window at least t_loss after the last, backtracking when none fits.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from radarplan.planner.profile import Profile
+from radarplan.planner.types import Schedule
+from radarplan.scenario import PhaseKind
+
+# The guess is bent by the offset, which the model ignores: beyond this the model says
+# little, and an offset held this far is the radar's cue to cross.
+MAX_OFFSET_RAD = math.radians(35.0)
+WINDOW_SHARE = 0.4        # of t_exposure: the window a turn needs, with room to spare
+MIN_WINDOW_SHARE = 0.2
+END_BEFORE_S = 1.0        # a window ends this long before the offsets run out
+EARLIER_S = (0.0, 10.0, 25.0)   # window ends tried, before the latest
+MAX_STEPS = 400           # room evaluations the search may spend
+# What a window costs against offset held (rad s): 5 deg held through one t_exposure.
+WINDOW_COST = math.radians(5.0)
+
+
+def _wrap(a: np.ndarray) -> np.ndarray:
+    return np.angle(np.exp(1j * a))
+
+
+def room(profile: Profile, arc: np.ndarray, arcs, margin: float, mask: np.ndarray,
+         start: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """From sample ``start`` on: the least and greatest offsets keeping every radar in
+    its arc (``arc[r, s]``; radars where ``mask`` is False are free), and which radar
+    binds each side (-1: the offset cap)."""
+    aspect = profile.aspect[:, start:]
+    centre = np.array([c for c, _ in arcs])[arc[:, start:]]
+    half = np.array([h for _, h in arcs])[arc[:, start:]] - margin
+    d = _wrap(aspect - centre)
+    free = ~mask[:, start:] | (arc[:, start:] < 0)
+    lo = np.where(free, -np.inf, -half - d)
+    hi = np.where(free, np.inf, half - d)
+    lo_all = np.vstack([lo, np.full(lo.shape[1], -MAX_OFFSET_RAD)])
+    hi_all = np.vstack([hi, np.full(hi.shape[1], MAX_OFFSET_RAD)])
+    lo_arg, hi_arg = lo_all.argmax(axis=0), hi_all.argmin(axis=0)
+    n = lo.shape[0]
+    return (lo_all.max(axis=0), hi_all.min(axis=0), np.where(lo_arg == n, -1, lo_arg),
+            np.where(hi_arg == n, -1, hi_arg))
+
+
+def fits(schedule: Schedule, ends: list[float], profile: Profile, margin: float = 0.0) -> bool:
+    """Whether every stealth phase's sectors leave a heading offset at every sample."""
+    if profile.aspect is None:
+        return True
+    start = float(profile.t[0])
+    for plan, end in zip(schedule.phases, ends, strict=True):
+        inside = (profile.t >= start) & (profile.t <= end)
+        start = end
+        if plan.kind != PhaseKind.STEALTH or not plan.sectors or not inside.any():
+            continue
+        d = np.array([_wrap(profile.aspect[s.radar, inside] - s.centre_rad)
+                      for s in plan.sectors])
+        half = np.array([[s.half_rad - margin] for s in plan.sectors])
+        if np.any((-half - d).max(axis=0) > (half - d).min(axis=0)):
+            return False
+    return True
+
+
+class _Search:
+    """The depth-first search of ``turned``: state is each radar's arc and its next
+    crossing in the guess's sequence."""
+
+    def __init__(self, profile: Profile, crossings, arcs, mask, margin, t_exposure, t_loss):
+        self.p, self.crossings, self.arcs, self.mask, self.margin = (
+            profile, crossings, arcs, mask, margin)
+        self.t_exposure, self.t_loss = t_exposure, t_loss
+        n = profile.aspect.shape[0]
+        self.seq = [[i for i, c in enumerate(crossings) if c.radar == r] for r in range(n)]
+        self.reach = max(1, int(round(t_loss / max(float(np.median(np.diff(profile.t))),
+                                                   1e-3))))
+        self.steps = 0
+        self.dt = float(np.median(np.diff(profile.t)))
+        self.best: tuple[float, list] = (math.inf, [])
+
+    def _index(self, time_s: float) -> int:
+        return int(np.searchsorted(self.p.t, time_s))
+
+    def _advance(self, arc, ptr, upto: int):
+        """Arcs and pointers once the crossings needing no exposure up to ``upto`` passed."""
+        arc, ptr = list(arc), list(ptr)
+        for r, seq in enumerate(self.seq):
+            while ptr[r] < len(seq) and not self.crossings[seq[ptr[r]]].needs_exposure \
+                    and self._index(self.crossings[seq[ptr[r]]].time_s) <= upto:
+                arc[r] = self.crossings[seq[ptr[r]]].to_arc
+                ptr[r] += 1
+        return arc, ptr
+
+    def _arcs_from(self, arc, ptr, start: int) -> np.ndarray:
+        """Each radar's arc per sample (-1: free).  A crossing that needs no exposure
+        lifts its radar's sector for the phase it falls in, as the layout does; the
+        phase is not known yet, so the radar is free from a stealth period before it."""
+        out = np.empty((len(arc), self.p.t.size), dtype=int)
+        for r, seq in enumerate(self.seq):
+            out[r, :] = arc[r]
+            k = ptr[r]
+            if k < len(seq) and not self.crossings[seq[k]].needs_exposure:
+                out[r, max(self._index(self.crossings[seq[k]].time_s) - self.reach, start):] = -1
+        return out
+
+    def _next_needing(self, ptr, r: int):
+        seq = self.seq[r]
+        return seq[ptr[r]] if ptr[r] < len(seq) and \
+            self.crossings[seq[ptr[r]]].needs_exposure else None
+
+    def run(self, arc, ptr, start: int, last_end: float | None, windows: list,
+            cost: float = 0.0) -> None:
+        """Branch and bound: every way on from ``start`` within MAX_STEPS; the cheapest
+        (least offset held, in rad s, plus WINDOW_COST per window) ends in ``best``."""
+        self.steps += 1
+        if self.steps > MAX_STEPS or cost >= self.best[0]:
+            return
+        t = self.p.t
+        lo, hi, lo_r, hi_r = room(self.p, self._arcs_from(arc, ptr, start), self.arcs,
+                                  self.margin, self.mask, start)
+        # Offset the path has to hold, sample by sample: the room's distance from zero.
+        held = np.maximum(np.maximum(lo, -hi), 0.0) * self.dt
+        bad = np.flatnonzero(lo > hi)
+        if not bad.size:
+            total = cost + float(held.sum())
+            if total < self.best[0]:
+                self.best = (total, windows)
+            return
+        if bad[0] == 0:
+            return
+        s = start + int(bad[0])
+        options = []
+        for r, sign in ((int(hi_r[bad[0]]), 1.0), (int(lo_r[bad[0]]), -1.0)):
+            i = self._next_needing(ptr, r) if r >= 0 else None
+            if i is not None and math.copysign(1.0, self.crossings[i].change_rad or 0.0) == sign:
+                options.append((self.crossings[i].time_s, r, sign))
+        earliest = t[0] + 2.0 if last_end is None else last_end + self.t_loss
+        for _, r, sign in sorted(options):
+            along = [r] + [q for q in range(len(arc))
+                           if q != r and self._coming(ptr, q, sign, float(t[s]))]
+            for bundle in ([along, [r]] if len(along) > 1 else [[r]]):
+                for back in EARLIER_S:
+                    end = float(t[s]) - END_BEFORE_S - back
+                    length = min(WINDOW_SHARE * self.t_exposure, end - earliest)
+                    if length < MIN_WINDOW_SHARE * self.t_exposure or end > t[-1] - 2.0:
+                        continue
+                    e = self._index(end)
+                    new_arc, new_ptr = self._advance(arc, ptr, e)
+                    taken = []
+                    for q in bundle:
+                        i = self._next_needing(new_ptr, q)
+                        if i is None:
+                            break
+                        taken.append(i)
+                        new_arc[q] = self.crossings[i].to_arc
+                        new_ptr[q] += 1
+                    else:
+                        spent = float(held[:max(self._index(end - length) - start, 0)].sum())
+                        self.run(new_arc, new_ptr, e, end,
+                                 windows + [(end - length, end, tuple(sorted(taken)))],
+                                 cost + spent + WINDOW_COST * self.t_exposure)
+
+    def _coming(self, ptr, q: int, sign: float, now: float) -> bool:
+        """Whether radar q's next crossing goes the same way, soon enough to share."""
+        i = self._next_needing(ptr, q)
+        if i is None:
+            return False
+        c = self.crossings[i]
+        return math.copysign(1.0, c.change_rad or 0.0) == sign and \
+            c.time_s <= now + self.t_loss + self.t_exposure
+
+
+def turned(profile: Profile, crossings, arcs, p_low: float, relevant_fraction: float,
+           margin: float, t_exposure: float, t_loss: float
+           ) -> list[tuple[float, float, tuple[int, ...]]] | None:
+    """Exposure windows (start, end, crossings taken) that a turn can fly, or None.
+
+    Only for a guess that stays stealthy at the quiet aspect (its only exposures are the
+    peak crossings); the search flies it with the heading offset free and places each
+    window just before the offsets run out (see the module's docstring).
+    """
+    if profile.aspect is None or profile.quiet_pd is None or \
+            profile.quiet_pd.max() > p_low or not any(c.needs_exposure for c in crossings):
+        return None
+    near = profile.peak_pd > relevant_fraction * p_low
+    # Sectors hold over whole phases: a radar in reach anywhere near counts throughout.
+    search = _Search(profile, crossings, arcs, near, margin, t_exposure, t_loss)
+    kernel = np.ones(2 * search.reach + 1)
+    search.mask = np.array([np.convolve(row.astype(float), kernel, mode="same") > 0
+                            for row in near])
+    n = profile.aspect.shape[0]
+    arc = [next((crossings[i].from_arc for i in search.seq[r]), _first_known(profile.arc[r]))
+           for r in range(n)]
+    search.run(arc, [0] * n, 0, None, [])
+    return search.best[1] if math.isfinite(search.best[0]) else None
+
+
+def _first_known(seq: np.ndarray) -> int:
+    known = seq[seq >= 0]
+    return int(known[0]) if known.size else -1

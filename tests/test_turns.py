@@ -1,0 +1,93 @@
+"""The schedule's heading-offset model, on geometry worked out by hand."""
+
+import math
+
+import numpy as np
+import pytest
+
+from radarplan.planner import turns
+from radarplan.planner.profile import Profile, arc_index
+from radarplan.planner.schedule import (
+    Candidate,
+    Exposure,
+    build_schedule,
+    find_crossings,
+    turned_candidate,
+)
+
+# Three quiet arcs of 112 deg between peaks at 60, 180 and 300 deg (8 deg wide each).
+ARCS = [(0.0, math.radians(56.0)), (math.radians(120.0), math.radians(56.0)),
+        (math.radians(240.0), math.radians(56.0))]
+P_LOW, T_EXPOSURE, T_LOSS = 0.2, 15.0, 60.0
+
+
+def _gap_profile(half_gap_m=100e3, speed=200.0, x0=-400e3, duration=4000.0):
+    """Straight, level flight along y = 0 between radars at (0, -gap) and (0, +gap), both
+    in peak reach throughout, never seen at the quiet aspect."""
+    t = np.arange(0.0, duration, 0.1)
+    x = x0 + speed * t
+    # aspect = heading - line of sight, heading 0: the starboard radar climbs 0 -> 180 deg.
+    starboard = np.arctan2(half_gap_m, -x)
+    aspect = np.vstack([starboard, -starboard])
+    rate = np.gradient(np.unwrap(aspect, axis=1), t, axis=1)
+    return Profile(t=t, pd=np.zeros_like(t), arc=arc_index(aspect, ARCS),
+                   peak_pd=np.ones_like(aspect), leg_ends=[float(t[-1])], aspect=aspect,
+                   quiet_pd=np.zeros_like(t), sight_rate=rate)
+
+
+def test_room_is_the_intersection_of_each_radars_offsets():
+    # Aspects +50 and -52 deg in the arc centred on 0 (half width 56, margin 0.5): turning
+    # keeps the first inside up to +5.5 deg and the second down to -3.5 deg.
+    p = Profile(t=np.array([0.0]), pd=np.zeros(1), arc=np.zeros((2, 1), dtype=int),
+                peak_pd=np.ones((2, 1)), leg_ends=[0.0],
+                aspect=np.radians([[50.0], [-52.0]]))
+    lo, hi, lo_r, hi_r = turns.room(p, np.zeros((2, 1), dtype=int), ARCS, math.radians(0.5),
+                                    np.ones((2, 1), dtype=bool), 0)
+    assert math.degrees(lo[0]) == pytest.approx(-3.5)
+    assert math.degrees(hi[0]) == pytest.approx(5.5)
+    assert (lo_r[0], hi_r[0]) == (1, 0)
+
+
+def test_opposite_crossings_of_a_gap_are_spread_as_far_as_the_sight_lines_need():
+    profile = _gap_profile()
+    crossings = find_crossings(profile, P_LOW)
+    assert [np.sign(c.change_rad) for c in crossings] == [1.0, -1.0]
+    cand = turned_candidate(profile, crossings, ARCS, P_LOW, T_EXPOSURE, T_LOSS)
+    assert cand is not None and len(cand.exposures) == 2
+    first, second = cand.exposures
+    assert {profile_radar for e in cand.exposures for profile_radar in
+            (crossings[i].radar for i in e.crossings)} == {0, 1}
+    # Turning moves both aspects alike, so each radar's angle off the nose, a =
+    # atan(gap / -x), must climb from 55.5 deg (both still before their peaks, with the
+    # margin) to 64.5 deg (both past them) between the first window's start and the
+    # second's end: 100 km (1/tan 55.5 - 1/tan 64.5) / 200 m/s = 105.2 s.
+    need = 100e3 * (1 / math.tan(math.radians(55.5)) - 1 / math.tan(math.radians(64.5))) / 200
+    span = (second.centre_s + second.length_s / 2) - (first.centre_s - first.length_s / 2)
+    assert need == pytest.approx(105.2, abs=0.1)
+    assert span >= need - 0.2
+    gap = (second.centre_s - second.length_s / 2) - (first.centre_s + first.length_s / 2)
+    assert gap >= T_LOSS - 1e-6
+    schedule, ends = build_schedule(cand, profile, ARCS, P_LOW)
+    assert turns.fits(schedule, ends, profile)
+
+
+def test_windows_too_close_for_the_sight_lines_do_not_fit():
+    # Both crossings come together on the straight flight, midway between leaving the
+    # old arc (a = 56 deg) and entering the new (64 deg): windows t_loss apart either side
+    # of that span 69 s, short of the 105 s.
+    profile = _gap_profile()
+    crossings = find_crossings(profile, P_LOW)
+    centre = crossings[0].time_s
+    close = Candidate("close", (Exposure(centre - 32.25, 4.5, 0, (0,)),
+                                Exposure(centre + 32.25, 4.5, 0, (1,))), tuple(crossings))
+    at = [(400e3 - 100e3 / math.tan(math.radians(a))) / 200 for a in (56.0, 64.0)]
+    assert centre == pytest.approx(sum(at) / 2, abs=0.2)
+    schedule, ends = build_schedule(close, profile, ARCS, P_LOW)
+    assert not turns.fits(schedule, ends, profile)
+
+
+def test_no_candidate_for_a_guess_seen_at_the_quiet_aspect():
+    profile = _gap_profile()
+    profile.quiet_pd[100] = 0.5
+    assert turned_candidate(profile, find_crossings(profile, P_LOW), ARCS, P_LOW, T_EXPOSURE,
+                            T_LOSS) is None
