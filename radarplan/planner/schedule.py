@@ -293,10 +293,12 @@ def search_order(profile: Profile, crossings: list[Crossing], arcs, p_low: float
                            1, f"proposal, {(len(crossings) - len(held)) // 2} shallow "
                            "excursion(s) held") + order
     turn = turned_candidate(profile, held, arcs, p_low, t_exposure, t_loss)
-    if turn is not None:
-        # A first candidate whose sectors no turn can keep goes after the one that can.
-        at = 0 if not turns.fits(*build_schedule(order[0], profile, arcs, p_low), profile) else 1
-        order.insert(at, turn)
+    # Laid out in phases, a radar gets its sector for the whole phase, where the search
+    # freed it away from its peak's reach: the candidate goes only when its phases fit.
+    # Second: a first candidate that fails the test still wins as often as not (the path
+    # moves, and the sight lines with it), and nearer the optimum.
+    if turn is not None and turns.fits(*build_schedule(turn, profile, arcs, p_low), profile):
+        order.insert(1, turn)
     return order[:max(1, budget)]
 
 
@@ -304,14 +306,16 @@ def turned_candidate(profile: Profile, crossings: list[Crossing], arcs, p_low: f
                      t_exposure: float, t_loss: float) -> Candidate | None:
     """The windows ``turns.turned`` finds, as a candidate; sectors only where a peak
     would reach p_low, as the search assumed."""
-    windows = turns.turned(profile, crossings, arcs, p_low, 1.0, SECTOR_MARGIN_RAD,
-                           t_exposure, t_loss)
-    if not windows:
+    found = turns.turned(profile, crossings, arcs, p_low, 1.0, SECTOR_MARGIN_RAD,
+                         t_exposure, t_loss)
+    if not found or not found[0]:
         return None
+    windows, kept = found
+    index = {old: new for new, old in enumerate(kept)}
     exposures = tuple(Exposure(0.5 * (a + b), b - a, _leg_of(0.5 * (a + b), profile.leg_ends),
-                               taken) for a, b, taken in windows)
+                               tuple(index[i] for i in taken)) for a, b, taken in windows)
     return Candidate(f"turns: {len(exposures)} exposure(s) a turn can fly", exposures,
-                     tuple(crossings), relevant_fraction=1.0)
+                     tuple(crossings[i] for i in kept), relevant_fraction=1.0)
 
 
 def hold_shallow_excursions(crossings: list[Crossing], profile: Profile, arcs,

@@ -63,8 +63,15 @@ def room(profile: Profile, arc: np.ndarray, arcs, margin: float, mask: np.ndarra
 
 def fits(schedule: Schedule, ends: list[float], profile: Profile, margin: float = 0.0) -> bool:
     """Whether every stealth phase's sectors leave a heading offset at every sample."""
+    return misfit(schedule, ends, profile, margin) <= 0.0
+
+
+def misfit(schedule: Schedule, ends: list[float], profile: Profile, margin: float = 0.0
+           ) -> float:
+    """How far (rad) the sectors of the worst stealth phase are from leaving an offset."""
+    worst = -math.inf
     if profile.aspect is None:
-        return True
+        return worst
     start = float(profile.t[0])
     for plan, end in zip(schedule.phases, ends, strict=True):
         inside = (profile.t >= start) & (profile.t <= end)
@@ -74,9 +81,8 @@ def fits(schedule: Schedule, ends: list[float], profile: Profile, margin: float 
         d = np.array([_wrap(profile.aspect[s.radar, inside] - s.centre_rad)
                       for s in plan.sectors])
         half = np.array([[s.half_rad - margin] for s in plan.sectors])
-        if np.any((-half - d).max(axis=0) > (half - d).min(axis=0)):
-            return False
-    return True
+        worst = max(worst, float(((-half - d).max(axis=0) - (half - d).min(axis=0)).max()))
+    return worst
 
 
 class _Search:
@@ -93,17 +99,18 @@ class _Search:
                                                    1e-3))))
         self.steps = 0
         self.dt = float(np.median(np.diff(profile.t)))
-        self.best: tuple[float, list] = (math.inf, [])
+        self.best: tuple[float, list, list] = (math.inf, [], [])
 
     def _index(self, time_s: float) -> int:
         return int(np.searchsorted(self.p.t, time_s))
 
     def _advance(self, arc, ptr, upto: int):
-        """Arcs and pointers once the crossings needing no exposure up to ``upto`` passed."""
+        """Arcs and pointers once the crossings needing no exposure, and the stealth
+        periods round them, passed before ``upto``."""
         arc, ptr = list(arc), list(ptr)
         for r, seq in enumerate(self.seq):
             while ptr[r] < len(seq) and not self.crossings[seq[ptr[r]]].needs_exposure \
-                    and self._index(self.crossings[seq[ptr[r]]].time_s) <= upto:
+                    and self._index(self.crossings[seq[ptr[r]]].time_s) + self.reach <= upto:
                 arc[r] = self.crossings[seq[ptr[r]]].to_arc
                 ptr[r] += 1
         return arc, ptr
@@ -111,19 +118,27 @@ class _Search:
     def _arcs_from(self, arc, ptr, start: int) -> np.ndarray:
         """Each radar's arc per sample (-1: free).  A crossing that needs no exposure
         lifts its radar's sector for the phase it falls in, as the layout does; the
-        phase is not known yet, so the radar is free from a stealth period before it."""
+        phase is not known yet, so the radar is free for a stealth period either side."""
         out = np.empty((len(arc), self.p.t.size), dtype=int)
         for r, seq in enumerate(self.seq):
             out[r, :] = arc[r]
             k = ptr[r]
-            if k < len(seq) and not self.crossings[seq[k]].needs_exposure:
-                out[r, max(self._index(self.crossings[seq[k]].time_s) - self.reach, start):] = -1
+            while k < len(seq) and not self.crossings[seq[k]].needs_exposure:
+                at = self._index(self.crossings[seq[k]].time_s)
+                out[r, at:] = self.crossings[seq[k]].to_arc
+                out[r, max(at - self.reach, start):at + self.reach] = -1
+                k += 1
         return out
 
-    def _next_needing(self, ptr, r: int):
-        seq = self.seq[r]
-        return seq[ptr[r]] if ptr[r] < len(seq) and \
-            self.crossings[seq[ptr[r]]].needs_exposure else None
+    def _next_needing(self, ptr, r: int, upto: int = -1) -> tuple[int | None, int]:
+        """Radar r's next crossing that needs an exposure, past those that need none up
+        to sample ``upto``; and where it lies in the radar's sequence."""
+        seq, k = self.seq[r], ptr[r]
+        while k < len(seq) and not self.crossings[seq[k]].needs_exposure and \
+                self._index(self.crossings[seq[k]].time_s) <= upto:
+            k += 1
+        ok = k < len(seq) and self.crossings[seq[k]].needs_exposure
+        return (seq[k] if ok else None), k
 
     def run(self, arc, ptr, start: int, last_end: float | None, windows: list,
             cost: float = 0.0) -> None:
@@ -141,14 +156,14 @@ class _Search:
         if not bad.size:
             total = cost + float(held.sum())
             if total < self.best[0]:
-                self.best = (total, windows)
+                self.best = (total, windows, list(ptr))
             return
         if bad[0] == 0:
             return
         s = start + int(bad[0])
         options = []
         for r, sign in ((int(hi_r[bad[0]]), 1.0), (int(lo_r[bad[0]]), -1.0)):
-            i = self._next_needing(ptr, r) if r >= 0 else None
+            i = self._next_needing(ptr, r, start + int(bad[0]))[0] if r >= 0 else None
             if i is not None and math.copysign(1.0, self.crossings[i].change_rad or 0.0) == sign:
                 options.append((self.crossings[i].time_s, r, sign))
         earliest = t[0] + 2.0 if last_end is None else last_end + self.t_loss
@@ -165,12 +180,12 @@ class _Search:
                     new_arc, new_ptr = self._advance(arc, ptr, e)
                     taken = []
                     for q in bundle:
-                        i = self._next_needing(new_ptr, q)
+                        i, k = self._next_needing(new_ptr, q, e)
                         if i is None:
                             break
                         taken.append(i)
                         new_arc[q] = self.crossings[i].to_arc
-                        new_ptr[q] += 1
+                        new_ptr[q] = k + 1
                     else:
                         spent = float(held[:max(self._index(end - length) - start, 0)].sum())
                         self.run(new_arc, new_ptr, e, end,
@@ -179,7 +194,7 @@ class _Search:
 
     def _coming(self, ptr, q: int, sign: float, now: float) -> bool:
         """Whether radar q's next crossing goes the same way, soon enough to share."""
-        i = self._next_needing(ptr, q)
+        i = self._next_needing(ptr, q, self._index(now))[0]
         if i is None:
             return False
         c = self.crossings[i]
@@ -189,8 +204,10 @@ class _Search:
 
 def turned(profile: Profile, crossings, arcs, p_low: float, relevant_fraction: float,
            margin: float, t_exposure: float, t_loss: float
-           ) -> list[tuple[float, float, tuple[int, ...]]] | None:
-    """Exposure windows (start, end, crossings taken) that a turn can fly, or None.
+           ) -> tuple[list[tuple[float, float, tuple[int, ...]]], list[int]] | None:
+    """Exposure windows (start, end, crossings taken) that a turn can fly, and the
+    crossings that happen (a radar whose next crossing no window took holds its arc from
+    there: that crossing and the radar's later ones are left out); or None.
 
     Only for a guess that stays stealthy at the quiet aspect (its only exposures are the
     peak crossings); the search flies it with the heading offset free and places each
@@ -209,7 +226,16 @@ def turned(profile: Profile, crossings, arcs, p_low: float, relevant_fraction: f
     arc = [next((crossings[i].from_arc for i in search.seq[r]), _first_known(profile.arc[r]))
            for r in range(n)]
     search.run(arc, [0] * n, 0, None, [])
-    return search.best[1] if math.isfinite(search.best[0]) else None
+    cost, windows, ptr = search.best
+    if not math.isfinite(cost):
+        return None
+    kept = []
+    for r, seq in enumerate(search.seq):
+        k = ptr[r]
+        while k < len(seq) and not crossings[seq[k]].needs_exposure:
+            k += 1
+        kept += seq[:k]
+    return windows, sorted(kept)
 
 
 def _first_known(seq: np.ndarray) -> int:
