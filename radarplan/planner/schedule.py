@@ -12,6 +12,7 @@ phase between them are grouped and moved apart so that the crossings move least.
 crossing far from its radar moves its aspect slowly with the nose held (about 0.1 deg/s
 at 100 km), so a short exposure carries it across a peak only by turning; crossings that
 go opposite ways share an exposure only when their sight lines move fast enough.
+Second comes, when it exists, the candidate whose windows a turn can fly (``turns``).
 Candidates around the proposal swap crossings between neighbouring exposures, drop an
 exposure or shift windows.  A guess that skims
 along a peak flips a radar's arc back and forth; excursions shallower than
@@ -284,7 +285,8 @@ def candidates(proposal: list[Exposure], crossings: list[Crossing], t_exposure: 
 def search_order(profile: Profile, crossings: list[Crossing], arcs, p_low: float,
                  t_exposure: float, t_loss: float, budget: int) -> list[Candidate]:
     """Candidates in the order they are tried: with shallow excursions held (when there
-    are any), then the guess's own crossings and that proposal's neighbours."""
+    are any), then the guess's own crossings and that proposal's neighbours, with the
+    windows a turn can fly (``turns``) second."""
     held = hold_shallow_excursions(crossings, profile, arcs)
     order = candidates(propose(profile, crossings, p_low, t_exposure, t_loss), crossings,
                        t_exposure, budget)

@@ -61,13 +61,12 @@ def room(profile: Profile, arc: np.ndarray, arcs, margin: float, mask: np.ndarra
             np.where(hi_arg == n, -1, hi_arg))
 
 
-def fits(schedule: Schedule, ends: list[float], profile: Profile, margin: float = 0.0) -> bool:
+def fits(schedule: Schedule, ends: list[float], profile: Profile) -> bool:
     """Whether every stealth phase's sectors leave a heading offset at every sample."""
-    return misfit(schedule, ends, profile, margin) <= 0.0
+    return misfit(schedule, ends, profile) <= 0.0
 
 
-def misfit(schedule: Schedule, ends: list[float], profile: Profile, margin: float = 0.0
-           ) -> float:
+def misfit(schedule: Schedule, ends: list[float], profile: Profile) -> float:
     """How far (rad) the sectors of the worst stealth phase are from leaving an offset."""
     worst = -math.inf
     if profile.aspect is None:
@@ -80,7 +79,7 @@ def misfit(schedule: Schedule, ends: list[float], profile: Profile, margin: floa
             continue
         d = np.array([_wrap(profile.aspect[s.radar, inside] - s.centre_rad)
                       for s in plan.sectors])
-        half = np.array([[s.half_rad - margin] for s in plan.sectors])
+        half = np.array([[s.half_rad] for s in plan.sectors])
         worst = max(worst, float(((-half - d).max(axis=0) - (half - d).min(axis=0)).max()))
     return worst
 
@@ -95,10 +94,9 @@ class _Search:
         self.t_exposure, self.t_loss = t_exposure, t_loss
         n = profile.aspect.shape[0]
         self.seq = [[i for i, c in enumerate(crossings) if c.radar == r] for r in range(n)]
-        self.reach = max(1, int(round(t_loss / max(float(np.median(np.diff(profile.t))),
-                                                   1e-3))))
-        self.steps = 0
         self.dt = float(np.median(np.diff(profile.t)))
+        self.reach = max(1, int(round(t_loss / max(self.dt, 1e-3))))
+        self.steps = 0
         self.best: tuple[float, list, list] = (math.inf, [], [])
 
     def _index(self, time_s: float) -> int:
@@ -130,7 +128,7 @@ class _Search:
                 k += 1
         return out
 
-    def _next_needing(self, ptr, r: int, upto: int = -1) -> tuple[int | None, int]:
+    def next_needing(self, ptr, r: int, upto: int = -1) -> tuple[int | None, int]:
         """Radar r's next crossing that needs an exposure, past those that need none up
         to sample ``upto``; and where it lies in the radar's sequence."""
         seq, k = self.seq[r], ptr[r]
@@ -163,7 +161,7 @@ class _Search:
         s = start + int(bad[0])
         options = []
         for r, sign in ((int(hi_r[bad[0]]), 1.0), (int(lo_r[bad[0]]), -1.0)):
-            i = self._next_needing(ptr, r, start + int(bad[0]))[0] if r >= 0 else None
+            i = self.next_needing(ptr, r, start + int(bad[0]))[0] if r >= 0 else None
             if i is not None and math.copysign(1.0, self.crossings[i].change_rad or 0.0) == sign:
                 options.append((self.crossings[i].time_s, r, sign))
         earliest = t[0] + 2.0 if last_end is None else last_end + self.t_loss
@@ -180,7 +178,7 @@ class _Search:
                     new_arc, new_ptr = self._advance(arc, ptr, e)
                     taken = []
                     for q in bundle:
-                        i, k = self._next_needing(new_ptr, q, e)
+                        i, k = self.next_needing(new_ptr, q, e)
                         if i is None:
                             break
                         taken.append(i)
@@ -194,7 +192,7 @@ class _Search:
 
     def _coming(self, ptr, q: int, sign: float, now: float) -> bool:
         """Whether radar q's next crossing goes the same way, soon enough to share."""
-        i = self._next_needing(ptr, q, self._index(now))[0]
+        i = self.next_needing(ptr, q, self._index(now))[0]
         if i is None:
             return False
         c = self.crossings[i]
@@ -216,9 +214,9 @@ def turned(profile: Profile, crossings, arcs, p_low: float, relevant_fraction: f
     if profile.aspect is None or profile.quiet_pd is None or \
             profile.quiet_pd.max() > p_low or not any(c.needs_exposure for c in crossings):
         return None
+    search = _Search(profile, crossings, arcs, None, margin, t_exposure, t_loss)
+    # Sectors hold over whole phases: a radar in reach a stealth period away counts.
     near = profile.peak_pd > relevant_fraction * p_low
-    # Sectors hold over whole phases: a radar in reach anywhere near counts throughout.
-    search = _Search(profile, crossings, arcs, near, margin, t_exposure, t_loss)
     kernel = np.ones(2 * search.reach + 1)
     search.mask = np.array([np.convolve(row.astype(float), kernel, mode="same") > 0
                             for row in near])
@@ -229,12 +227,9 @@ def turned(profile: Profile, crossings, arcs, p_low: float, relevant_fraction: f
     cost, windows, ptr = search.best
     if not math.isfinite(cost):
         return None
-    kept = []
-    for r, seq in enumerate(search.seq):
-        k = ptr[r]
-        while k < len(seq) and not crossings[seq[k]].needs_exposure:
-            k += 1
-        kept += seq[:k]
+    # Each radar's crossings up to its first that no window took.
+    kept = [i for r, seq in enumerate(search.seq)
+            for i in seq[:search.next_needing(ptr, r, profile.t.size)[1]]]
     return windows, sorted(kept)
 
 
