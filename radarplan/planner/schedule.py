@@ -297,8 +297,8 @@ def search_order(profile: Profile, crossings: list[Crossing], arcs, p_low: float
     turn = turned_candidate(profile, held, arcs, p_low, t_exposure, t_loss)
     # Laid out in phases, a radar gets its sector for the whole phase, where the search
     # freed it away from its peak's reach: the candidate goes only when its phases fit.
-    # Second: a first candidate that fails the test still wins as often as not (the path
-    # moves, and the sight lines with it), and nearer the optimum.
+    # Second: on Scenario 2 and corpus-34 a first candidate failing the test still won,
+    # nearer the optimum (the path moves, and the sight lines with it).
     if turn is not None and turns.fits(*build_schedule(turn, profile, arcs, p_low), profile):
         order.insert(1, turn)
     return order[:max(1, budget)]
