@@ -41,11 +41,11 @@ def test_room_is_the_intersection_of_each_radars_offsets():
     p = Profile(t=np.array([0.0]), pd=np.zeros(1), arc=np.zeros((2, 1), dtype=int),
                 peak_pd=np.ones((2, 1)), leg_ends=[0.0],
                 aspect=np.radians([[50.0], [-52.0]]))
-    lo, hi, lo_r, hi_r = turns.room(p, np.zeros((2, 1), dtype=int), ARCS, math.radians(0.5),
-                                    np.ones((2, 1), dtype=bool), 0)
-    assert math.degrees(lo[0]) == pytest.approx(-3.5)
-    assert math.degrees(hi[0]) == pytest.approx(5.5)
-    assert (lo_r[0], hi_r[0]) == (1, 0)
+    lo, hi = turns.room(p, np.zeros((2, 1), dtype=int), ARCS, math.radians(0.5),
+                        np.ones((2, 1), dtype=bool), 0)
+    assert math.degrees(lo[:, 0].max()) == pytest.approx(-3.5)
+    assert math.degrees(hi[:, 0].min()) == pytest.approx(5.5)
+    assert (lo[:, 0].argmax(), hi[:, 0].argmin()) == (1, 0)
 
 
 def test_opposite_crossings_of_a_gap_are_spread_as_far_as_the_sight_lines_need():
@@ -55,8 +55,7 @@ def test_opposite_crossings_of_a_gap_are_spread_as_far_as_the_sight_lines_need()
     cand = turned_candidate(profile, crossings, ARCS, P_LOW, T_EXPOSURE, T_LOSS)
     assert cand is not None and len(cand.exposures) == 2
     first, second = cand.exposures
-    assert {profile_radar for e in cand.exposures for profile_radar in
-            (crossings[i].radar for i in e.crossings)} == {0, 1}
+    assert {cand.crossings[i].radar for e in cand.exposures for i in e.crossings} == {0, 1}
     # Turning moves both aspects alike, so each radar's angle off the nose, a =
     # atan(gap / -x), must climb from 55.5 deg (both still before their peaks, with the
     # margin) to 64.5 deg (both past them) between the first window's start and the

@@ -69,6 +69,12 @@ def arc_index(aspect_rad: np.ndarray, arcs: list[tuple[float, float]]) -> np.nda
     return idx
 
 
+def first_arc(seq: np.ndarray) -> int:
+    """The first quiet arc in a radar's sequence of arc indices (-1: none)."""
+    known = seq[seq >= 0]
+    return int(known[0]) if known.size else -1
+
+
 def profile_of(world: World, t: np.ndarray, x: np.ndarray, leg_ends: list[float],
                arcs) -> Profile:
     """Network Pd, quiet-arc index and worst-aspect Pd of each radar along states ``x``."""

@@ -30,7 +30,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from radarplan.planner import turns
-from radarplan.planner.profile import Profile, beyond_arc
+from radarplan.planner.profile import Profile, beyond_arc, first_arc
 from radarplan.planner.types import PhasePlan, Schedule, Sector
 from radarplan.scenario import PhaseKind
 from radarplan.verify import above_intervals, merge_close
@@ -414,7 +414,7 @@ def manual_schedule(leg_kinds: list[list[str]], profile: Profile, crossings: lis
 def _assign_sectors(schedule: Schedule, ends: list[float], profile: Profile,
                     crossings: list[Crossing], arcs, relevant_pd: float) -> None:
     n_radars = profile.arc.shape[0]
-    current = [_first_arc(profile.arc[r]) for r in range(n_radars)]
+    current = [first_arc(profile.arc[r]) for r in range(n_radars)]
     taken = {i for plan in schedule.phases if plan.kind == PhaseKind.EXPOSURE
              for i in plan.crossings}
     start = float(profile.t[0])
@@ -441,8 +441,3 @@ def _assign_sectors(schedule: Schedule, ends: list[float], profile: Profile,
             sectors.append(Sector(r, centre, max(half - SECTOR_MARGIN_RAD, 0.0)))
         plan.sectors = tuple(sectors)
         start = end
-
-
-def _first_arc(seq: np.ndarray) -> int:
-    known = seq[seq >= 0]
-    return int(known[0]) if known.size else -1

@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from radarplan.planner.profile import Profile
+from radarplan.planner.profile import Profile, first_arc
 from radarplan.planner.types import Schedule
 from radarplan.scenario import PhaseKind
 
@@ -37,28 +37,24 @@ MAX_STEPS = 400           # room evaluations the search may spend
 WINDOW_COST = math.radians(5.0)
 
 
-def _wrap(a: np.ndarray) -> np.ndarray:
-    return np.angle(np.exp(1j * a))
+def _offsets(aspect: np.ndarray, centre, half) -> tuple[np.ndarray, np.ndarray]:
+    """The least and greatest heading offsets keeping each aspect within centre +- half."""
+    d = np.angle(np.exp(1j * (aspect - centre)))
+    return -half - d, half - d
 
 
 def room(profile: Profile, arc: np.ndarray, arcs, margin: float, mask: np.ndarray,
-         start: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """From sample ``start`` on: the least and greatest offsets keeping every radar in
-    its arc (``arc[r, s]``; radars where ``mask`` is False are free), and which radar
-    binds each side (-1: the offset cap)."""
-    aspect = profile.aspect[:, start:]
+         start: int) -> tuple[np.ndarray, np.ndarray]:
+    """From sample ``start`` on, per radar (rows) and sample: the least and greatest
+    offsets keeping it in its arc (``arc[r, s]``; free where ``mask`` is False or the arc
+    is -1), with the offset cap as a last row.  The room is the last row's max to min."""
     centre = np.array([c for c, _ in arcs])[arc[:, start:]]
     half = np.array([h for _, h in arcs])[arc[:, start:]] - margin
-    d = _wrap(aspect - centre)
+    lo, hi = _offsets(profile.aspect[:, start:], centre, half)
     free = ~mask[:, start:] | (arc[:, start:] < 0)
-    lo = np.where(free, -np.inf, -half - d)
-    hi = np.where(free, np.inf, half - d)
-    lo_all = np.vstack([lo, np.full(lo.shape[1], -MAX_OFFSET_RAD)])
-    hi_all = np.vstack([hi, np.full(hi.shape[1], MAX_OFFSET_RAD)])
-    lo_arg, hi_arg = lo_all.argmax(axis=0), hi_all.argmin(axis=0)
-    n = lo.shape[0]
-    return (lo_all.max(axis=0), hi_all.min(axis=0), np.where(lo_arg == n, -1, lo_arg),
-            np.where(hi_arg == n, -1, hi_arg))
+    cap = np.full((1, lo.shape[1]), MAX_OFFSET_RAD)
+    return (np.vstack([np.where(free, -np.inf, lo), -cap]),
+            np.vstack([np.where(free, np.inf, hi), cap]))
 
 
 def fits(schedule: Schedule, ends: list[float], profile: Profile) -> bool:
@@ -77,10 +73,10 @@ def misfit(schedule: Schedule, ends: list[float], profile: Profile) -> float:
         start = end
         if plan.kind != PhaseKind.STEALTH or not plan.sectors or not inside.any():
             continue
-        d = np.array([_wrap(profile.aspect[s.radar, inside] - s.centre_rad)
-                      for s in plan.sectors])
-        half = np.array([[s.half_rad] for s in plan.sectors])
-        worst = max(worst, float(((-half - d).max(axis=0) - (half - d).min(axis=0)).max()))
+        lo, hi = _offsets(profile.aspect[[s.radar for s in plan.sectors]][:, inside],
+                          np.array([[s.centre_rad] for s in plan.sectors]),
+                          np.array([[s.half_rad] for s in plan.sectors]))
+        worst = max(worst, float((lo.max(axis=0) - hi.min(axis=0)).max()))
     return worst
 
 
@@ -88,14 +84,15 @@ class _Search:
     """The depth-first search of ``turned``: state is each radar's arc and its next
     crossing in the guess's sequence."""
 
-    def __init__(self, profile: Profile, crossings, arcs, mask, margin, t_exposure, t_loss):
+    def __init__(self, profile: Profile, crossings, arcs, mask, margin, reach: int,
+                 t_exposure, t_loss):
         self.p, self.crossings, self.arcs, self.mask, self.margin = (
             profile, crossings, arcs, mask, margin)
-        self.t_exposure, self.t_loss = t_exposure, t_loss
+        self.reach, self.t_exposure, self.t_loss = reach, t_exposure, t_loss
         n = profile.aspect.shape[0]
         self.seq = [[i for i, c in enumerate(crossings) if c.radar == r] for r in range(n)]
+        self.at = [self._index(c.time_s) for c in crossings]   # each crossing's sample
         self.dt = float(np.median(np.diff(profile.t)))
-        self.reach = max(1, int(round(t_loss / max(self.dt, 1e-3))))
         self.steps = 0
         self.best: tuple[float, list, list] = (math.inf, [], [])
 
@@ -108,7 +105,7 @@ class _Search:
         arc, ptr = list(arc), list(ptr)
         for r, seq in enumerate(self.seq):
             while ptr[r] < len(seq) and not self.crossings[seq[ptr[r]]].needs_exposure \
-                    and self._index(self.crossings[seq[ptr[r]]].time_s) + self.reach <= upto:
+                    and self.at[seq[ptr[r]]] + self.reach <= upto:
                 arc[r] = self.crossings[seq[ptr[r]]].to_arc
                 ptr[r] += 1
         return arc, ptr
@@ -122,7 +119,7 @@ class _Search:
             out[r, :] = arc[r]
             k = ptr[r]
             while k < len(seq) and not self.crossings[seq[k]].needs_exposure:
-                at = self._index(self.crossings[seq[k]].time_s)
+                at = self.at[seq[k]]
                 out[r, at:] = self.crossings[seq[k]].to_arc
                 out[r, max(at - self.reach, start):at + self.reach] = -1
                 k += 1
@@ -133,7 +130,7 @@ class _Search:
         to sample ``upto``; and where it lies in the radar's sequence."""
         seq, k = self.seq[r], ptr[r]
         while k < len(seq) and not self.crossings[seq[k]].needs_exposure and \
-                self._index(self.crossings[seq[k]].time_s) <= upto:
+                self.at[seq[k]] <= upto:
             k += 1
         ok = k < len(seq) and self.crossings[seq[k]].needs_exposure
         return (seq[k] if ok else None), k
@@ -146,8 +143,9 @@ class _Search:
         if self.steps > MAX_STEPS or cost >= self.best[0]:
             return
         t = self.p.t
-        lo, hi, lo_r, hi_r = room(self.p, self._arcs_from(arc, ptr, start), self.arcs,
-                                  self.margin, self.mask, start)
+        lo_rows, hi_rows = room(self.p, self._arcs_from(arc, ptr, start), self.arcs,
+                                self.margin, self.mask, start)
+        lo, hi = lo_rows.max(axis=0), hi_rows.min(axis=0)
         # Offset the path has to hold, sample by sample: the room's distance from zero.
         held = np.maximum(np.maximum(lo, -hi), 0.0) * self.dt
         bad = np.flatnonzero(lo > hi)
@@ -160,8 +158,11 @@ class _Search:
             return
         s = start + int(bad[0])
         options = []
-        for r, sign in ((int(hi_r[bad[0]]), 1.0), (int(lo_r[bad[0]]), -1.0)):
-            i = self.next_needing(ptr, r, start + int(bad[0]))[0] if r >= 0 else None
+        # The radars whose arcs ran out there (none where the offset cap binds).
+        cap = len(arc)
+        for r, sign in ((int(hi_rows[:, bad[0]].argmin()), 1.0),
+                        (int(lo_rows[:, bad[0]].argmax()), -1.0)):
+            i = self.next_needing(ptr, r, s)[0] if r != cap else None
             if i is not None and math.copysign(1.0, self.crossings[i].change_rad or 0.0) == sign:
                 options.append((self.crossings[i].time_s, r, sign))
         earliest = t[0] + 2.0 if last_end is None else last_end + self.t_loss
@@ -214,14 +215,14 @@ def turned(profile: Profile, crossings, arcs, p_low: float, relevant_fraction: f
     if profile.aspect is None or profile.quiet_pd is None or \
             profile.quiet_pd.max() > p_low or not any(c.needs_exposure for c in crossings):
         return None
-    search = _Search(profile, crossings, arcs, None, margin, t_exposure, t_loss)
     # Sectors hold over whole phases: a radar in reach a stealth period away counts.
-    near = profile.peak_pd > relevant_fraction * p_low
-    kernel = np.ones(2 * search.reach + 1)
-    search.mask = np.array([np.convolve(row.astype(float), kernel, mode="same") > 0
-                            for row in near])
+    reach = max(1, int(round(t_loss / max(float(np.median(np.diff(profile.t))), 1e-3))))
+    kernel = np.ones(2 * reach + 1)
+    mask = np.array([np.convolve(row.astype(float), kernel, mode="same") > 0
+                     for row in profile.peak_pd > relevant_fraction * p_low])
+    search = _Search(profile, crossings, arcs, mask, margin, reach, t_exposure, t_loss)
     n = profile.aspect.shape[0]
-    arc = [next((crossings[i].from_arc for i in search.seq[r]), _first_known(profile.arc[r]))
+    arc = [next((crossings[i].from_arc for i in search.seq[r]), first_arc(profile.arc[r]))
            for r in range(n)]
     search.run(arc, [0] * n, 0, None, [])
     cost, windows, ptr = search.best
@@ -231,8 +232,3 @@ def turned(profile: Profile, crossings, arcs, p_low: float, relevant_fraction: f
     kept = [i for r, seq in enumerate(search.seq)
             for i in seq[:search.next_needing(ptr, r, profile.t.size)[1]]]
     return windows, sorted(kept)
-
-
-def _first_known(seq: np.ndarray) -> int:
-    known = seq[seq >= 0]
-    return int(known[0]) if known.size else -1
