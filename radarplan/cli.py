@@ -5,6 +5,7 @@ from __future__ import annotations
 import enum
 import math
 import os
+import threading
 import time
 from pathlib import Path
 
@@ -397,7 +398,9 @@ class LiveReporter:
     """Progress on stderr.  On a terminal: a live line with the elapsed time, the stage and
     IPOPT's iteration, objective and infeasibility, and one lasting line per finished
     stage.  Piped: the same as plain timestamped lines, an iteration line at most every
-    PLAIN_EVERY_S seconds, so a log shows what the planner is doing."""
+    PLAIN_EVERY_S seconds, so a log shows what the planner is doing.  A heartbeat says
+    so too when one IPOPT iteration or one build outlasts that (IPOPT runs without the
+    GIL, so a thread can speak meanwhile)."""
 
     PLAIN_EVERY_S = 5.0
 
@@ -407,25 +410,52 @@ class LiveReporter:
         self.status = console.status("starting") if self.live else None
         self.name, self.count, self.started = "", 0, time.perf_counter()
         self.last_plain = 0.0
+        self.last_said = self.last_news = self.started   # a line printed; a stage or iterate
+        self.doing = "starting"
+        self.lock = threading.RLock()
+        self.done = threading.Event()
+        self.beat = threading.Thread(target=self._heartbeat, daemon=True)
 
     def __enter__(self):
         if self.status:
             self.status.start()
+        self.beat.start()
         return self
 
     def __exit__(self, *exc):
+        self.done.set()
+        self.beat.join()
         if self.status:
             self.status.stop()
+
+    def _heartbeat(self) -> None:
+        while not self.done.wait(min(0.5, self.PLAIN_EVERY_S / 4)):
+            with self.lock:
+                now = time.perf_counter()
+                if now - self.last_news < self.PLAIN_EVERY_S:
+                    continue
+                text = f"{self.doing}; still at work {now - self.last_news:.0f} s later"
+                if self.status:
+                    self.status.update(f"{self._clock()} {literal(text)}")
+                elif now - self.last_said >= self.PLAIN_EVERY_S:
+                    self._line(text)
 
     def _clock(self) -> str:
         return f"[{time.perf_counter() - self.started:7.1f} s]"
 
     def _line(self, text: str) -> None:
-        _say(self.console, f"{self._clock()} {text}")
+        with self.lock:
+            self.last_said = time.perf_counter()
+            _say(self.console, f"{self._clock()} {text}")
+
+    def _news(self, doing: str) -> None:
+        with self.lock:
+            self.last_news, self.doing = time.perf_counter(), doing
 
     def stage(self, name: str) -> None:
         self.name = name
         self.count += 1
+        self._news(f"stage {self.count}: {name}")
         if self.status:
             self.status.update(f"{self._clock()} stage {self.count}: {literal(name)}")
         else:
@@ -435,6 +465,8 @@ class LiveReporter:
         text = (f"stage {self.count}: {self.name} ({info.get('stage', '')}): iteration "
                 f"{info['iteration']}, objective {info['objective']:.5g}, "
                 f"infeasibility {info.get('infeasibility', 0.0):.1e}")
+        self._news(f"stage {self.count}: {self.name} ({info.get('stage', '')}): after "
+                   f"iteration {info['iteration']}")
         now = time.perf_counter()
         if self.status:
             self.status.update(f"{self._clock()} {literal(text)}")

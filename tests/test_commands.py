@@ -204,6 +204,28 @@ def test_progress_is_timestamped_lines_when_not_a_terminal(tmp_path):
                for ln in stamped), lines
 
 
+def test_a_long_silent_step_still_gets_a_progress_line():
+    # One IPOPT iteration or one build can outlast the progress period (14 s was seen);
+    # the heartbeat speaks meanwhile, from its own thread.
+    import io
+
+    from rich.console import Console
+
+    from radarplan.cli import LiveReporter
+
+    out = io.StringIO()
+    reporter = LiveReporter(Console(file=out, force_terminal=False, width=200))
+    reporter.PLAIN_EVERY_S = 0.2
+    with reporter:
+        reporter.stage("full solve")
+        reporter.iteration({"iteration": 7, "objective": 1.0, "infeasibility": 0.1})
+        time.sleep(1.0)     # the main thread busy and silent, as inside IPOPT
+    beats = [ln for ln in out.getvalue().splitlines() if "still at work" in ln]
+    assert beats and all(re.match(r"^\[ *\d+\.\d s\] stage 1: full solve \(\): after "
+                                  r"iteration 7; still at work \d+ s later$", ln)
+                         for ln in beats), out.getvalue()
+
+
 def test_a_file_name_with_emoji_codes_prints_as_written(tmp_path):
     path = tmp_path / "b:smile:1.yaml"
     path.write_text("name: x\n")
