@@ -293,12 +293,38 @@ def test_a_solve_whose_iterations_slow_to_seconds_is_stopped():
         if watch.stalled({"infeasibility": 0.21, "worst": "link y"}):
             fired = k
             break
-    assert fired == 60 + StallWatch.SLOW_RUN - 1
+    # The median of the last SLOW_RUN steps turns slow once more than half of them are.
+    assert fired == 60 + StallWatch.SLOW_RUN // 2
     assert "slowed to 8.0 s" in watch.why
+    # Slow iterations with a quick one between (14 s, 1 s, 10 s, ... as MUMPS did on a
+    # table RCS) are a slowed run too.
+    mixed = StallWatch(clock)
+    fired = None
+    for k in range(200):
+        now[0] += 0.1 if k < 60 else (1.0 if k % 2 else 12.0)
+        if mixed.stalled({"infeasibility": 1.05, "worst": "defects"}):
+            fired = k
+            break
+    assert fired is not None and fired < 60 + 2 * StallWatch.SLOW_RUN
     steady = StallWatch(clock)
     for k in range(200):
         now[0] += 3.0                           # slow from the start: not a change
         assert not steady.stalled({"infeasibility": 0.5 * 0.99 ** k})
+
+
+def test_the_next_iteration_is_expected_to_take_as_long_as_the_longest_recent_one():
+    from radarplan.planner.session import StallWatch
+    now = [0.0]
+    watch = StallWatch(lambda: now[0])
+    assert watch.next_step_s() == 0.0
+    for step in (5.0, 0.1, 0.1, 3.0, 0.2):   # the first holds the NLP's build
+        now[0] += step
+        watch.stalled({"infeasibility": 1.0})
+    assert watch.next_step_s() == pytest.approx(3.0)
+    for _ in range(StallWatch.PACE):
+        now[0] += 0.2
+        watch.stalled({"infeasibility": 1.0})
+    assert watch.next_step_s() == pytest.approx(0.2)
 
 
 def test_search_stops_at_the_first_won_candidate_unless_asked_for_all(tmp_path):
@@ -389,6 +415,28 @@ def test_a_candidate_whose_sectors_step_fails_goes_no_further():
     result, steps = continue_to_full_rules(lambda **kw: kw, solve, None, [300.0, 600.0], 0.2,
                                            lambda text: None)
     assert tried == ["sectors"] and not result.success and steps == []
+
+
+def test_the_full_rules_are_tried_again_only_from_a_relaxed_plan_that_converged():
+    from types import SimpleNamespace
+
+    from radarplan.planner.continuation import continue_to_full_rules
+
+    def run(converges):
+        tried = []
+
+        def solve(problem, guess, label, **kwargs):
+            tried.append(label)
+            return SimpleNamespace(success=label in converges)
+        def build(**overrides):
+            return SimpleNamespace(phases=[SimpleNamespace(
+                path=[SimpleNamespace(name="stealth_pd")])])
+        continue_to_full_rules(build, solve, None, [300.0, 600.0], 0.2, lambda text: None)
+        return tried
+
+    relaxing = ["sectors", "full solve", "relaxed p_low 0.5", "relaxed p_low 0.3"]
+    assert run({"sectors"}) == relaxing
+    assert run({"sectors", "relaxed p_low 0.5"}) == relaxing + ["full solve"]
 
 
 def test_a_solve_that_is_feasible_and_only_optimising_is_not_called_stalled():

@@ -4,7 +4,8 @@ First the path that respects every quiet sector with the schedule's timing held 
 guess (Pd left free), then the full radar rules from there; a candidate whose sectors step
 fails is given up (the full rules hold the sectors too).  If the full solve fails,
 relaxed p_low levels re-solve the full solve's NLP with other bounds (no new build), and
-the full rules are tried again from the last relaxed plan that converged.
+the full rules are tried again from the last relaxed plan that converged (when none did,
+that try would repeat the first: it is skipped).
 """
 
 from __future__ import annotations
@@ -54,6 +55,7 @@ def continue_to_full_rules(build: Callable[..., ocp.Problem], solve, guess, ends
     has_pd = any(c.name == STEALTH_PD for ph in problem.phases for c in ph.path)
     if not full.success and has_pd:
         note("full solve failed; relaxing p_low and tightening again")
+        start = guess
         for level in (min(0.5, 2.5 * p_low), 1.5 * p_low):
             relaxed = solve(problem, guess, f"relaxed p_low {level:.2g}", reuse=full,
                             bounds=ocp.Bounds(path={STEALTH_PD: (-np.inf,
@@ -61,7 +63,10 @@ def continue_to_full_rules(build: Callable[..., ocp.Problem], solve, guess, ends
             if relaxed.success:
                 guess = relaxed
                 steps.append(f"p_low relaxed to {level:.2g}")
-        full = solve(problem, guess, "full solve", reuse=full)
+        # From the sectors plan again, the same NLP retraced the failed run to its
+        # iteration (corpus-20: 295 iterations both times, 19 s).
+        if guess is not start:
+            full = solve(problem, guess, "full solve", reuse=full)
     if full.success:
         steps.append(f"p_low {p_low:g}")
     return full, steps

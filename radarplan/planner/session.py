@@ -58,13 +58,16 @@ class StallWatch:
     """Stops an IPOPT run that makes no progress.  By count: after WARMUP iterations, when
     the best constraint violation of the last WINDOW iterations is no better than half the
     best before them, while still above FEASIBLE.  By time: when the last SLOW_RUN
-    iterations each took over SLOW_FACTOR times the median of the run's first ones (and
-    over SLOW_MIN_S) without halving the violation, as MUMPS does when the KKT system turns
-    nearly singular (a 470 km loop went from 0.1 s to 8 s per iteration).  Such runs were
-    seen to go on for minutes and still fail; the continuation moves on instead."""
+    iterations took, at the median, over SLOW_FACTOR times the median of the run's first
+    ones (and over SLOW_MIN_S) without halving the violation, as MUMPS does when the KKT
+    system turns nearly singular (a 470 km loop went from 0.1 s to 8 s per iteration; a
+    table-RCS run alternated 1 s and 14 s iterations, which a bound on every one of them
+    missed).  Such runs were seen to go on for minutes and still fail; the continuation
+    moves on instead."""
 
     WARMUP, WINDOW, FEASIBLE = 300, 150, 1e-3
     SLOW_RUN, SLOW_FACTOR, SLOW_MIN_S, BASELINE = 5, 20.0, 2.0, 30
+    PACE = 3
 
     def __init__(self, clock=time.perf_counter):
         self.clock, self.last = clock, clock()
@@ -92,13 +95,18 @@ class StallWatch:
                                   f"{recent:.1e}, best before {self.before:.1e})", info)
         if n > self.BASELINE + self.SLOW_RUN:
             typical = float(np.median(self.steps[1:self.BASELINE]))
-            slow = self.steps[-self.SLOW_RUN:]
+            slow = float(np.median(self.steps[-self.SLOW_RUN:]))
             earlier = min(self.history[:-self.SLOW_RUN])
-            if min(slow) > max(self.SLOW_FACTOR * typical, self.SLOW_MIN_S) and \
+            if slow > max(self.SLOW_FACTOR * typical, self.SLOW_MIN_S) and \
                     min(self.history[-self.SLOW_RUN:]) > max(0.5 * earlier, self.FEASIBLE):
-                return self._fire(f"iterations slowed to {min(slow):.1f} s each (from "
+                return self._fire(f"iterations slowed to {slow:.1f} s at the median (from "
                                   f"{typical:.2f} s) with no progress", info)
         return False
+
+    def next_step_s(self) -> float:
+        """What the next iteration may take: the longest of the last PACE ones (the first,
+        which holds the NLP's build, left out)."""
+        return max(self.steps[1:][-self.PACE:], default=0.0)
 
     def _fire(self, why: str, info: dict) -> bool:
         self.fired, self.why = True, f"{why}: {info.get('worst', '')}"
@@ -242,12 +250,14 @@ class PlannerSession:
 
         def on_iteration(info):
             self.reporter.iteration({**info, "stage": label})
+            stalled = stall.stalled(info)
             # IPOPT's own wall limit is fixed when its NLP is built, so it neither counts
-            # the build nor shrinks for a re-used NLP: the budget is checked here too.
-            if self.remaining_s() <= 0:
+            # the build nor shrinks for a re-used NLP: the budget is checked here too, and
+            # an iteration that would likely end past it is not begun (one took 14 s).
+            if self.remaining_s() <= stall.next_step_s():
                 over.append(True)
                 return True
-            return self.reporter.stopped() or stall.stalled(info)
+            return self.reporter.stopped() or stalled
 
         r = ocp.solve(problem, guess=guess, tolerance=solver.tolerance,
                       max_iterations=solver.max_iterations,
