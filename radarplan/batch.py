@@ -14,7 +14,7 @@ import subprocess
 import sys
 import threading
 import time
-from concurrent.futures import ThreadPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -116,10 +116,13 @@ def run_one(scenario: Path, out_dir: Path, timeout_s: float | None,
 
 
 def run_batch(files: list[Path], root: Path, jobs: int, timeout_s: float | None,
-              overrides: list[str], submit=None, on_done=None) -> list[JobResult]:
-    """Run every scenario; ``on_done(result)`` hears of each as it finishes;
-    ``submit(fn, *args)`` (a Dask client's, say) replaces the local pool of worker
-    processes when given.  Results come back in the order of ``files``."""
+              overrides: list[str], submit=None, on_done=None, on_wait=None,
+              every_s: float = 10.0) -> list[JobResult]:
+    """Run every scenario; ``on_done(result)`` hears of each as it finishes, and in the
+    local pool ``on_wait([(file, seconds running), ...])`` of those still at work after
+    each ``every_s`` with none finished; ``submit(fn, *args)`` (a Dask client's, say)
+    replaces the local pool of worker processes when given.  Results come back in the
+    order of ``files``."""
     root.mkdir(parents=True, exist_ok=True)
     dirs = _out_dirs(files, root)
     pairs = list(zip(files, dirs, strict=True))
@@ -130,15 +133,27 @@ def run_batch(files: list[Path], root: Path, jobs: int, timeout_s: float | None,
             if on_done:
                 on_done(r)
         return results
+    started: dict[int, float] = {}
+
+    def job(i: int) -> JobResult:
+        started[i] = time.perf_counter()
+        return run_one(*pairs[i], timeout_s, overrides)
+
     # Threads only wait on the solver subprocesses: IPOPT needs a process of its own.
     with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
-        futures = {pool.submit(run_one, f, d, timeout_s, overrides): i
-                   for i, (f, d) in enumerate(pairs)}
+        futures = {pool.submit(job, i): i for i in range(len(pairs))}
         results: list[JobResult | None] = [None] * len(pairs)
-        for future in as_completed(futures):
-            results[futures[future]] = future.result()
-            if on_done:
-                on_done(future.result())
+        pending = set(futures)
+        while pending:
+            done, pending = wait(pending, timeout=every_s, return_when=FIRST_COMPLETED)
+            for future in done:
+                results[futures[future]] = future.result()
+                if on_done:
+                    on_done(future.result())
+            if not done and on_wait:
+                now = time.perf_counter()
+                on_wait([(files[futures[f]], now - started[futures[f]])
+                         for f in pending if futures[f] in started])
     return results
 
 

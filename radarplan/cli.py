@@ -277,6 +277,10 @@ def batch(
         _say(out, f"[{time.perf_counter() - started:7.1f} s] {r.exit_status:>10}  "
                   f"{r.scenario}  {r.message}")
 
+    def at_work(running) -> None:
+        _say(err, f"[{time.perf_counter() - started:7.1f} s] at work: " +
+             ", ".join(f"{path} ({seconds:.0f} s)" for path, seconds in running))
+
     if dask:
         try:
             from distributed import Client
@@ -293,7 +297,7 @@ def batch(
     else:
         with interruptible(on_signal=end_children):
             results = run_batch(files, output, jobs, timeout_s, overrides or [],
-                                on_done=report)
+                                on_done=report, on_wait=at_work)
         if STOP.is_set():
             _say(err, "batch: interrupted; the solves running were ended")
             raise typer.Exit(exit_code())

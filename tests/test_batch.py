@@ -62,3 +62,19 @@ def test_batch_on_a_dask_cluster(mixed_dir, tmp_path):
     assert result.exit_code == 1, result.output
     rows = _table(out)
     assert rows["good.yaml"]["verdict"] == "won" and rows["broken.yaml"]["exit_status"] == "bad input"
+
+
+def test_a_long_batch_says_which_scenarios_are_still_at_work(tmp_path):
+    # One line per finished scenario can be minutes apart; meanwhile the pool names the
+    # scenarios running and for how long.
+    from radarplan.batch import run_batch
+
+    path = tmp_path / "good.yaml"
+    path.write_text((ROOT / "tests" / "data" / "small_crossing.yaml").read_text())
+    heard = []
+    results = run_batch([path], tmp_path / "out", 1, None, [], on_wait=heard.append,
+                        every_s=0.3)
+    assert results[0].verdict == "won"
+    assert heard and all(len(h) == 1 and h[0][0] == path for h in heard)
+    seconds = [h[0][1] for h in heard]
+    assert seconds == sorted(seconds) and seconds[-1] <= results[0].solve_wall_s + 1.0
