@@ -178,8 +178,10 @@ def test_sigterm_to_batch_ends_its_solves(tmp_path):
 
 def test_ctrl_c_stops_a_solve_promptly_and_writes_nothing(tmp_path):
     out = tmp_path / "o"
+    # Scenario 2, which plans for minutes: Scenario 1 can be planned and written within
+    # the 4 s on an idle machine, and the signal then reaches a finished command.
     proc = subprocess.Popen([sys.executable, "-m", "radarplan.cli", "solve",
-                             str(SCENARIOS / "paper_scenario1.yaml"), "-o", str(out), "--quiet"],
+                             str(SCENARIOS / "paper_scenario2.yaml"), "-o", str(out), "--quiet"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(4.0)   # past the imports, inside NLP construction or IPOPT
     sent = time.perf_counter()
