@@ -466,11 +466,10 @@ class LiveReporter:
             self._line(f"stage {self.count}: {name}")
 
     def iteration(self, info: dict) -> None:
-        text = (f"stage {self.count}: {self.name} ({info.get('stage', '')}): iteration "
-                f"{info['iteration']}, objective {info['objective']:.5g}, "
-                f"infeasibility {info.get('infeasibility', 0.0):.1e}")
-        self._news(f"stage {self.count}: {self.name} ({info.get('stage', '')}): after "
-                   f"iteration {info['iteration']}")
+        where = f"stage {self.count}: {self.name} ({info.get('stage', '')})"
+        text = (f"{where}: iteration {info['iteration']}, objective "
+                f"{info['objective']:.5g}, infeasibility {info.get('infeasibility', 0.0):.1e}")
+        self._news(f"{where}: after iteration {info['iteration']}")
         now = time.perf_counter()
         if self.status:
             self.status.update(f"{self._clock()} {literal(text)}")

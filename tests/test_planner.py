@@ -421,6 +421,7 @@ def test_the_full_rules_are_tried_again_only_from_a_relaxed_plan_that_converged(
     from types import SimpleNamespace
 
     from radarplan.planner.continuation import continue_to_full_rules
+    from radarplan.planner.formulation import STEALTH_PD
 
     def run(converges):
         tried = []
@@ -430,7 +431,7 @@ def test_the_full_rules_are_tried_again_only_from_a_relaxed_plan_that_converged(
             return SimpleNamespace(success=label in converges)
         def build(**overrides):
             return SimpleNamespace(phases=[SimpleNamespace(
-                path=[SimpleNamespace(name="stealth_pd")])])
+                path=[SimpleNamespace(name=STEALTH_PD)])])
         continue_to_full_rules(build, solve, None, [300.0, 600.0], 0.2, lambda text: None)
         return tried
 

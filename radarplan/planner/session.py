@@ -106,7 +106,7 @@ class StallWatch:
     def next_step_s(self) -> float:
         """What the next iteration may take: the longest of the last PACE ones (the first,
         which holds the NLP's build, left out)."""
-        return max(self.steps[1:][-self.PACE:], default=0.0)
+        return max(self.steps[max(1, len(self.steps) - self.PACE):], default=0.0)
 
     def _fire(self, why: str, info: dict) -> bool:
         self.fired, self.why = True, f"{why}: {info.get('worst', '')}"
