@@ -4,6 +4,10 @@ Each case is planned with ``solver.corridors: 1`` (the first plan only, as befor
 search), with ``solver.corridors: 3``, and with a waypoint placed by hand to force each
 alternative corridor (through a waist or a gap, round the end).  Whole ``radarplan solve``
 runs; the table gives the verdict, distance, time, fuel, objective and wall time.
+
+A waypoint lengthens the route the objective's terms are normalised by, so every run is
+also scored on the scenario's own references (``objective_here``): the time and fuel
+terms re-divided by the references without the waypoint, the stealth-Pd term as flown.
 """
 
 from __future__ import annotations
@@ -17,6 +21,10 @@ import time
 from pathlib import Path
 
 import yaml
+
+from radarplan.loader import load_scenario
+from radarplan.planner.formulation import references
+from radarplan.world import build_world
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "scenarios"
@@ -55,10 +63,22 @@ def solve(scenario: Path, args: list[str], out: Path) -> dict:
                 "message": (run.stdout + run.stderr).strip().splitlines()[-1:]}
     d = json.loads(summary.read_text())
     return {"verdict": d["verdict"]["verdict"], "objective": d["objective"]["value"],
+            "weights": d["objective"]["weights"], "terms": d["objective"]["terms"],
             "distance_km": d["flight"]["distance_km"], "time_s": d["flight"]["time_s"],
             "fuel_kg": d["flight"]["fuel_kg"], "exposures": d["verdict"]["exposures"],
             "corridors": d["schedule"].get("corridors", []), "wall_s": wall,
             "exit": run.returncode}
+
+
+def score(scenario: Path, args: list[str], row: dict) -> float | None:
+    """The run's objective with the time and fuel terms on ``scenario``'s references."""
+    if row.get("objective") is None:
+        return None
+    sc = load_scenario(scenario, [a for a in args if a != "--set"])
+    refs = references(sc, build_world(sc))
+    w, terms = row["weights"], row["terms"]
+    return (w["time"] * terms["time_s"] / refs.time_s + w["fuel"] * terms["fuel_kg"] / refs.fuel_kg
+            + w["stealth_pd"] * terms["stealth_pd"] / refs.p)
 
 
 def with_waypoint(scenario: Path, waypoint: dict, folder: Path) -> Path:
@@ -84,10 +104,11 @@ def main(argv=None) -> dict:
                     scenario = with_waypoint(scenario, waypoint, folder)
                 row = solve(scenario, [*extra, "--set", f"solver.corridors={corridors}"],
                             folder / f"out{k}_{j}")
+                row["objective_here"] = score(SCENARIOS / name, extra, row)
                 rows.append({"label": label, **row})
                 print(f"{case} | {label}: {row['verdict']} "
                       f"{row.get('distance_km', float('nan')):.1f} km "
-                      f"{row.get('objective') or float('nan'):.4f} {row['wall_s']:.0f} s",
+                      f"{row.get('objective_here') or float('nan'):.4f} {row['wall_s']:.0f} s",
                       flush=True)
             result["cases"].append({"case": case, "scenario": name, "args": extra,
                                     "runs": rows})

@@ -8,8 +8,11 @@ import pytest
 from conftest import SCENARIOS, read_columns, solved
 from test_reproduction import exposures, network_pd
 
-from radarplan.planner.corridor import Grid
-from radarplan.planner.route_search import Rules, corridors
+from radarplan.defaults import PAPER_K1, PAPER_K2, PAPER_K3
+from radarplan.loader import load_scenario
+from radarplan.planner.corridor import Grid, grid_of
+from radarplan.planner.route_search import Rules, corridors, objective_rate
+from radarplan.world import build_world
 
 V_MAX, CRUISE = 232.0, 200.0
 GRID_ERROR = 0.03   # 16-direction grid paths run at most a few per cent long
@@ -100,3 +103,49 @@ def test_the_planner_takes_the_fence_waist_the_search_finds_over_the_way_round(t
     assert chosen["tracks"] >= 1
     assert summary["objective"]["value"] == pytest.approx(chosen["objective"])
     assert first["objective"] is not None and chosen["objective"] < first["objective"]
+
+
+@pytest.mark.parametrize("inside_rate, goes_round", [(2.0, True), (1.05, False)])
+def test_a_costly_stretch_is_gone_round_only_when_it_costs_more_than_the_detour(
+        inside_rate, goes_round):
+    # A disc of radius 10 km on the straight 60 km route, not covered, but each second
+    # flown in it costs inside_rate. Straight on: (40 + 20 inside_rate) km at cruise;
+    # round: 63.4 km at rate 1. Rate 2: 80 km against 63.4, round; rate 1.05: 61 km, on.
+    grid = _grid([(0.0, 0.0, 10e3)])
+    gx, gy = np.meshgrid(grid.xs, grid.ys, indexing="ij")
+    rate = np.where(np.hypot(gx, gy) <= 10e3, inside_rate, 1.0)
+    grid = Grid(grid.xs, grid.ys, grid.heights, np.zeros_like(grid.pd), grid.cell_m, 1.0)
+    route, = corridors(grid, [(-30e3, 0.0), (30e3, 0.0)], grid.nearest((-30e3, 0.0)), 0.2,
+                       1.0, Rules(15.0, 60.0, V_MAX, CRUISE), count=1, rate=rate)
+    expected = _around(30e3, 10e3) if goes_round else 60e3
+    assert route.length_m == pytest.approx(expected, rel=GRID_ERROR)
+    flown = min(_around(30e3, 10e3), (40e3 + 20e3 * inside_rate)) / CRUISE
+    assert route.cost == pytest.approx(flown, rel=GRID_ERROR)
+
+
+def test_the_search_prices_a_second_as_the_objective_does():
+    # Scenario 1 (route 180 km, speeds 165-232 m/s, start at 1000 m): the objective's
+    # references are the straight route at mid speed, T_ref = 180 km / 198.5 m/s, and the
+    # fuel it burns at the start altitude (Eq. 6 with the paper's k1..k3).
+    scenario = load_scenario(SCENARIOS / "paper_scenario1.yaml")
+    world = build_world(scenario)
+    grid = grid_of(scenario, world, cell_m=6000.0, layered=True)
+    v_mid = 0.5 * (165.0 + 232.0)
+    t_ref = 180e3 / v_mid
+
+    def flow(v, h):
+        k1, k2, k3 = (np.polyval(k, h) for k in (PAPER_K1, PAPER_K2, PAPER_K3))
+        return k1 * v * v + k2 * v + k3
+
+    def rate(**weights):
+        return objective_rate(scenario, world, grid, weights, v_mid)
+
+    assert rate(time=1.0) == pytest.approx(np.full(grid.pd.size, 1.0 / t_ref))
+    fuel = flow(v_mid, grid.heights.ravel()) / (flow(v_mid, 1000.0) * t_ref)
+    assert rate(fuel=1.0) == pytest.approx(fuel, rel=1e-9)
+    pd = grid.pd.ravel()
+    quiet = pd <= 0.2
+    assert quiet.any() and (~quiet).any()
+    stealth = rate(stealth_pd=1.0)
+    assert stealth[quiet] == pytest.approx(pd[quiet] / (0.2 * t_ref))
+    assert np.all(stealth[~quiet] == 0.0)   # covered points are flown in exposures

@@ -100,12 +100,13 @@ def _other_corridors(session: PlannerSession, opts: Options, no_rules: ocp.Resul
     if scenario.solver.corridors > 1 and session.remaining_s() > 0:
         session.reporter.stage("corridor search")
         t0 = time.perf_counter()
-        found = route_search.find(scenario, session.world, scenario.solver.corridors)
+        found = route_search.find(scenario, session.world, scenario.solver.corridors,
+                                  session.weights)
         session.record(StageRecord("corridor search", time.perf_counter() - t0,
                                    detail=f"{count(len(found), 'corridor')} found"))
         speed = 0.5 * (scenario.uav.speed_min_mps + scenario.uav.speed_max_mps)
         for k, c in enumerate(found, start=1):
-            record = CorridorRecord(f"corridor {k}", c.length_m / 1e3, c.exposures, c.cost_s,
+            record = CorridorRecord(f"corridor {k}", c.length_m / 1e3, c.exposures, c.cost,
                                     None, "none")
             records.append(record)
             if first is not None and _same_corridor(c, first):

@@ -13,8 +13,11 @@ speed (the most ground a track allows and the most pessimistic gap), so every co
 found is flyable at the speed bounds.  A label dominates another at the same node when it
 costs no more, holds a track no older and a gap no shorter (no track beats any track),
 to within ``TIME_STEP_S``, which keeps the labels few where a route may loiter.
-The cost is the time at cruise speed plus ``exposure_cost_s`` per track: the corridors
-are ranked as the objective's time term would rank them, with a track worth a little.
+The cost of a second flown at a node (``rate``) is the objective's per second there at
+cruise speed: the time term, the fuel term at that node's altitude and, outside coverage,
+the stealth-Pd term at its quiet-aspect Pd; a track costs ``exposure_cost_s`` more
+seconds.  So the corridors are ranked as the NLP's objective would rank them, not by
+length alone: a corridor hugging coverage at Pd near p_low pays for it.
 """
 
 from __future__ import annotations
@@ -26,7 +29,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.sparse.csgraph import dijkstra
 
+from radarplan.models.numeric import evaluate
 from radarplan.planner.corridor import MARGIN_M, Grid, grid_of, polyline, start_node
+from radarplan.planner.formulation import references
 from radarplan.scenario import Scenario
 from radarplan.world import World
 
@@ -52,7 +57,7 @@ class Corridor:
 
     nodes: list[int]
     legs: list[np.ndarray]
-    cost_s: float
+    cost: float
     length_m: float
     tracks: list[tuple[float, float]] = field(default_factory=list)
 
@@ -62,17 +67,19 @@ class Corridor:
 
 
 def search(grid: Grid, graph, starts: list[int], goals: list[int], covered: np.ndarray,
-           rules: Rules, initial: tuple[float, float] = (FREE, math.inf)
-           ) -> tuple[list[int], float, tuple]:
+           rules: Rules, initial: tuple[float, float] = (FREE, math.inf),
+           rate: np.ndarray | None = None) -> tuple[list[int], float, tuple]:
     """The cheapest node sequence along ``graph`` (``Grid.edges``) from one of ``starts``
     to one of ``goals`` that keeps the track rules in ``covered`` points; its cost and the
-    (age, gap) it arrives with.  Empty when none exists."""
+    (age, gap) it arrives with.  Empty when none exists.  ``rate``: the cost of a second
+    flown at each node (None: 1, the cost is the flight time at cruise speed)."""
     indptr, indices, lengths = graph.indptr, graph.indices, graph.data
     flat_cov = covered.ravel()
+    rate = np.ones(flat_cov.size) if rate is None else np.asarray(rate, float).ravel()
     goal_set = set(goals)
-    # A*: the grid distance to the goal with coverage ignored, at cruise speed, never
-    # overestimates the cost, and is exact where no coverage is in the way.
-    to_goal = dijkstra(graph.T, indices=goals, min_only=True) / rules.cruise_mps
+    # A*: the grid distance to the goal with coverage ignored, at cruise speed and the
+    # lowest rate, never overestimates the cost.
+    to_goal = dijkstra(graph.T, indices=goals, min_only=True) / rules.cruise_mps * rate.min()
     labels: list[tuple[int, float, float, int]] = []   # node, age, gap, parent label
     kept: dict[int, list[tuple[float, float, float]]] = {}
     heap = []
@@ -93,9 +100,9 @@ def search(grid: Grid, graph, starts: list[int], goals: list[int], covered: np.n
             state = _enter((age, gap), flat_cov[nb], length, rules)
             if state is None:
                 continue
-            step = length / rules.cruise_mps
+            step = length / rules.cruise_mps * 0.5 * (rate[node] + rate[nb])
             if state[0] != FREE and age == FREE:
-                step += rules.exposure_cost_s
+                step += rules.exposure_cost_s * rate[nb]
             if state[0] == FREE and state[1] >= rules.t_loss_s:
                 # No track and free to start one: only a cheaper such label is worth a push.
                 if cost + step >= settled[nb]:
@@ -154,10 +161,11 @@ def _nodes(labels, k: int) -> list[int]:
 
 
 def corridors(grid: Grid, points_m: list, start: int, p_low: float, p_high: float,
-              rules: Rules, count: int = 3, buffer_m: float = 10e3) -> list[Corridor]:
-    """Up to ``count`` distinct corridors along the route's points, best first: each
-    next one may not come within ``buffer_m`` of those found before (but near the route
-    points), so it passes the radars another way."""
+              rules: Rules, count: int = 3, buffer_m: float = 10e3,
+              rate: np.ndarray | None = None) -> list[Corridor]:
+    """Up to ``count`` distinct corridors along the route's points, best first (by
+    ``search``'s cost with ``rate``): each next one may not come within ``buffer_m`` of
+    those found before (but near the route points), so it passes the radars another way."""
     covered = grid.pd > p_low
     passable = grid.below(p_high)
     cells_xy = np.stack(np.meshgrid(grid.xs, grid.ys, indexing="ij"), axis=-1).reshape(-1, 2)
@@ -171,7 +179,7 @@ def corridors(grid: Grid, points_m: list, start: int, p_low: float, p_high: floa
         blocked = np.broadcast_to(blocked_cells & ~near_points,
                                   (layers, grid.n_cells)).reshape(grid.pd.shape)
         route = _along(grid, grid.edges(passable & ~blocked), points_m, start, covered,
-                       rules)
+                       rules, rate)
         if route is None:
             break
         found.append(route)
@@ -183,8 +191,8 @@ def corridors(grid: Grid, points_m: list, start: int, p_low: float, p_high: floa
     return found
 
 
-def _along(grid: Grid, graph, points_m: list, start: int, covered, rules: Rules
-           ) -> Corridor | None:
+def _along(grid: Grid, graph, points_m: list, start: int, covered, rules: Rules,
+           rate: np.ndarray | None) -> Corridor | None:
     """The route leg by leg, each leg starting in the state the last one arrived in."""
     layers = grid.heights.shape[0]
     starts, state = [start], (FREE, math.inf)
@@ -193,7 +201,7 @@ def _along(grid: Grid, graph, points_m: list, start: int, covered, rules: Rules
         cell = grid.nearest(b)
         nodes, leg_cost, state = search(grid, graph, starts,
                                         [cell + k * grid.n_cells for k in range(layers)],
-                                        covered, rules, state)
+                                        covered, rules, state, rate)
         if not nodes:
             return None
         cost += leg_cost
@@ -222,8 +230,28 @@ def _tracks(grid: Grid, nodes: list[int], covered, rules: Rules) -> list[tuple[f
     return out
 
 
-def find(scenario: Scenario, world: World, count: int) -> list[Corridor]:
-    """Up to ``count`` distinct corridors of ``scenario``, best first."""
+def objective_rate(scenario: Scenario, world: World, grid: Grid, weights: dict[str, float],
+                   cruise_mps: float) -> np.ndarray:
+    """The objective's cost per second flown at each grid node at cruise speed, in level
+    flight, normalised as the NLP's terms are.  The mean stealth-phase Pd is taken as a
+    time average over the straight route's time (the objective averages per phase, over
+    the mission's own time: this is the additive part of it); covered nodes are flown in
+    exposures, which that term leaves out."""
+    refs = references(scenario, world)
+    heights = grid.heights.ravel()
+    state = np.zeros((6, heights.size))
+    state[2], state[3] = heights, cruise_mps
+    flow = evaluate(world.fuel.function(), state, [0.0, 0.0, 1.0])[0]
+    pd = np.where(grid.pd.ravel() > scenario.game.p_low, 0.0, grid.pd.ravel())
+    return (weights.get("time", 0.0) / refs.time_s
+            + weights.get("fuel", 0.0) * np.asarray(flow).ravel() / refs.fuel_kg
+            + weights.get("stealth_pd", 0.0) * pd / (refs.p * refs.time_s))
+
+
+def find(scenario: Scenario, world: World, count: int,
+         weights: dict[str, float] | None = None) -> list[Corridor]:
+    """Up to ``count`` distinct corridors of ``scenario``, best first by the objective
+    ``weights`` estimated along them (the scenario's when None)."""
     pts = np.array(scenario.route.points_m())
     span = pts.max(axis=0) - pts.min(axis=0) + 2 * MARGIN_M
     cell = max(2000.0, math.sqrt(span[0] * span[1] / MAX_GRID_POINTS))
@@ -231,5 +259,7 @@ def find(scenario: Scenario, world: World, count: int) -> list[Corridor]:
     u, game = scenario.uav, scenario.game
     rules = Rules(game.t_exposure_s, game.t_loss_s, u.speed_max_mps,
                   0.5 * (u.speed_min_mps + u.speed_max_mps), exposure_cost_s=game.t_exposure_s)
+    rate = objective_rate(scenario, world, grid, weights or scenario.objective.resolved(),
+                          rules.cruise_mps)
     return corridors(grid, list(pts), start_node(grid, scenario), game.p_low, game.p_high,
-                     rules, count, buffer_m=max(10e3, 5 * cell))
+                     rules, count, buffer_m=max(10e3, 5 * cell), rate=rate)

@@ -158,7 +158,7 @@ class CorridorRecord:
     label: str
     length_km: float | None      # of the corridor as searched (None: the first plan's)
     tracks: int | None
-    search_cost_s: float | None  # its cost in the search (cruise time, a track worth t_exposure)
+    search_cost: float | None    # the objective as the search estimated it at cruise speed
     objective: float | None
     verdict: str
     note: str = ""
