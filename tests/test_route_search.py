@@ -102,6 +102,7 @@ def test_the_planner_takes_the_fence_waist_the_search_finds_over_the_way_round(t
     chosen = min((c for c in found if c["verdict"] == "won"), key=lambda c: c["objective"])
     assert chosen["tracks"] >= 1
     assert summary["objective"]["value"] == pytest.approx(chosen["objective"])
+    assert chosen["flown_km"] == pytest.approx(flown_km, rel=5e-3)
     assert first["objective"] is not None and chosen["objective"] < first["objective"]
 
 

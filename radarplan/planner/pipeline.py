@@ -95,7 +95,8 @@ def _other_corridors(session: PlannerSession, opts: Options, no_rules: ocp.Resul
     records = [CorridorRecord("the no-rules solve's (or the stealthy grid route)", None, None,
                               None, None if first is None else first.result.objective,
                               "none" if first is None else first.verdict.label,
-                              "" if failure is None else str(failure))]
+                              "" if failure is None else str(failure),
+                              None if first is None else _flown_km(first))]
     best = first
     if scenario.solver.corridors > 1 and session.remaining_s() > 0:
         session.reporter.stage("corridor search")
@@ -130,6 +131,7 @@ def _other_corridors(session: PlannerSession, opts: Options, no_rules: ocp.Resul
             finally:
                 session.share(1.0)
             record.objective, record.verdict = planned.result.objective, planned.verdict.label
+            record.flown_km = _flown_km(planned)
             if best is None or _better(planned, best):
                 best = planned
     if best is None:
@@ -139,6 +141,10 @@ def _other_corridors(session: PlannerSession, opts: Options, no_rules: ocp.Resul
     best.corridors = records
     best.stages = session.stages
     return best
+
+
+def _flown_km(plan: Plan) -> float:
+    return float(plan.track.distance_m[-1] / 1e3)
 
 
 def _same_corridor(c, plan: Plan) -> bool:

@@ -162,6 +162,7 @@ class CorridorRecord:
     objective: float | None
     verdict: str
     note: str = ""
+    flown_km: float | None = None    # the distance its plan flies
 
 
 @dataclass
