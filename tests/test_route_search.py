@@ -150,3 +150,6 @@ def test_the_search_prices_a_second_as_the_objective_does():
     stealth = rate(stealth_pd=1.0)
     assert stealth[quiet] == pytest.approx(pd[quiet] / (0.2 * t_ref))
     assert np.all(stealth[~quiet] == 0.0)   # covered points are flown in exposures
+    # The mean Pd is over the mission's time: over twice T_ref, half the rate.
+    longer = objective_rate(scenario, world, grid, {"stealth_pd": 1.0}, v_mid, 2 * t_ref)
+    assert longer == pytest.approx(stealth / 2)

@@ -231,13 +231,14 @@ def _tracks(grid: Grid, nodes: list[int], covered, rules: Rules) -> list[tuple[f
 
 
 def objective_rate(scenario: Scenario, world: World, grid: Grid, weights: dict[str, float],
-                   cruise_mps: float) -> np.ndarray:
+                   cruise_mps: float, mission_s: float | None = None) -> np.ndarray:
     """The objective's cost per second flown at each grid node at cruise speed, in level
     flight, normalised as the NLP's terms are.  The mean stealth-phase Pd is taken as a
-    time average over the straight route's time (the objective averages per phase, over
-    the mission's own time: this is the additive part of it); covered nodes are flown in
-    exposures, which that term leaves out."""
+    time average over ``mission_s`` (the straight route's time when None): the objective
+    averages per phase, over the mission's own time, and this is the additive part of it.
+    Covered nodes are flown in exposures, which that term leaves out."""
     refs = references(scenario, world)
+    mission_s = refs.time_s if mission_s is None else mission_s
     heights = grid.heights.ravel()
     state = np.zeros((6, heights.size))
     state[2], state[3] = heights, cruise_mps
@@ -245,7 +246,7 @@ def objective_rate(scenario: Scenario, world: World, grid: Grid, weights: dict[s
     pd = np.where(grid.pd.ravel() > scenario.game.p_low, 0.0, grid.pd.ravel())
     return (weights.get("time", 0.0) / refs.time_s
             + weights.get("fuel", 0.0) * np.asarray(flow).ravel() / refs.fuel_kg
-            + weights.get("stealth_pd", 0.0) * pd / (refs.p * refs.time_s))
+            + weights.get("stealth_pd", 0.0) * pd / (refs.p * mission_s))
 
 
 def find(scenario: Scenario, world: World, count: int,
@@ -259,7 +260,13 @@ def find(scenario: Scenario, world: World, count: int,
     u, game = scenario.uav, scenario.game
     rules = Rules(game.t_exposure_s, game.t_loss_s, u.speed_max_mps,
                   0.5 * (u.speed_min_mps + u.speed_max_mps), exposure_cost_s=game.t_exposure_s)
-    rate = objective_rate(scenario, world, grid, weights or scenario.objective.resolved(),
-                          rules.cruise_mps)
-    return corridors(grid, list(pts), start_node(grid, scenario), game.p_low, game.p_high,
-                     rules, count, buffer_m=max(10e3, 5 * cell), rate=rate)
+    weights = weights or scenario.objective.resolved()
+    start, buffer_m = start_node(grid, scenario), max(10e3, 5 * cell)
+    mission_s = None
+    if weights.get("stealth_pd", 0.0):
+        # The mean Pd is over the mission's time, which the fastest corridor estimates.
+        fastest = corridors(grid, list(pts), start, game.p_low, game.p_high, rules, 1)
+        mission_s = fastest[0].cost if fastest else None
+    rate = objective_rate(scenario, world, grid, weights, rules.cruise_mps, mission_s)
+    return corridors(grid, list(pts), start, game.p_low, game.p_high, rules, count,
+                     buffer_m=buffer_m, rate=rate)
