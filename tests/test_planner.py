@@ -520,3 +520,26 @@ def test_a_failed_plan_names_the_radar_it_broke_most(tmp_path):
     said = session.hardest_radar(schedule, failed)
     assert said.startswith("hardest radar Far: aspect 45.0 deg outside")
     assert "leg1_stealth1" in said
+
+
+def test_a_pd_weight_lighter_than_another_terms_leads_with_every_term_at_the_heaviest():
+    from radarplan.planner.pipeline import lead_weights
+    assert lead_weights({"time": 1.0, "stealth_pd": 0.0, "fuel": 0.0}) == \
+        {"time": 1.0, "stealth_pd": 1.0, "fuel": 1.0}
+    assert lead_weights({"time": 1.0, "stealth_pd": 0.5, "fuel": 2.0}) == \
+        {"time": 2.0, "stealth_pd": 2.0, "fuel": 2.0}
+    assert lead_weights({"time": 1.0, "stealth_pd": 1.0, "fuel": 1.0}) is None
+    assert lead_weights({"time": 0.3, "stealth_pd": 1.0, "fuel": 0.0}) is None
+
+
+def test_minimum_time_is_planned_on_the_lead_weights_then_flown_no_slower_than_their_plan(
+        tmp_path):
+    # small_crossing: a 60 km leg; at the top speed (232 m/s) it takes 258.6 s at least.
+    own, out = _solve(tmp_path / "own", SMALL, "--objective", "min_time")
+    lead, lead_out = _solve(tmp_path / "lead", SMALL)   # integrated: the lead weights
+    assert own.exit_code == 0 and lead.exit_code == 0, own.output + lead.output
+    s, s_lead = (json.loads((o / "summary.json").read_text()) for o in (out, lead_out))
+    assert s["objective"]["weights"] == {"fuel": 0.0, "stealth_pd": 0.0, "time": 1.0}
+    assert any("re-solved on the objective's own weights" in step for step in s["continuation"])
+    t = read_columns(out / "trajectory.csv")["time_s"].astype(float)
+    assert 60e3 / 232.0 <= t[-1] <= s_lead["flight"]["time_s"] * (1 + 1e-6)

@@ -154,8 +154,13 @@ def parameters(world: World, weights: dict[str, float]) -> list[ocp.Parameter]:
     n = len(RADAR_FIELDS)
     return [ocp.Parameter(f"radar{k // n + 1}_{RADAR_FIELDS[k % n]}", value=float(v))
             for k, v in enumerate(world.radar_values())] + \
-        [ocp.Parameter(f"weight_{name}", value=float(weights.get(name, 0.0)))
+        [ocp.Parameter(weight_parameter(name), value=float(weights.get(name, 0.0)))
          for name in objective.TERMS]
+
+
+def weight_parameter(term: str) -> str:
+    """The NLP parameter holding an objective term's weight."""
+    return f"weight_{term}"
 
 
 def build_problem(scenario: Scenario, world: World, schedule: Schedule, *,

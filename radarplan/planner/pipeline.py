@@ -12,6 +12,7 @@ from radarplan import ocp
 from radarplan.interrupt import Interrupted
 from radarplan.planner import route_search
 from radarplan.planner.corridor import sampled as corridor_sampled
+from radarplan.planner.formulation import weight_parameter
 from radarplan.planner.session import (
     BudgetSpent,
     CandidateRecord,
@@ -55,8 +56,70 @@ class Options:
 def plan(scenario: Scenario, world: World, options: Options | None = None) -> Plan:
     """Run every stage; the returned plan carries its verdict (won or lost)."""
     opts = options or Options()
-    session = PlannerSession(scenario, world, opts.weights or scenario.objective.resolved(),
-                             opts.reporter, opts.cache, opts.lead_in_s)
+    weights = opts.weights or scenario.objective.resolved()
+    lead = lead_weights(weights) if opts.rules else None
+    session = PlannerSession(scenario, world, lead or weights, opts.reporter, opts.cache,
+                             opts.lead_in_s)
+    planned = _plan(session, opts)
+    return planned if lead is None else _on_own_weights(session, planned, weights)
+
+
+def lead_weights(weights: dict[str, float]) -> dict[str, float] | None:
+    """The weights to plan on first, when not the objective's own.  With a stealth-Pd
+    weight lighter than another term's (min_time, min_fuel) the optimum rides the p_low
+    contour, and no stage starts near it: the sectors step leaves Pd free and cuts through
+    coverage (Scenario 2, min_time: primal infeasibility 2.9 at the full solve's start;
+    no plan in 900 s, nor in 2400 s).  So the plan is found on every term at the heaviest
+    weight, the integrated objective's balance (raising the Pd weight alone, with no fuel
+    weight, stalled the sectors step there), and re-solved on the objective's own weights
+    (``_on_own_weights``)."""
+    heaviest = max((w for name, w in weights.items() if name != "stealth_pd"), default=0.0)
+    if weights.get("stealth_pd", 0.0) >= heaviest:
+        return None
+    return dict.fromkeys(weights, heaviest)
+
+
+def _on_own_weights(session: PlannerSession, led: Plan, weights: dict[str, float]) -> Plan:
+    """``led``, planned on the lead weights, re-solved from there on the objective's own
+    (the weights are NLP parameters: no new build where the NLP is at hand) and checked
+    again.  If that fails or loses where ``led`` won, ``led`` is kept, and says so."""
+    lead = session.weights
+    session.weights = weights
+    label = "objective's own weights"
+    session.reporter.stage(label)
+    values = {weight_parameter(name): float(w) for name, w in weights.items()}
+    why = ""
+    try:
+        result = session.solve(led.result.problem, led.result, label,
+                               values=values)
+    except BudgetSpent as exc:
+        result, why = None, str(exc)
+    if result is not None and result.success:
+        own = session.refine(session.verify(
+            led.schedule, result, [*led.continuation, f"re-solved on the objective's own "
+                                   f"weights from a plan on {_describe(lead)}"]))
+        if own.won or not led.won:
+            own.candidates, own.corridors, own.no_rules = led.candidates, led.corridors, \
+                led.no_rules
+            own.stages = session.stages
+            return own
+        why = f"its plan {own.verdict.label}"
+    elif result is not None:
+        why = result.status.value
+    session.weights = lead
+    led.continuation.append(f"planned on {_describe(lead)}; the re-solve on the "
+                            f"objective's own weights failed ({why}): this plan is kept")
+    led.stages = session.stages
+    return led
+
+
+def _describe(weights: dict[str, float]) -> str:
+    return "weights " + ", ".join(f"{name} {w:g}" for name, w in weights.items())
+
+
+def _plan(session: PlannerSession, opts: Options) -> Plan:
+    """Every stage on the session's weights."""
+    scenario = session.scenario
     if opts.source is not None and opts.rules and manual_phases(scenario) is None:
         return _along(session, opts, opts.source, None)
     free, no_rules = session.no_rules_solve(opts.seed)
