@@ -195,7 +195,7 @@ REUSE_WEIGHTS = [{"time": 1.0, "stealth_pd": 1.0, "fuel": 1.0},
 def reuse(path: Path, shared: bool) -> dict:
     """A weight sweep planned in one process, with one solver cache shared by the plans
     (the weights are NLP parameters) or a new one per plan (every NLP built)."""
-    from radarplan.planner.pipeline import Options, plan
+    from radarplan.planner.pipeline import OWN_WEIGHTS, Options, plan
 
     s = load_scenario(path)
     world = build_world(s)
@@ -207,7 +207,9 @@ def reuse(path: Path, shared: bool) -> dict:
         solved = [st for st in p.stages if st.iterations]
         points.append({"weights": w, "wall_s": time.perf_counter() - t0,
                        "nlp_build_s": sum(st.build_s for st in p.stages),
-                       "stages": len(solved), "reused": sum(st.reused for st in solved),
+                       # A plan re-solved on its own weights re-uses its own NLP.
+                       "stages": len(solved), "reused": sum(
+                           st.reused for st in solved if st.name != OWN_WEIGHTS),
                        "objective": p.result.objective, "verdict": p.verdict.label})
     return {"scenario": path.name, "shared_cache": shared, "points": points,
             "wall_s": sum(pt["wall_s"] for pt in points)}

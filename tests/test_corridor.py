@@ -48,9 +48,23 @@ def test_blocked_leg_is_planned_round_the_radar(tmp_path):
                                       "--no-plots"])
     assert result.exit_code == 0, result.output
     summary = json.loads((out / "summary.json").read_text())
-    assert "stealth-route solve" in [s["name"] for s in summary["solver"]["stages"]]
     assert summary["flight"]["distance_km"] > 126.0  # no shortcut through the coverage
     assert summary["verdict"]["max_exposure_s"] <= 15.0
+
+
+def test_the_stealth_route_solve_takes_a_path_through_coverage_round_it():
+    # Minimum time without rules flies straight through R1 (at the origin; 20 km at the
+    # quiet aspect, Pd 0.2 there); the stealth-route solve's path keeps out of that slant
+    # range.
+    from radarplan.planner.session import PlannerSession
+    s = load_scenario(BLOCKED)
+    session = PlannerSession(s, build_world(s), s.objective.resolved())
+    _, no_rules = session.no_rules_solve()
+    straight = session.sampled(no_rules)
+    assert np.min(np.hypot(straight.x[0], straight.x[1])) < 5e3
+    path = session.stealth_route_solve(straight)
+    assert path is not None
+    assert np.min(np.sqrt(path.x[0] ** 2 + path.x[1] ** 2 + path.x[2] ** 2)) >= 20e3 * 0.98
 
 
 BEAM_END = ROOT / "tests" / "data" / "beam_end.yaml"

@@ -29,6 +29,7 @@ from radarplan.scenario import Scenario
 from radarplan.text import count
 from radarplan.world import World, build_world
 
+OWN_WEIGHTS = "objective's own weights"   # the stage re-solving a lead plan on them
 # A corridor whose every point lies this close to the first plan is that plan's.
 SAME_CORRIDOR_M = 5000.0
 
@@ -85,7 +86,7 @@ def _on_own_weights(session: PlannerSession, led: Plan, weights: dict[str, float
     again.  If that fails or loses where ``led`` won, ``led`` is kept, and says so."""
     lead = session.weights
     session.weights = weights
-    label = "objective's own weights"
+    label = OWN_WEIGHTS
     session.reporter.stage(label)
     values = {weight_parameter(name): float(w) for name, w in weights.items()}
     why = ""
