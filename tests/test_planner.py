@@ -543,3 +543,13 @@ def test_minimum_time_is_planned_on_the_lead_weights_then_flown_no_slower_than_t
     assert any("re-solved on the objective's own weights" in step for step in s["continuation"])
     t = read_columns(out / "trajectory.csv")["time_s"].astype(float)
     assert 60e3 / 232.0 <= t[-1] <= s_lead["flight"]["time_s"] * (1 + 1e-6)
+
+
+def test_what_is_kept_back_of_the_budget_is_not_left_to_the_stages_before():
+    from radarplan.planner.session import PlannerSession
+    s = load_scenario(SMALL)
+    session = PlannerSession(s, build_world(s), s.objective.resolved())
+    budget = s.solver.planning_budget_s
+    assert budget - 1.0 < session.remaining_s() <= budget
+    session.reserved_s = 0.25 * budget
+    assert 0.75 * budget - 1.0 < session.remaining_s() <= 0.75 * budget

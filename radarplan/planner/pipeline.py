@@ -61,8 +61,14 @@ def plan(scenario: Scenario, world: World, options: Options | None = None) -> Pl
     lead = lead_weights(weights) if opts.rules else None
     session = PlannerSession(scenario, world, lead or weights, opts.reporter, opts.cache,
                              opts.lead_in_s)
+    if lead is None:
+        return _plan(session, opts)
+    # The re-solve on the objective's own weights gets a corridor's share, kept back from
+    # the lead plan (with corridors: 3 on Scenario 2 it found the budget spent).
+    session.reserved_s = scenario.solver.planning_budget_s / (scenario.solver.corridors + 1)
     planned = _plan(session, opts)
-    return planned if lead is None else _on_own_weights(session, planned, weights)
+    session.reserved_s = 0.0
+    return _on_own_weights(session, planned, weights)
 
 
 def lead_weights(weights: dict[str, float]) -> dict[str, float] | None:

@@ -202,6 +202,7 @@ class PlannerSession:
         self.started = time.perf_counter()
         # The end (perf_counter) of the share of the budget the current corridor may use.
         self.share_ends: float | None = None
+        self.reserved_s = 0.0   # of the budget, kept back for a stage still to come
         self.hardest = ""   # the radar whose rules the last failed candidate broke most
 
     def record(self, stage: StageRecord) -> None:
@@ -224,7 +225,8 @@ class PlannerSession:
         """(left of the whole run's budget, left of the share: inf without one)."""
         now = time.perf_counter()
         share = np.inf if self.share_ends is None else self.share_ends - now
-        return self.scenario.solver.planning_budget_s - (now - self.started), share
+        return (self.scenario.solver.planning_budget_s - self.reserved_s
+                - (now - self.started)), share
 
     def budget_name(self) -> str:
         """The budget that runs out first: the whole run's or the corridor's share."""
