@@ -104,6 +104,9 @@ def main(argv=None) -> dict:
                     scenario = with_waypoint(scenario, waypoint, folder)
                 row = solve(scenario, [*extra, "--set", f"solver.corridors={corridors}"],
                             folder / f"out{k}_{j}")
+                # The temporary folder is this machine's, not the result's.
+                if "message" in row:
+                    row["message"] = [m.replace(f"{folder}/", "") for m in row["message"]]
                 row["objective_here"] = score(SCENARIOS / name, extra, row)
                 rows.append({"label": label, **row})
                 print(f"{case} | {label}: {row['verdict']} "

@@ -92,13 +92,11 @@ def _on_own_weights(session: PlannerSession, led: Plan, weights: dict[str, float
     again.  If that fails or loses where ``led`` won, ``led`` is kept, and says so."""
     lead = session.weights
     session.weights = weights
-    label = OWN_WEIGHTS
-    session.reporter.stage(label)
+    session.reporter.stage(OWN_WEIGHTS)
     values = {weight_parameter(name): float(w) for name, w in weights.items()}
     why = ""
     try:
-        result = session.solve(led.result.problem, led.result, label,
-                               values=values)
+        result = session.solve(led.result.problem, led.result, OWN_WEIGHTS, values=values)
     except BudgetSpent as exc:
         result, why = None, str(exc)
     if result is not None and result.success:

@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.sparse.csgraph import dijkstra
 
+from radarplan.models.aircraft import N_STATE
 from radarplan.models.numeric import evaluate
 from radarplan.planner.corridor import MARGIN_M, Grid, grid_of, polyline, start_node
 from radarplan.planner.formulation import references
@@ -240,12 +241,12 @@ def objective_rate(scenario: Scenario, world: World, grid: Grid, weights: dict[s
     refs = references(scenario, world)
     mission_s = refs.time_s if mission_s is None else mission_s
     heights = grid.heights.ravel()
-    state = np.zeros((6, heights.size))
+    state = np.zeros((N_STATE, heights.size))
     state[2], state[3] = heights, cruise_mps
     flow = evaluate(world.fuel.function(), state, [0.0, 0.0, 1.0])[0]
     pd = np.where(grid.pd.ravel() > scenario.game.p_low, 0.0, grid.pd.ravel())
     return (weights.get("time", 0.0) / refs.time_s
-            + weights.get("fuel", 0.0) * np.asarray(flow).ravel() / refs.fuel_kg
+            + weights.get("fuel", 0.0) * flow / refs.fuel_kg
             + weights.get("stealth_pd", 0.0) * pd / (refs.p * mission_s))
 
 
