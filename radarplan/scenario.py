@@ -380,6 +380,8 @@ class SolverSpec(Strict):
     # Above 1: the corridor search's best this many corridors are planned too, unless
     # one is the first plan's (planner/route_search.py); the best verified plan is kept.
     corridors: Annotated[Whole, Field(ge=1, le=10)] = 1
+    # The corridors after the first planned at once in worker processes (0: one per core).
+    corridor_jobs: Annotated[Whole, Field(ge=0, le=64)] = 0
     waypoint_tolerance_m: Annotated[Positive, Field(le=1e6)] = 500.0
 
 

@@ -553,3 +553,39 @@ def test_what_is_kept_back_of_the_budget_is_not_left_to_the_stages_before():
     assert budget - 1.0 < session.remaining_s() <= budget
     session.reserved_s = 0.25 * budget
     assert 0.75 * budget - 1.0 < session.remaining_s() <= 0.75 * budget
+
+
+def test_a_worker_counts_the_time_it_waited_for_a_process_against_the_budget():
+    import time
+
+    from radarplan.planner.processes import worker_session
+    s = load_scenario(SMALL)
+    budget = s.solver.planning_budget_s
+    # Handed out 100 s into the run, started 30 s later: 130 s of the budget are gone,
+    # and 40 s were kept back. A share of 50 s at hand-out leaves 20 s; a quarter of
+    # what is left, (budget - 130) / 4.
+    weights = s.objective.resolved()
+    handed_out = time.time() - 30.0
+    session = worker_session(s, weights, (100.0, handed_out, 40.0, None, 1.0))
+    assert budget - 170.0 - 1.0 < session.remaining_s() <= budget - 170.0
+    shared = worker_session(s, weights, (100.0, handed_out, 0.0, 50.0, 1.0))
+    assert 19.0 < shared.remaining_s() <= 20.0
+    assert shared.budget_name() == "this corridor's share of the planning budget"
+    quarter = worker_session(s, weights, (100.0, handed_out, 0.0, None, 0.25))
+    assert (budget - 130.0) / 4 - 1.0 < quarter.remaining_s() <= (budget - 130.0) / 4
+
+
+def _fraction_and_value(budget, value):
+    return budget[4], value
+
+
+def test_corridors_in_workers_share_what_is_left_evenly_among_those_not_finished():
+    from radarplan.planner.processes import in_order
+    from radarplan.planner.session import PlannerSession
+    s = load_scenario(SMALL)
+    session = PlannerSession(s, build_world(s), s.objective.resolved())
+    # 3 corridors on 2 workers: the first two start together, each with 2 of the 3 that
+    # are not finished; the third starts when one is done, with the 2 still running.
+    out = list(in_order(session, _fraction_and_value, 2, [("a",), ("b",), ("c",)], "corridor",
+                        shared_out=True))
+    assert out == [(pytest.approx(2 / 3), "a"), (pytest.approx(2 / 3), "b"), (1.0, "c")]

@@ -2,17 +2,16 @@
 
 from __future__ import annotations
 
-import os
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from radarplan import ocp
-from radarplan.interrupt import Interrupted
 from radarplan.planner import route_search
 from radarplan.planner.corridor import sampled as corridor_sampled
 from radarplan.planner.formulation import weight_parameter
+from radarplan.planner.processes import in_order, worker_session, workers
 from radarplan.planner.session import (
     BudgetSpent,
     CandidateRecord,
@@ -27,7 +26,7 @@ from radarplan.planner.session import (
 from radarplan.planner.types import Sampled
 from radarplan.scenario import Scenario
 from radarplan.text import count
-from radarplan.world import World, build_world
+from radarplan.world import World
 
 OWN_WEIGHTS = "objective's own weights"   # the stage re-solving a lead plan on them
 # A corridor whose every point lies this close to the first plan is that plan's.
@@ -126,7 +125,7 @@ def _plan(session: PlannerSession, opts: Options) -> Plan:
     """Every stage on the session's weights."""
     scenario = session.scenario
     if opts.source is not None and opts.rules and manual_phases(scenario) is None:
-        return _along(session, opts, opts.source, None)
+        return _along(session, opts.candidate_budget, opts.source, None)
     free, no_rules = session.no_rules_solve(opts.seed)
     if not opts.rules:
         session.reporter.stage("verify")
@@ -135,7 +134,7 @@ def _plan(session: PlannerSession, opts: Options) -> Plan:
         return unruled
 
     if manual_phases(scenario) is not None:
-        return _along(session, opts, session.sampled(no_rules), no_rules)
+        return _along(session, opts.candidate_budget, session.sampled(no_rules), no_rules)
     free_win = session.no_rules_plan_wins(free, no_rules)
     if free_win is not None:
         free_win.no_rules = no_rules
@@ -143,7 +142,8 @@ def _plan(session: PlannerSession, opts: Options) -> Plan:
     # With other corridors to plan, the first gets its share of the budget, not all of it.
     session.share(1.0 / scenario.solver.corridors)
     try:
-        first, failure = _along(session, opts, session.sampled(no_rules), no_rules), None
+        first = _along(session, opts.candidate_budget, session.sampled(no_rules), no_rules)
+        failure = None
     except BudgetSpent as exc:
         if session.share_ends is None:
             raise
@@ -158,7 +158,8 @@ def _other_corridors(session: PlannerSession, opts: Options, no_rules: ocp.Resul
                      first: Plan | None, failure: PlanningError | None) -> Plan:
     """With ``solver.corridors`` above 1: the corridor search's other routes (past other
     sides of a radar, through a gap, across coverage in short exposures), each planned
-    like the first; the best verified plan is kept, and every corridor recorded."""
+    like the first (at once in ``solver.corridor_jobs`` worker processes); the best
+    verified plan is kept, and every corridor recorded."""
     scenario = session.scenario
     records = [CorridorRecord("the no-rules solve's (or the stealthy grid route)", None, None,
                               None, None if first is None else first.result.objective,
@@ -173,35 +174,27 @@ def _other_corridors(session: PlannerSession, opts: Options, no_rules: ocp.Resul
                                   session.weights)
         session.record(StageRecord("corridor search", time.perf_counter() - t0,
                                    detail=f"{count(len(found), 'corridor')} found"))
-        speed = 0.5 * (scenario.uav.speed_min_mps + scenario.uav.speed_max_mps)
+        todo = []
         for k, c in enumerate(found, start=1):
-            record = CorridorRecord(f"corridor {k}", c.length_m / 1e3, c.exposures, c.cost,
-                                    None, "none")
-            records.append(record)
+            records.append(CorridorRecord(f"corridor {k}", c.length_m / 1e3, c.exposures,
+                                          c.cost, None, "none"))
             if first is not None and _same_corridor(c, first):
-                record.note = "the first plan's corridor: not planned again"
+                records[-1].note = "the first plan's corridor: not planned again"
+            else:
+                todo.append((k, c))
+        jobs = min(workers(scenario.solver.corridor_jobs), len(todo))
+        planned = _corridors_in_workers(session, opts, todo, jobs) if jobs > 1 else \
+            _corridors_in_turn(session, opts, todo)
+        for (k, _), (plan_k, why) in zip(todo, planned, strict=True):
+            record = records[k]
+            if plan_k is None:
+                record.note = why
                 continue
-            if session.remaining_s() <= 0:
-                record.note = f"{session.budget_name()} spent"
-                continue
-            session.share(1.0 / (len(found) - k + 1))
-            try:
-                # A corridor that never enters quiet-aspect coverage is flown smooth first,
-                # as the stealthy grid route is; one with tracks as its polyline.
-                path = corridor_sampled(c.legs, speed)
-                if c.exposures == 0:
-                    session.reporter.stage(f"corridor {k} stealth solve")
-                    path = session.fly_stealthy(c.legs, f"corridor {k} stealth solve")
-                planned = _along(session, opts, path, no_rules, reroute=False)
-            except PlanningError as exc:
-                record.note = str(exc)
-                continue
-            finally:
-                session.share(1.0)
-            record.objective, record.verdict = planned.result.objective, planned.verdict.label
-            record.flown_km = _flown_km(planned)
-            if best is None or _better(planned, best):
-                best = planned
+            plan_k.no_rules = no_rules
+            record.objective, record.verdict = plan_k.result.objective, plan_k.verdict.label
+            record.flown_km = _flown_km(plan_k)
+            if best is None or _better(plan_k, best):
+                best = plan_k
     if best is None:
         # A share running out says nothing of the scenario: the diagnosis says more.
         raise failure if failure is not None and not isinstance(failure, BudgetSpent) \
@@ -209,6 +202,52 @@ def _other_corridors(session: PlannerSession, opts: Options, no_rules: ocp.Resul
     best.corridors = records
     best.stages = session.stages
     return best
+
+
+def _corridors_in_turn(session: PlannerSession, opts: Options, todo) -> list:
+    """(plan or None, why not) of each corridor, one after another, each given an equal
+    part of what is left of the budget."""
+    out = []
+    for n, (k, c) in enumerate(todo):
+        if session.remaining_s() <= 0:
+            out.append((None, f"{session.budget_name()} spent"))
+            continue
+        session.share(1.0 / (len(todo) - n))
+        try:
+            out.append((_plan_corridor(session, k, c.legs, c.exposures,
+                                       opts.candidate_budget), ""))
+        except PlanningError as exc:
+            out.append((None, str(exc)))
+        finally:
+            session.share(1.0)
+    return out
+
+
+def _corridors_in_workers(session: PlannerSession, opts: Options, todo, jobs: int) -> list:
+    """As ``_corridors_in_turn``, ``jobs`` corridors at a time in worker processes, each
+    given an even part of what is left when it starts (``processes.in_order``)."""
+    session.reporter.stage(f"corridors {', '.join(str(k) for k, _ in todo)} in {jobs} "
+                           "worker processes")
+    calls = [(session.scenario, session.weights, k, c.legs, c.exposures,
+              opts.candidate_budget, session.lead_in_s) for k, c in todo]
+    out = []
+    for saved, why, stages in in_order(session, _corridor_in_worker, jobs, calls, "corridor",
+                                       shared_out=True):
+        _take_stages(session, stages)
+        out.append((None if saved is None else session.restore(saved), why))
+    return out
+
+
+def _plan_corridor(session: PlannerSession, k: int, legs, exposures: int,
+                   candidate_budget: int | None) -> Plan:
+    """Corridor ``k``'s plan.  One that never enters quiet-aspect coverage is flown smooth
+    first, as the stealthy grid route is; one with tracks as its polyline."""
+    speed = 0.5 * (session.scenario.uav.speed_min_mps + session.scenario.uav.speed_max_mps)
+    path = corridor_sampled(legs, speed)
+    if exposures == 0:
+        session.reporter.stage(f"corridor {k} stealth solve")
+        path = session.fly_stealthy(legs, f"corridor {k} stealth solve")
+    return _along(session, candidate_budget, path, None, reroute=False)
 
 
 def _flown_km(plan: Plan) -> float:
@@ -224,7 +263,7 @@ def _same_corridor(c, plan: Plan) -> bool:
     return bool(gaps.max() <= SAME_CORRIDOR_M)
 
 
-def _along(session: PlannerSession, opts: Options, path: Sampled,
+def _along(session: PlannerSession, candidate_budget: int | None, path: Sampled,
            no_rules: ocp.Result | None, reroute: bool = True) -> Plan:
     """The radar stages, scheduled along ``path`` (or, with ``reroute``, the stealthy
     grid route, when the path sits in quiet-aspect coverage too long)."""
@@ -234,7 +273,7 @@ def _along(session: PlannerSession, opts: Options, path: Sampled,
     session.reporter.stage("schedule")
     profile, samples = session.profile(source)
     arcs = samples[3]
-    tried, crossings, manual = session.candidates(profile, arcs, opts.candidate_budget)
+    tried, crossings, manual = session.candidates(profile, arcs, candidate_budget)
     solver = scenario.solver
     best: Plan | None = None
     records: list[CandidateRecord] = []
@@ -266,11 +305,6 @@ def _along(session: PlannerSession, opts: Options, path: Sampled,
     return best
 
 
-def workers(jobs: int) -> int:
-    """``solver.candidate_jobs``: 0 is one worker per core."""
-    return jobs if jobs > 0 else max(1, os.cpu_count() or 1)
-
-
 def serial_candidates(session: PlannerSession, tried, shared):
     """Each candidate's (record, verified plan or None) in order; None once the budget
     is spent."""
@@ -291,49 +325,50 @@ def serial_candidates(session: PlannerSession, tried, shared):
 
 def parallel_candidates(session: PlannerSession, tried, shared, jobs: int):
     """As ``serial_candidates``, the candidates solved at once in ``jobs`` worker
-    processes (IPOPT is not thread-safe) and handed back in order, so the plan kept is
-    the serial search's; the workers are stopped when the caller closes the generator
-    (a candidate won and the rest are not needed)."""
-    import multiprocessing
-
+    processes and handed back in order, so the plan kept is the serial search's; the
+    workers are stopped when the caller closes the generator (a candidate won and the
+    rest are not needed)."""
     session.reporter.stage(f"candidates 1-{len(tried)} in {jobs} worker processes")
-    # What the workers may use is what is left here (of a corridor's share, too).
-    spent = session.scenario.solver.planning_budget_s - session.remaining_s()
-    context = multiprocessing.get_context("spawn")
-    pool = context.Pool(jobs)
-    try:
-        pending = [pool.apply_async(_candidate_in_worker, (
-            session.scenario, session.weights, spent, cand, shared, session.lead_in_s))
-            for cand in tried]
-        for k, job in enumerate(pending, start=1):
-            while not job.ready():
-                job.wait(2.0)
-                if session.reporter.stopped():
-                    raise Interrupted(f"stopped while candidate {k} was solved")
-            outcome = job.get()
-            if outcome is None:
-                yield None
-                return
-            record, saved, stages = outcome
-            session.stages.extend(stages)
-            for stage in stages:
-                session.reporter.finished(stage)
-            yield record, None if saved is None else session.restore(saved)
-    finally:
-        pool.terminate()
-        pool.join()
+    calls = [(session.scenario, session.weights, cand, shared, session.lead_in_s)
+             for cand in tried]
+    for outcome in in_order(session, _candidate_in_worker, jobs, calls, "candidate"):
+        if outcome is None:
+            yield None
+            return
+        record, saved, stages = outcome
+        _take_stages(session, stages)
+        yield record, None if saved is None else session.restore(saved)
 
 
-def _candidate_in_worker(scenario: Scenario, weights, spent_s: float, cand, shared,
+def _candidate_in_worker(budget, scenario: Scenario, weights, cand, shared,
                          lead_in_s: float = 0.0):
     """One candidate in a worker process: (record, portable plan or None, its stages)."""
-    session = PlannerSession(scenario, build_world(scenario), weights, lead_in_s=lead_in_s)
-    session.started -= spent_s   # the budget is the whole command's
+    session = worker_session(scenario, weights, budget, lead_in_s)
     try:
         record, candidate = session.try_candidate(cand, *shared)
     except BudgetSpent:
         return None
     return record, None if candidate is None else session.portable(candidate), session.stages
+
+
+def _corridor_in_worker(budget, scenario: Scenario, weights, k: int, legs, exposures: int,
+                        candidate_budget: int | None, lead_in_s: float = 0.0):
+    """Corridor ``k`` planned in a worker process: (portable plan or None, what failed,
+    its stages).  Its candidates are solved one after another there."""
+    serial = scenario.model_copy(update={"solver": scenario.solver.model_copy(
+        update={"candidate_jobs": 1})})
+    session = worker_session(serial, weights, budget, lead_in_s)
+    try:
+        planned = _plan_corridor(session, k, legs, exposures, candidate_budget)
+    except PlanningError as exc:
+        return None, str(exc), session.stages
+    return session.portable(planned), "", session.stages
+
+
+def _take_stages(session: PlannerSession, stages: list[StageRecord]) -> None:
+    session.stages.extend(stages)
+    for stage in stages:
+        session.reporter.finished(stage)
 
 
 def _better(a: Plan, b: Plan) -> bool:

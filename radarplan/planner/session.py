@@ -219,9 +219,9 @@ class PlannerSession:
     def remaining_s(self) -> float:
         """What is left of the planning budget, which bounds the whole run (and of the
         current corridor's share of it)."""
-        return min(self._left_s())
+        return min(self.left_s())
 
-    def _left_s(self) -> tuple[float, float]:
+    def left_s(self) -> tuple[float, float]:
         """(left of the whole run's budget, left of the share: inf without one)."""
         now = time.perf_counter()
         share = np.inf if self.share_ends is None else self.share_ends - now
@@ -230,7 +230,7 @@ class PlannerSession:
 
     def budget_name(self) -> str:
         """The budget that runs out first: the whole run's or the corridor's share."""
-        run, share = self._left_s()
+        run, share = self.left_s()
         if share < run:
             return "this corridor's share of the planning budget"
         return f"planning budget {self.scenario.solver.planning_budget_s:g} s"
