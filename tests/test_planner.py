@@ -245,6 +245,18 @@ def test_the_planning_budget_bounds_the_whole_run(tmp_path):
     assert time.perf_counter() - start < 30.0
 
 
+def test_a_run_whose_every_stage_fails_early_says_the_budget_was_not_what_ended_it(tmp_path):
+    # Five IPOPT iterations per solve cannot converge: the run stops within seconds of a
+    # 900 s budget, and the answer says how much of it was left.
+    import re
+    path = _scenario(tmp_path, **{"solver.max_iterations": 5})
+    result, _ = _solve(tmp_path, path, "--no-plots")
+    assert result.exit_code == 4, result.output
+    left = re.search(r"no plan found with (\d+) s of the budget left", result.output)
+    assert left is not None and 800 < int(left.group(1)) <= 900, result.output
+    assert "within the budget" not in result.output
+
+
 def test_a_corridor_share_is_its_fraction_of_what_is_left_and_never_more():
     from radarplan.planner.session import PlannerSession
 

@@ -518,8 +518,11 @@ class PlannerSession:
             what += f", worst: {last.detail}"
         if self.hardest:
             what += f"; {self.hardest}"
-        return (f"no plan found within the budget ({what}); this is not a proof of "
-                "infeasibility (docs/planner.md says what is)")
+        # Every candidate can fail with time to spare: the budget is then not what ended it.
+        left = self.remaining_s()
+        when = "within the budget" if left <= 0 else f"with {left:.0f} s of the budget left"
+        return (f"no plan found {when} ({what}); this is not a proof of infeasibility "
+                "(docs/planner.md says what is)")
 
 
 def manual_phases(scenario: Scenario) -> list[list[str]] | None:
