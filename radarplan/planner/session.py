@@ -519,8 +519,10 @@ class PlannerSession:
         if self.hardest:
             what += f"; {self.hardest}"
         # Every candidate can fail with time to spare: the budget is then not what ended it.
+        # A solve stopped for time stops with the next iteration's time still left.
         left = self.remaining_s()
-        when = "within the budget" if left <= 0 else f"with {left:.0f} s of the budget left"
+        spent = left <= 0 or (last is not None and last.status == "time_limit")
+        when = "within the budget" if spent else f"with {left:.0f} s of the budget left"
         return (f"no plan found {when} ({what}); this is not a proof of infeasibility "
                 "(docs/planner.md says what is)")
 
