@@ -570,7 +570,7 @@ def test_what_is_kept_back_of_the_budget_is_not_left_to_the_stages_before():
 def test_a_worker_counts_the_time_it_waited_for_a_process_against_the_budget():
     import time
 
-    from radarplan.planner.processes import worker_session
+    from radarplan.planner.processes import Handout, worker_session
     s = load_scenario(SMALL)
     budget = s.solver.planning_budget_s
     # Handed out 100 s into the run, started 30 s later: 130 s of the budget are gone,
@@ -578,17 +578,17 @@ def test_a_worker_counts_the_time_it_waited_for_a_process_against_the_budget():
     # what is left, (budget - 130) / 4.
     weights = s.objective.resolved()
     handed_out = time.time() - 30.0
-    session = worker_session(s, weights, (100.0, handed_out, 40.0, None, 1.0))
+    session = worker_session(s, weights, Handout(100.0, handed_out, reserved_s=40.0))
     assert budget - 170.0 - 1.0 < session.remaining_s() <= budget - 170.0
-    shared = worker_session(s, weights, (100.0, handed_out, 0.0, 50.0, 1.0))
+    shared = worker_session(s, weights, Handout(100.0, handed_out, share_s=50.0))
     assert 19.0 < shared.remaining_s() <= 20.0
     assert shared.budget_name() == "this corridor's share of the planning budget"
-    quarter = worker_session(s, weights, (100.0, handed_out, 0.0, None, 0.25))
+    quarter = worker_session(s, weights, Handout(100.0, handed_out, fraction=0.25))
     assert (budget - 130.0) / 4 - 1.0 < quarter.remaining_s() <= (budget - 130.0) / 4
 
 
-def _fraction_and_value(budget, value):
-    return budget[4], value
+def _fraction_and_value(handout, value):
+    return handout.fraction, value
 
 
 def test_corridors_in_workers_share_what_is_left_evenly_among_those_not_finished():

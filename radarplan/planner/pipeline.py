@@ -11,7 +11,7 @@ from radarplan import ocp
 from radarplan.planner import route_search
 from radarplan.planner.corridor import sampled as corridor_sampled
 from radarplan.planner.formulation import weight_parameter
-from radarplan.planner.processes import in_order, worker_session, workers
+from radarplan.planner.processes import even_share, in_order, worker_session, workers
 from radarplan.planner.session import (
     BudgetSpent,
     CandidateRecord,
@@ -205,14 +205,14 @@ def _other_corridors(session: PlannerSession, opts: Options, no_rules: ocp.Resul
 
 
 def _corridors_in_turn(session: PlannerSession, opts: Options, todo) -> list:
-    """(plan or None, why not) of each corridor, one after another, each given an equal
-    part of what is left of the budget."""
+    """(plan or None, why not) of each corridor, one after another, each given its
+    ``even_share`` of what is left of the budget."""
     out = []
-    for n, (k, c) in enumerate(todo):
+    for n, (k, c) in enumerate(todo, start=1):
         if session.remaining_s() <= 0:
             out.append((None, f"{session.budget_name()} spent"))
             continue
-        session.share(1.0 / (len(todo) - n))
+        session.share(even_share(n, len(todo), 1))
         try:
             out.append((_plan_corridor(session, k, c.legs, c.exposures,
                                        opts.candidate_budget), ""))
@@ -340,10 +340,10 @@ def parallel_candidates(session: PlannerSession, tried, shared, jobs: int):
         yield record, None if saved is None else session.restore(saved)
 
 
-def _candidate_in_worker(budget, scenario: Scenario, weights, cand, shared,
+def _candidate_in_worker(handout, scenario: Scenario, weights, cand, shared,
                          lead_in_s: float = 0.0):
     """One candidate in a worker process: (record, portable plan or None, its stages)."""
-    session = worker_session(scenario, weights, budget, lead_in_s)
+    session = worker_session(scenario, weights, handout, lead_in_s)
     try:
         record, candidate = session.try_candidate(cand, *shared)
     except BudgetSpent:
@@ -351,13 +351,13 @@ def _candidate_in_worker(budget, scenario: Scenario, weights, cand, shared,
     return record, None if candidate is None else session.portable(candidate), session.stages
 
 
-def _corridor_in_worker(budget, scenario: Scenario, weights, k: int, legs, exposures: int,
+def _corridor_in_worker(handout, scenario: Scenario, weights, k: int, legs, exposures: int,
                         candidate_budget: int | None, lead_in_s: float = 0.0):
     """Corridor ``k`` planned in a worker process: (portable plan or None, what failed,
     its stages).  Its candidates are solved one after another there."""
     serial = scenario.model_copy(update={"solver": scenario.solver.model_copy(
         update={"candidate_jobs": 1})})
-    session = worker_session(serial, weights, budget, lead_in_s)
+    session = worker_session(serial, weights, handout, lead_in_s)
     try:
         planned = _plan_corridor(session, k, legs, exposures, candidate_budget)
     except PlanningError as exc:

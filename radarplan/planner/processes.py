@@ -7,6 +7,7 @@ import multiprocessing
 import os
 import time
 from collections.abc import Callable, Iterator
+from dataclasses import dataclass
 
 from radarplan.interrupt import Interrupted
 from radarplan.planner.session import PlannerSession
@@ -21,24 +22,38 @@ def workers(jobs: int) -> int:
     return jobs if jobs > 0 else max(1, os.cpu_count() or 1)
 
 
+def even_share(k: int, n: int, jobs: int) -> float:
+    """The fraction of what is left that the k-th of n calls may use when it starts on
+    ``jobs`` workers: jobs / (calls not finished then).  The first ``jobs`` start
+    together, a later one when k - jobs are done; 1 / (n - k + 1) one after another, all
+    of it for the last."""
+    return min(1.0, jobs / (n - max(k - jobs, 0)))
+
+
+@dataclass(frozen=True)
+class Handout:
+    """What a worker's session needs to spend the parent's budget."""
+    spent_s: float            # of the budget, when the work was handed out
+    handed_out: float         # time.time() then: the wall clock, which processes share
+    reserved_s: float = 0.0   # kept back for a stage still to come
+    share_s: float | None = None   # left of the parent's share then (None: no share)
+    fraction: float = 1.0     # of what is left when the work starts
+
+
 def in_order(session: PlannerSession, task: Callable, jobs: int, calls: list[tuple],
              what: str, shared_out: bool = False) -> Iterator:
-    """``task(budget, *args)`` for each ``args`` of ``calls`` in ``jobs`` processes, the
+    """``task(handout, *args)`` for each ``args`` of ``calls`` in ``jobs`` processes, the
     results yielded in order; the workers are stopped when the caller closes the
-    generator.  ``budget`` is what a worker's session needs to count the parent's budget
-    (``worker_session``).  With ``shared_out`` the k-th of n calls may use
-    jobs / (calls not finished when it starts) of what is left then: jobs / n for the
-    first ``jobs``, n - (k - jobs) unfinished for a later one, which starts when k - jobs
-    are done (1 / (n - k + 1) when jobs is 1; all of it for the last)."""
+    generator.  With ``shared_out`` each call gets its ``even_share`` of what is left."""
     left = session.left_s()[1]
-    outer = None if left == float("inf") else left
     n = len(calls)
     pool = multiprocessing.get_context("spawn").Pool(jobs)
     try:
         # The pool hands the calls out in the order they are submitted.
-        pending = [pool.apply_async(task, ((
-            time.perf_counter() - session.started, time.time(), session.reserved_s, outer,
-            min(1.0, jobs / (n - max(k - jobs, 0))) if shared_out else 1.0), *args))
+        pending = [pool.apply_async(task, (Handout(
+            time.perf_counter() - session.started, time.time(), session.reserved_s,
+            None if left == float("inf") else left,
+            even_share(k, n, jobs) if shared_out else 1.0), *args))
             for k, args in enumerate(calls, start=1)]
         told = set()
         for k, job in enumerate(pending, start=1):
@@ -56,18 +71,17 @@ def in_order(session: PlannerSession, task: Callable, jobs: int, calls: list[tup
         pool.join()
 
 
-def worker_session(scenario: Scenario, weights: dict[str, float], budget: tuple,
+def worker_session(scenario: Scenario, weights: dict[str, float], handout: Handout,
                    lead_in_s: float = 0.0) -> PlannerSession:
-    """A session in a worker that spends the parent's budget (and share of it): what was
-    spent when the work was handed out, and the time it then waited for a free worker (on
-    the wall clock, which processes share); then ``fraction`` of what is left."""
-    spent_s, handed_out, reserved_s, share_s, fraction = budget
+    """A session in a worker that spends the parent's budget (and share of it), its wait
+    for a free worker counted; then its fraction of what is left."""
     session = PlannerSession(scenario, build_world(scenario), weights, lead_in_s=lead_in_s)
-    waited = max(time.time() - handed_out, 0.0)
-    session.started -= spent_s + waited
-    session.reserved_s = reserved_s
-    if share_s is not None:
-        session.share_ends = time.perf_counter() + share_s - waited
-    if fraction < 1.0:
-        session.share_ends = time.perf_counter() + fraction * max(session.remaining_s(), 0.0)
+    waited = max(time.time() - handout.handed_out, 0.0)
+    session.started -= handout.spent_s + waited
+    session.reserved_s = handout.reserved_s
+    if handout.share_s is not None:
+        session.share_ends = time.perf_counter() + handout.share_s - waited
+    if handout.fraction < 1.0:
+        session.share_ends = time.perf_counter() + handout.fraction * max(
+            session.remaining_s(), 0.0)
     return session
