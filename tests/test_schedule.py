@@ -191,3 +191,73 @@ def test_the_sight_rate_is_speed_over_range_abeam(tmp_path):
         x = np.vstack([200.0 * t, 0 * t, 1000.0 + 0 * t, 200.0 + 0 * t, turn_rate * t, 0 * t])
         prof = profile_of(world, t, x, [float(t[-1])], ARCS)
         assert prof.sight_rate[0, 500] == pytest.approx(-200.0 / 50e3, rel=1e-3)
+
+
+def _stray(detected_s: float):
+    """S 0-100, E 100-110, S 110-300, E 300-310, S 310-400, sampled each second; radar 0
+    at 50 deg until ``detected_s``, on the 60 deg peak (Pd 0.5) for 2 s, then at 65 deg;
+    radar 1 held in a sector in the middle phase and swept there too; radar 2 changes arc
+    in the first phase, never detected."""
+    from radarplan.planner.types import PhasePlan, Schedule, Sector
+    from radarplan.scenario import PhaseKind
+    held = Sector(1, np.radians(240.0), np.radians(57.5))
+    kinds = [PhaseKind.STEALTH, PhaseKind.EXPOSURE] * 2 + [PhaseKind.STEALTH]
+    schedule = Schedule([PhasePlan(k, 0, sectors=(held,) if i == 2 else ())
+                         for i, k in enumerate(kinds)])
+    ends = [100.0, 110.0, 300.0, 310.0, 400.0]
+    t = np.arange(0.0, 401.0)
+    phase = np.searchsorted(ends, t)
+    on = (t >= detected_s) & (t <= detected_s + 2)
+    az0 = np.where(t < detected_s, 50.0, np.where(on, 60.0, 65.0))
+    az1 = np.where(on, 300.0, 250.0)
+    az2 = np.where(t < 50, 100.0, 30.0)
+    pd = np.vstack([np.where(on, 0.5, 0.01), np.where(on, 0.9, 0.0), np.zeros_like(t)])
+    return schedule, ends, (t, phase, pd, np.vstack([az0, az1, az2])), held
+
+
+# Peaks at 60, 180 and 300 deg: quiet arcs about 0, 120 and 240 deg, 58 deg either side.
+STRAY_ARCS = [(0.0, np.radians(58.0)), (np.radians(120.0), np.radians(58.0)),
+              (np.radians(240.0), np.radians(58.0))]
+
+
+def test_a_stray_peak_crossing_with_t_loss_either_side_becomes_an_exposure():
+    from radarplan.planner.schedule import mend_stray_crossings
+    schedule, ends, flown, held = _stray(200.0)
+    out, new_ends = mend_stray_crossings(schedule, ends, flown, STRAY_ARCS, P_LOW,
+                                         T_LOSS, T_EXPOSURE)
+    # Detected 200-202 s: a 4 s exposure 199-203 s, 89 s after the exposure before it and
+    # 97 s before the next (both over t_loss 60 s).
+    assert [p.kind.value for p in out.phases] == ["stealth", "exposure"] * 3 + ["stealth"]
+    assert new_ends == pytest.approx([100.0, 110.0, 199.0, 203.0, 300.0, 310.0, 400.0])
+    before, exposure, after = out.phases[2:5]
+    assert exposure.sectors == ()
+    # Either side, radar 0 is held in the arc it keeps there: 50 deg, then 65 deg.
+    assert [s.radar for s in before.sectors] == [1, 0] and before.sectors[0] == held
+    assert before.sectors[1].centre_rad == pytest.approx(0.0)
+    assert after.sectors[1].centre_rad == pytest.approx(np.radians(120.0))
+    assert after.sectors[1].half_rad == pytest.approx(np.radians(57.5))
+    assert schedule.phases[2].sectors == (held,)   # the schedule given is left as it was
+
+
+def test_a_stray_peak_crossing_too_near_an_exposure_gets_a_sector_in_the_arc_kept_most():
+    from radarplan.planner.schedule import mend_stray_crossings
+    schedule, ends, flown, held = _stray(150.0)
+    out, new_ends = mend_stray_crossings(schedule, ends, flown, STRAY_ARCS, P_LOW,
+                                         T_LOSS, T_EXPOSURE)
+    # 149 s is 39 s after the exposure before: no exposure fits.  Radar 0 spends 40 s of
+    # the phase at 50 deg and 147 s at 65 deg: held in the arc round 120 deg.
+    assert new_ends == ends
+    assert out.phases[0].sectors == ()
+    [kept, added] = out.phases[2].sectors
+    assert kept == held and added.radar == 0
+    assert added.centre_rad == pytest.approx(np.radians(120.0))
+
+
+def test_detections_in_a_quiet_arc_are_no_stray_crossing():
+    from radarplan.planner.schedule import mend_stray_crossings
+    schedule, ends, (t, phase, pd, az), _ = _stray(200.0)
+    # Radar 0 detected at 50 deg (the base curve, not a peak): the mesh's business.
+    quiet = np.where((t >= 120) & (t <= 122), 0.5, 0.0)
+    flown = (t, phase, np.vstack([quiet, np.zeros_like(t), np.zeros_like(t)]), az)
+    assert mend_stray_crossings(schedule, ends, flown, STRAY_ARCS, P_LOW, T_LOSS,
+                                T_EXPOSURE) is None

@@ -30,7 +30,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from radarplan.planner import turns
-from radarplan.planner.profile import Profile, beyond_arc, first_arc
+from radarplan.planner.profile import Profile, arc_index, beyond_arc, first_arc
 from radarplan.planner.types import PhasePlan, Schedule, Sector
 from radarplan.scenario import PhaseKind
 from radarplan.verify import above_intervals, merge_close
@@ -441,3 +441,80 @@ def _assign_sectors(schedule: Schedule, ends: list[float], profile: Profile,
             sectors.append(Sector(r, centre, max(half - SECTOR_MARGIN_RAD, 0.0)))
         plan.sectors = tuple(sectors)
         start = end
+
+
+def mend_stray_crossings(schedule: Schedule, ends: list[float], flown, arcs, p_low: float,
+                         t_loss: float, t_exposure: float
+                         ) -> tuple[Schedule, list[float]] | None:
+    """``schedule`` (phase end times ``ends``) mended where a radar with no sector in a
+    stealth phase was detected with its aspect on a peak, on a flown plan ``flown`` =
+    (t, phase index, per radar Pd, per radar azimuth in degrees); None when none was.
+
+    Sectors go to the radars a peak reaches along the guess, but the solve moves the path:
+    a radar the guess kept out of a peak's reach may be in it on the plan, and with no
+    sector its aspect may sit on the peak, or sweep it, between two nodes.  Where the
+    detections fit one exposure of at most 0.8 t_exposure with t_loss of stealth either
+    side, the phase is split there by a new exposure (a far radar's slow crossing, which
+    the plan already flies); otherwise the radar gets a sector holding the quiet arc it
+    spent most of the phase in (the one nearest its aspect if none), so the crossing moves
+    to an exposure beside the phase.  Returns the mended schedule and its end times.
+    """
+    t, phase_index, pd, azimuth_deg = flown
+    aspect = np.radians(azimuth_deg)
+    arc = arc_index(aspect, arcs)
+    phases, new_ends, changed = [], [], False
+    exposure_ends = [e for plan, e in zip(schedule.phases, ends, strict=True)
+                     if plan.kind == PhaseKind.EXPOSURE]
+    exposure_starts = [ends[i - 1] if i else 0.0 for i, plan in enumerate(schedule.phases)
+                       if plan.kind == PhaseKind.EXPOSURE]
+    for i, plan in enumerate(schedule.phases):
+        t0, tf = (ends[i - 1] if i else 0.0), ends[i]
+        inside = phase_index == i
+        stray = [] if plan.kind != PhaseKind.STEALTH else [
+            r for r in range(pd.shape[0]) if r not in {sec.radar for sec in plan.sectors}
+            and ((pd[r, inside] > p_low) & (arc[r, inside] < 0)).any()]
+        if not stray:
+            phases.append(replace(plan))
+            new_ends.append(tf)
+            continue
+        changed = True
+        seen = inside & np.any((pd[stray] > p_low) & (arc[stray] < 0), axis=0)
+        a, b = float(t[seen].min()) - 1.0, float(t[seen].max()) + 1.0
+        before = max((e for e in exposure_ends if e <= t0 + 1e-6), default=None)
+        after = min((e for e in exposure_starts if e >= tf - 1e-6), default=None)
+        fits = (b - a <= 0.8 * t_exposure and a - t0 >= MIN_STEALTH_S
+                and tf - b >= MIN_STEALTH_S
+                and (before is None or a - before >= t_loss)
+                and (after is None or after - b >= t_loss))
+        if fits:
+            for lo, hi, kind in ((t0, a, PhaseKind.STEALTH), (a, b, PhaseKind.EXPOSURE),
+                                 (b, tf, PhaseKind.STEALTH)):
+                part = replace(plan, kind=kind, duration_guess_s=hi - lo,
+                               sectors=() if kind == PhaseKind.EXPOSURE else plan.sectors)
+                if kind == PhaseKind.STEALTH:
+                    part.sectors += _held_arcs(stray, arc, (t >= lo) & (t <= hi) & inside,
+                                               aspect, arcs)
+                phases.append(part)
+                new_ends.append(hi)
+            exposure_starts.append(a)
+            exposure_ends.append(b)
+        else:
+            phases.append(replace(plan, sectors=plan.sectors + _held_arcs(
+                stray, arc, inside, aspect, arcs)))
+            new_ends.append(tf)
+    return (Schedule(phases), new_ends) if changed else None
+
+
+def _held_arcs(radars, arc, inside, aspect, arcs) -> tuple[Sector, ...]:
+    """A sector for each radar in the quiet arc it spent most of ``inside`` in (the one
+    nearest its aspect when it spent none in any)."""
+    out = []
+    for r in radars:
+        if not inside.any():
+            continue
+        known = arc[r, inside][arc[r, inside] >= 0]
+        k = int(np.bincount(known).argmax()) if known.size else int(np.argmin(
+            [beyond_arc(aspect[r, inside], c, h).min() for c, h in arcs]))
+        centre, half = arcs[k]
+        out.append(Sector(r, centre, max(half - SECTOR_MARGIN_RAD, 0.0)))
+    return tuple(out)

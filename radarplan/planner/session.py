@@ -32,6 +32,7 @@ from radarplan.planner.schedule import (
     build_schedule,
     find_crossings,
     manual_schedule,
+    mend_stray_crossings,
     search_order,
 )
 from radarplan.planner.types import PhasePlan, Sampled, Schedule
@@ -469,21 +470,46 @@ class PlannerSession:
         for round_no in range(1, self.scenario.solver.mesh_max_rounds + 1):
             if plan.won:
                 return plan
-            bad = [t for a, b in plan.verdict.stealth_violations for t in (a, b)]
-            halve = {ph.name: [t for t in bad if ph.t0 <= t <= ph.tf]
-                     for ph in plan.result.phases}
-            finer = ocp.refine_problem(plan.result.problem, plan.result, rule, halve)
-            if finer is None:
-                return plan
+            schedule, guess = plan.schedule, plan.result
+            step = f"mesh refined (round {round_no})"
+            mended = self._mend_stray_crossings(plan)
+            if mended is not None:
+                # A finer mesh cannot stop a peak swept between two nodes: an exposure
+                # there or a sector can.
+                schedule, problem, guess = mended
+                step = f"stray peak crossings mended (round {round_no})"
+            else:
+                bad = [t for a, b in plan.verdict.stealth_violations for t in (a, b)]
+                halve = {ph.name: [t for t in bad if ph.t0 <= t <= ph.tf]
+                         for ph in plan.result.phases}
+                problem = ocp.refine_problem(plan.result.problem, plan.result, rule, halve)
+                if problem is None:
+                    return plan
             label = f"refine round {round_no}"
             self.reporter.stage(label)
-            result = self.solve(finer, plan.result, label, warm_start=True)
+            result = self.solve(problem, guess, label, warm_start=mended is None)
             if not result.success:
                 return plan
-            plan = self.verify(plan.schedule, result,
-                               plan.continuation + [f"mesh refined (round {round_no})"],
-                               plan.rules)
+            plan = self.verify(schedule, result, plan.continuation + [step], plan.rules)
         return plan
+
+    def _mend_stray_crossings(self, plan: Plan):
+        """(schedule, problem, guess) with the plan's stray peak crossings mended
+        (``schedule.mend_stray_crossings``), or None when it has none."""
+        if not plan.rules or plan.schedule.phases[0].kind == PhaseKind.FREE:
+            return None
+        track, game = plan.track, self.scenario.game
+        ends = [ph.tf for ph in plan.result.phases]
+        mended = mend_stray_crossings(plan.schedule, ends, (track.t, track.phase_index,
+                                      track.pd, track.azimuth_deg),
+                                      quiet_arcs(self.world.rcs), game.p_low, game.t_loss_s,
+                                      game.t_exposure_s)
+        if mended is None:
+            return None
+        schedule, new_ends = mended
+        path = self.sampled(plan.result)
+        guess = guesses.split(schedule, path.t, path.x, path.u, path.leg_ends, new_ends)
+        return schedule, self.problem(schedule), guess
 
     def hardest_radar(self, schedule: Schedule, result: ocp.Result) -> str:
         """Which radar the failed plan's stealth phases fail most at their nodes: the
