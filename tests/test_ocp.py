@@ -503,3 +503,15 @@ def test_a_portable_result_restores_in_another_process_to_the_same_trajectory():
         assert a.layout.phase.mesh == b.layout.phase.mesh
     assert back.objective == r.objective and back.parameters == {"k": 3.0}
     assert back.status == r.status and back.transcription.method == "lgr"
+
+
+def test_a_mesh_within_another_keeps_its_breaks_and_joins_slivers():
+    other = [(0.0, 10.0, 5), (10.0, 20.0, 6), (20.0, 30.0, 7)]
+    fallback = ocp.Mesh.uniform(2, 4)
+    # [5, 25]: cut at 10 and 20, a quarter and three quarters of the way.
+    mesh = ocp.mesh_within(other, 5.0, 25.0, fallback)
+    assert mesh.nodes == (5, 6, 7) and mesh.breaks == pytest.approx((0.0, 0.25, 0.75, 1.0))
+    # [9.9, 25]: the 0.1 s before 10 is 0.7 % of the span, joined to the next piece.
+    mesh = ocp.mesh_within(other, 9.9, 25.0, fallback)
+    assert mesh.nodes == (6, 7) and mesh.breaks == pytest.approx((0.0, 10.1 / 15.1, 1.0))
+    assert ocp.mesh_within(other, 40.0, 50.0, fallback) == fallback

@@ -230,27 +230,26 @@ def test_a_stray_peak_crossing_with_t_loss_either_side_becomes_an_exposure():
     assert [p.kind.value for p in out.phases] == ["stealth", "exposure"] * 3 + ["stealth"]
     assert new_ends == pytest.approx([100.0, 110.0, 199.0, 203.0, 300.0, 310.0, 400.0])
     before, exposure, after = out.phases[2:5]
-    assert exposure.sectors == ()
-    # Either side, radar 0 is held in the arc it keeps there: 50 deg, then 65 deg.
-    assert [s.radar for s in before.sectors] == [1, 0] and before.sectors[0] == held
-    assert before.sectors[1].centre_rad == pytest.approx(0.0)
-    assert after.sectors[1].centre_rad == pytest.approx(np.radians(120.0))
-    assert after.sectors[1].half_rad == pytest.approx(np.radians(57.5))
+    assert exposure.sectors == () and before.sectors == after.sectors == (held,)
     assert schedule.phases[2].sectors == (held,)   # the schedule given is left as it was
 
 
-def test_a_stray_peak_crossing_too_near_an_exposure_gets_a_sector_in_the_arc_kept_most():
+def test_a_stray_peak_crossing_too_near_an_exposure_is_held_in_its_arc_around_it():
     from radarplan.planner.schedule import mend_stray_crossings
-    schedule, ends, flown, held = _stray(150.0)
-    out, new_ends = mend_stray_crossings(schedule, ends, flown, STRAY_ARCS, P_LOW,
-                                         T_LOSS, T_EXPOSURE)
-    # 149 s is 39 s after the exposure before: no exposure fits.  Radar 0 spends 40 s of
-    # the phase at 50 deg and 147 s at 65 deg: held in the arc round 120 deg.
-    assert new_ends == ends
-    assert out.phases[0].sectors == ()
-    [kept, added] = out.phases[2].sectors
+    schedule, ends, (t, phase, pd, az), held = _stray(150.0)
+    az[0, t >= 158] = 50.0   # back from 65 deg after 5 s
+    out, new_ends = mend_stray_crossings(schedule, ends, (t, phase, pd, az), STRAY_ARCS,
+                                         P_LOW, T_LOSS, T_EXPOSURE)
+    # 149 s is 39 s after the exposure before: no exposure fits.  The phase is cut 10 s
+    # either side of the detections' 149-153 s; in 139-163 s radar 0 spends 17 s at 50
+    # deg and 5 s at 65 deg: held in the arc round 0 deg there, free before and after.
+    assert new_ends == pytest.approx([100.0, 110.0, 139.0, 163.0, 300.0, 310.0, 400.0])
+    assert [p.kind.value for p in out.phases[2:5]] == ["stealth"] * 3
+    assert out.phases[2].sectors == out.phases[4].sectors == (held,)
+    [kept, added] = out.phases[3].sectors
     assert kept == held and added.radar == 0
-    assert added.centre_rad == pytest.approx(np.radians(120.0))
+    assert added.centre_rad == pytest.approx(0.0)
+    assert added.half_rad == pytest.approx(np.radians(57.5))
 
 
 def test_detections_in_a_quiet_arc_are_no_stray_crossing():
@@ -261,3 +260,42 @@ def test_detections_in_a_quiet_arc_are_no_stray_crossing():
     flown = (t, phase, np.vstack([quiet, np.zeros_like(t), np.zeros_like(t)]), az)
     assert mend_stray_crossings(schedule, ends, flown, STRAY_ARCS, P_LOW, T_LOSS,
                                 T_EXPOSURE) is None
+
+
+def _two_strays(first_s: float, second_s: float):
+    """As ``_stray``, with radar 1 unsectored and on the 300 deg peak (from 250 to 320
+    deg) for 2 s from ``second_s``."""
+    schedule, ends, (t, phase, pd, az), _ = _stray(first_s)
+    for plan in schedule.phases:
+        plan.sectors = ()
+    on = (t >= second_s) & (t <= second_s + 2)
+    az[1] = np.where(t < second_s, 250.0, np.where(on, 300.0, 320.0))
+    pd[1] = np.where(on, 0.5, 0.0)
+    return schedule, ends, (t, phase, pd, az)
+
+
+def test_stray_crossings_close_together_share_one_exposure():
+    from radarplan.planner.schedule import mend_stray_crossings
+    schedule, ends, flown = _two_strays(200.0, 205.0)
+    _, new_ends = mend_stray_crossings(schedule, ends, flown, STRAY_ARCS, P_LOW, T_LOSS,
+                                       T_EXPOSURE)
+    # 199-203 s and 204-208 s join into one 9 s exposure (at most 0.8 x 15 = 12 s).
+    assert new_ends == pytest.approx([100.0, 110.0, 199.0, 208.0, 300.0, 310.0, 400.0])
+
+
+def test_of_two_stray_crossings_under_t_loss_apart_only_one_gets_an_exposure():
+    from radarplan.planner.schedule import mend_stray_crossings
+    schedule, ends, (t, phase, pd, az) = _two_strays(170.0, 200.0)
+    az[0, t >= 178] = 50.0   # back from 65 deg after 5 s
+    out, new_ends = mend_stray_crossings(schedule, ends, (t, phase, pd, az), STRAY_ARCS,
+                                         P_LOW, T_LOSS, T_EXPOSURE)
+    # 169-173 s is 59 s after the exposure ending at 110 s: under t_loss, so radar 0 is
+    # held over 159-183 s instead; 199-203 s is 89 s after it and 97 s before the next:
+    # radar 1's exposure.
+    assert new_ends == pytest.approx([100.0, 110.0, 159.0, 183.0, 199.0, 203.0, 300.0,
+                                      310.0, 400.0])
+    assert [p.kind.value for p in out.phases[2:6]] == ["stealth"] * 3 + ["exposure"]
+    # 159-183 s: radar 0 at 50 deg for 17 s and at 65 deg for 5 s.
+    [hold] = out.phases[3].sectors
+    assert hold.radar == 0 and hold.centre_rad == pytest.approx(0.0)
+    assert out.phases[2].sectors == out.phases[4].sectors == out.phases[6].sectors == ()

@@ -8,7 +8,7 @@ from radarplan.ocp.bounds import Bounds
 from radarplan.ocp.cache import SolverCache
 from radarplan.ocp.collocation import METHODS, Collocation, Gauss, Radau
 from radarplan.ocp.guess import Guess
-from radarplan.ocp.mesh import Refinement, refine_mesh, refine_problem
+from radarplan.ocp.mesh import Refinement, mesh_within, refine_mesh, refine_problem
 from radarplan.ocp.problem import (
     BoundaryConstraint,
     Endpoints,
@@ -36,5 +36,6 @@ __all__ = [
     "BoundaryConstraint", "Bounds", "Build", "Collocation", "Endpoints", "Gauss", "Guess", "Link",
     "METHODS", "Mesh", "Parameter", "PathConstraint", "Phase", "PhaseSolution", "Problem",
     "ProblemDefinitionError", "Radau", "Refinement", "Result", "RoundStats", "SolveStats",
-    "Saved", "SolverCache", "Status", "refine_mesh", "refine_problem", "restore", "solve",
+    "Saved", "SolverCache", "Status", "mesh_within", "refine_mesh", "refine_problem",
+    "restore", "solve",
 ]

@@ -121,3 +121,25 @@ def refine_problem(problem: Problem, result, rule: Refinement,
         changed |= mesh != ph.mesh
         phases.append(dataclasses.replace(ph, mesh=mesh))
     return dataclasses.replace(problem, phases=tuple(phases)) if changed else None
+
+
+def mesh_within(intervals: Sequence[tuple[float, float, int]], lo: float, hi: float,
+                fallback: Mesh, shortest: float = 0.01) -> Mesh:
+    """The mesh of a phase spanning [``lo``, ``hi``] cut where ``intervals`` (absolute
+    ``(start, end, nodes)`` of another mesh over the same time) break, each piece with
+    its interval's nodes: a solution moved onto it keeps the kinks at its breaks.  Pieces
+    under ``shortest`` of the span join their neighbour; ``fallback`` when none overlaps."""
+    span = hi - lo
+    pieces = [(max(a, lo), min(b, hi), n) for a, b, n in intervals if b > lo and a < hi]
+    if span <= 0 or not pieces:
+        return fallback
+    breaks, nodes = [0.0], []
+    for _, b, n in pieces:
+        end = (b - lo) / span
+        if nodes and (end - breaks[-1] < shortest or breaks[-1] < shortest):
+            breaks[-1], nodes[-1] = end, max(nodes[-1], n)   # a sliver joins its neighbour
+        else:
+            breaks.append(end)
+            nodes.append(n)
+    breaks[-1] = 1.0
+    return Mesh(tuple(nodes), tuple(breaks))

@@ -18,7 +18,7 @@ from radarplan.ocp.guess import DefaultGuess, Guess, pick
 from radarplan.ocp.mesh import Refinement, interval_errors, refine_problem
 from radarplan.ocp.problem import Problem, ProblemDefinitionError
 from radarplan.ocp.solution import PhaseSolution
-from radarplan.ocp.transcription import Transcription, transcribe
+from radarplan.ocp.transcription import Transcription, layout_phase, transcribe
 
 
 class Status(enum.Enum):
@@ -161,6 +161,16 @@ class Result:
             self.errors = {ph.name: interval_errors(ph, lay.node_fn, p) for ph, lay in
                            zip(self.phases, self.transcription.layouts, strict=True)}
         return self.errors
+
+    def guess_for(self, phase, t0: float, tf: float) -> Guess:
+        """This solution as a guess for ``phase`` spanning [``t0``, ``tf``], sampled at
+        that phase's own nodes (under this result's method): where its mesh breaks where
+        this one's do, the guess is this solution at its nodes, not an interpolation."""
+        lay = layout_phase(phase, METHODS[self.transcription.method], 0)
+        tau = np.unique(np.concatenate([lay.tau_points, lay.tau_col]))
+        t = t0 + (tau + 1.0) * (tf - t0) / 2.0
+        x, u = self.sol(t)
+        return Guess(t, x, u)
 
     def sol(self, t) -> tuple[np.ndarray, np.ndarray]:
         """States and controls at times ``t`` (phases must share state and control names;

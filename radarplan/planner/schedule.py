@@ -452,69 +452,101 @@ def mend_stray_crossings(schedule: Schedule, ends: list[float], flown, arcs, p_l
 
     Sectors go to the radars a peak reaches along the guess, but the solve moves the path:
     a radar the guess kept out of a peak's reach may be in it on the plan, and with no
-    sector its aspect may sit on the peak, or sweep it, between two nodes.  Where the
-    detections fit one exposure of at most 0.8 t_exposure with t_loss of stealth either
-    side, the phase is split there by a new exposure (a far radar's slow crossing, which
-    the plan already flies); otherwise the radar gets a sector holding the quiet arc it
-    spent most of the phase in (the one nearest its aspect if none), so the crossing moves
-    to an exposure beside the phase.  Returns the mended schedule and its end times.
+    sector its aspect may sit on the peak, or sweep it, between two nodes.  Each such
+    radar's detections, in time order, become an exposure (joined to one just made when
+    both fit 0.8 t_exposure) where it leaves t_loss of stealth to every other exposure:
+    a far radar's slow crossing, which the plan already flies.  A radar whose detections
+    get none is held, from STRAY_HOLD_S before them to STRAY_HOLD_S after, in the quiet
+    arc it kept most there: a stealth phase of its own within the stealth run, so the
+    radar stays free elsewhere.  Returns the mended schedule and its end times.
     """
     t, phase_index, pd, azimuth_deg = flown
     aspect = np.radians(azimuth_deg)
     arc = arc_index(aspect, arcs)
+    on_peak = (pd > p_low) & (arc < 0)
+    exposures = [((ends[i - 1] if i else 0.0), e) for i, (plan, e) in
+                 enumerate(zip(schedule.phases, ends, strict=True))
+                 if plan.kind == PhaseKind.EXPOSURE]
     phases, new_ends, changed = [], [], False
-    exposure_ends = [e for plan, e in zip(schedule.phases, ends, strict=True)
-                     if plan.kind == PhaseKind.EXPOSURE]
-    exposure_starts = [ends[i - 1] if i else 0.0 for i, plan in enumerate(schedule.phases)
-                       if plan.kind == PhaseKind.EXPOSURE]
     for i, plan in enumerate(schedule.phases):
         t0, tf = (ends[i - 1] if i else 0.0), ends[i]
         inside = phase_index == i
+        held = {sec.radar for sec in plan.sectors}
         stray = [] if plan.kind != PhaseKind.STEALTH else [
-            r for r in range(pd.shape[0]) if r not in {sec.radar for sec in plan.sectors}
-            and ((pd[r, inside] > p_low) & (arc[r, inside] < 0)).any()]
+            r for r in range(pd.shape[0]) if r not in held and on_peak[r, inside].any()]
         if not stray:
             phases.append(replace(plan))
             new_ends.append(tf)
             continue
         changed = True
-        seen = inside & np.any((pd[stray] > p_low) & (arc[stray] < 0), axis=0)
-        a, b = float(t[seen].min()) - 1.0, float(t[seen].max()) + 1.0
-        before = max((e for e in exposure_ends if e <= t0 + 1e-6), default=None)
-        after = min((e for e in exposure_starts if e >= tf - 1e-6), default=None)
-        fits = (b - a <= 0.8 * t_exposure and a - t0 >= MIN_STEALTH_S
-                and tf - b >= MIN_STEALTH_S
-                and (before is None or a - before >= t_loss)
-                and (after is None or after - b >= t_loss))
-        if fits:
-            for lo, hi, kind in ((t0, a, PhaseKind.STEALTH), (a, b, PhaseKind.EXPOSURE),
-                                 (b, tf, PhaseKind.STEALTH)):
-                part = replace(plan, kind=kind, duration_guess_s=hi - lo,
-                               sectors=() if kind == PhaseKind.EXPOSURE else plan.sectors)
-                if kind == PhaseKind.STEALTH:
-                    part.sectors += _held_arcs(stray, arc, (t >= lo) & (t <= hi) & inside,
-                                               aspect, arcs)
-                phases.append(part)
-                new_ends.append(hi)
-            exposure_starts.append(a)
-            exposure_ends.append(b)
-        else:
-            phases.append(replace(plan, sectors=plan.sectors + _held_arcs(
-                stray, arc, inside, aspect, arcs)))
-            new_ends.append(tf)
+        seen = {r: (float(t[inside & on_peak[r]].min()) - 1.0,
+                    float(t[inside & on_peak[r]].max()) + 1.0) for r in stray}
+        windows = _stray_exposures(sorted(seen.values()), exposures, t0, tf, t_loss,
+                                   t_exposure)
+        exposures += windows
+        holds = {r: (a - STRAY_HOLD_S, b + STRAY_HOLD_S) for r, (a, b) in seen.items()
+                 if not any(lo <= a and b <= hi for lo, hi in windows)}
+        for lo, hi, kind in _segments(t0, tf, windows, holds.values()):
+            part = inside & (t >= lo) & (t <= hi)
+            extra = () if kind == PhaseKind.EXPOSURE else tuple(
+                _held_arc(r, arc, part, aspect, arcs) for r, (a, b) in holds.items()
+                if a < hi and b > lo and part.any())
+            phases.append(replace(plan, kind=kind, duration_guess_s=hi - lo,
+                                  sectors=() if kind == PhaseKind.EXPOSURE
+                                  else plan.sectors + extra))
+            new_ends.append(hi)
     return (Schedule(phases), new_ends) if changed else None
 
 
-def _held_arcs(radars, arc, inside, aspect, arcs) -> tuple[Sector, ...]:
-    """A sector for each radar in the quiet arc it spent most of ``inside`` in (the one
-    nearest its aspect when it spent none in any)."""
-    out = []
-    for r in radars:
-        if not inside.any():
-            continue
-        known = arc[r, inside][arc[r, inside] >= 0]
-        k = int(np.bincount(known).argmax()) if known.size else int(np.argmin(
-            [beyond_arc(aspect[r, inside], c, h).min() for c, h in arcs]))
-        centre, half = arcs[k]
-        out.append(Sector(r, centre, max(half - SECTOR_MARGIN_RAD, 0.0)))
-    return tuple(out)
+STRAY_HOLD_S = 10.0   # a stray radar is held this long either side of its detections
+
+
+def _stray_exposures(seen, exposures, t0: float, tf: float, t_loss: float,
+                     t_exposure: float) -> list[tuple[float, float]]:
+    """Exposure windows for detection windows ``seen`` (in time order) in a stealth phase
+    [t0, tf]: each, or joined to the last made, where it keeps t_loss from the others."""
+    windows: list[tuple[float, float]] = []
+    for a, b in seen:
+        joined = bool(windows) and max(b, windows[-1][1]) - windows[-1][0] <= 0.8 * t_exposure
+        if joined:
+            a, b = windows[-1][0], max(b, windows[-1][1])
+        others = exposures + (windows[:-1] if joined else windows)
+        if (b - a <= 0.8 * t_exposure and a - t0 >= MIN_STEALTH_S and tf - b >= MIN_STEALTH_S
+                and all(a - hi >= t_loss or lo - b >= t_loss for lo, hi in others)):
+            if joined:
+                windows[-1] = (a, b)
+            else:
+                windows.append((a, b))
+    return windows
+
+
+def _segments(t0: float, tf: float, windows, holds):
+    """[t0, tf] cut into (start, end, kind): the exposure ``windows``, and stealth between
+    them cut where a hold starts or ends (no stealth piece under MIN_STEALTH_S)."""
+    cuts = {t0, tf}
+    for lo, hi in holds:
+        for c in (lo, hi):
+            if t0 + MIN_STEALTH_S <= c <= tf - MIN_STEALTH_S and not any(
+                    a - MIN_STEALTH_S < c < b + MIN_STEALTH_S for a, b in windows):
+                cuts.add(c)
+    for a, b in windows:
+        cuts -= {c for c in cuts if a - MIN_STEALTH_S < c < b + MIN_STEALTH_S}
+        cuts |= {a, b}
+    points = sorted(cuts)
+    kept = [points[0]]
+    for c in points[1:]:
+        if c - kept[-1] >= MIN_STEALTH_S or c == tf or any(c in w for w in windows):
+            kept.append(c)
+    exposed = {(a, b) for a, b in windows}
+    return [(lo, hi, PhaseKind.EXPOSURE if (lo, hi) in exposed else PhaseKind.STEALTH)
+            for lo, hi in zip(kept[:-1], kept[1:], strict=True)]
+
+
+def _held_arc(r: int, arc, part, aspect, arcs) -> Sector:
+    """Radar ``r``'s sector in the quiet arc it kept most in ``part`` (the one nearest its
+    aspect when it kept none)."""
+    known = arc[r, part][arc[r, part] >= 0]
+    k = int(np.bincount(known).argmax()) if known.size else int(np.argmin(
+        [beyond_arc(aspect[r, part], c, h).min() for c, h in arcs]))
+    centre, half = arcs[k]
+    return Sector(r, centre, max(half - SECTOR_MARGIN_RAD, 0.0))

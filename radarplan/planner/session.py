@@ -507,9 +507,21 @@ class PlannerSession:
         if mended is None:
             return None
         schedule, new_ends = mended
-        path = self.sampled(plan.result)
-        guess = guesses.split(schedule, path.t, path.x, path.u, path.leg_ends, new_ends)
-        return schedule, self.problem(schedule), guess
+        # The plan is a polynomial on each interval of its mesh, kinked at the breaks: on
+        # a new mesh straddling them, or sampled and interpolated, it is not a solution
+        # any more (corpus-12's mended guess started at a primal infeasibility of 3.6, the
+        # plan itself at 1e-3), so the new phases keep its breaks and nodes.
+        old = [(ph.t0 + a * (ph.tf - ph.t0), ph.t0 + b * (ph.tf - ph.t0), n)
+               for ph, spec in zip(plan.result.phases, plan.result.problem.phases, strict=True)
+               for a, b, n in zip(spec.mesh.breaks[:-1], spec.mesh.breaks[1:], spec.mesh.nodes,
+                                  strict=True)]
+        starts = [0.0, *new_ends[:-1]]
+        phases = [dataclasses.replace(ph, mesh=ocp.mesh_within(old, lo, hi, ph.mesh))
+                  for ph, lo, hi in zip(self.problem(schedule).phases, starts, new_ends,
+                                        strict=True)]
+        guess = {ph.name: plan.result.guess_for(ph, lo, hi)
+                 for ph, lo, hi in zip(phases, starts, new_ends, strict=True)}
+        return schedule, dataclasses.replace(self.problem(schedule), phases=phases), guess
 
     def hardest_radar(self, schedule: Schedule, result: ocp.Result) -> str:
         """Which radar the failed plan's stealth phases fail most at their nodes: the
