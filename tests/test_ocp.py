@@ -1,5 +1,6 @@
 """The generic OCP layer against published optima and analytic solutions."""
 
+import dataclasses
 import math
 
 import casadi as ca
@@ -515,3 +516,18 @@ def test_a_mesh_within_another_keeps_its_breaks_and_joins_slivers():
     mesh = ocp.mesh_within(other, 9.9, 25.0, fallback)
     assert mesh.nodes == (6, 7) and mesh.breaks == pytest.approx((0.0, 10.1 / 15.1, 1.0))
     assert ocp.mesh_within(other, 40.0, 50.0, fallback) == fallback
+
+
+def test_a_solution_moved_onto_a_phase_cut_at_its_breaks_is_the_closed_form_at_the_nodes():
+    r = ocp.solve(lq(6, intervals=4))
+    old = [(k / 4, (k + 1) / 4, 6) for k in range(4)]   # lq's four intervals
+    half = ocp.mesh_within(old, 0.5, 1.0, ocp.Mesh.uniform())
+    assert half.nodes == (6, 6) and half.breaks == pytest.approx((0.0, 0.5, 1.0))
+    phase = dataclasses.replace(r.problem.phases[0], t0=(0.0, 1.0), mesh=half, initial={})
+    guess = r.guess_for(phase, 0.5, 1.0)
+    assert guess.t[0] == pytest.approx(0.5) and guess.t[-1] == pytest.approx(1.0)
+    # x = cosh(1 - t)/cosh(1), u = x' = -sinh(1 - t)/cosh(1) (see lq).
+    x, u = guess.sample(phase, guess.t)
+    assert x[0] == pytest.approx(np.cosh(1 - guess.t) / np.cosh(1), abs=1e-7)
+    inner = (guess.t > 0.5) & (guess.t < 1.0)
+    assert u[0][inner] == pytest.approx(-np.sinh(1 - guess.t[inner]) / np.cosh(1), abs=1e-5)

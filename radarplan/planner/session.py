@@ -487,6 +487,8 @@ class PlannerSession:
                     return plan
             label = f"refine round {round_no}"
             self.reporter.stage(label)
+            # A mended problem is started cold: warm, corpus-25's re-solve converged to a
+            # losing plan in 533 iterations, where cold it won in 407.
             result = self.solve(problem, guess, label, warm_start=mended is None)
             if not result.success:
                 return plan
@@ -507,21 +509,21 @@ class PlannerSession:
         if mended is None:
             return None
         schedule, new_ends = mended
-        # The plan is a polynomial on each interval of its mesh, kinked at the breaks: on
-        # a new mesh straddling them, or sampled and interpolated, it is not a solution
-        # any more (corpus-12's mended guess started at a primal infeasibility of 3.6, the
-        # plan itself at 1e-3), so the new phases keep its breaks and nodes.
+        # The plan is a polynomial on each interval of its mesh, kinked at the breaks:
+        # sampled and re-interpolated it is no solution any more (corpus-12's started at
+        # a primal infeasibility of 0.6, 3.6 on a new uniform mesh, against 1e-3 as it
+        # is), so the new phases keep its breaks and nodes and start from it at them.
         old = [(ph.t0 + a * (ph.tf - ph.t0), ph.t0 + b * (ph.tf - ph.t0), n)
                for ph, spec in zip(plan.result.phases, plan.result.problem.phases, strict=True)
                for a, b, n in zip(spec.mesh.breaks[:-1], spec.mesh.breaks[1:], spec.mesh.nodes,
                                   strict=True)]
-        starts = [0.0, *new_ends[:-1]]
+        problem = self.problem(schedule)
+        spans = list(zip([0.0, *new_ends[:-1]], new_ends, strict=True))
         phases = [dataclasses.replace(ph, mesh=ocp.mesh_within(old, lo, hi, ph.mesh))
-                  for ph, lo, hi in zip(self.problem(schedule).phases, starts, new_ends,
-                                        strict=True)]
+                  for ph, (lo, hi) in zip(problem.phases, spans, strict=True)]
         guess = {ph.name: plan.result.guess_for(ph, lo, hi)
-                 for ph, lo, hi in zip(phases, starts, new_ends, strict=True)}
-        return schedule, dataclasses.replace(self.problem(schedule), phases=phases), guess
+                 for ph, (lo, hi) in zip(phases, spans, strict=True)}
+        return schedule, dataclasses.replace(problem, phases=phases), guess
 
     def hardest_radar(self, schedule: Schedule, result: ocp.Result) -> str:
         """Which radar the failed plan's stealth phases fail most at their nodes: the
