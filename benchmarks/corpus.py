@@ -167,6 +167,8 @@ def main(argv=None) -> dict:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", type=Path, default=ROOT / "out" / "corpus")
     ap.add_argument("--only-write", action="store_true")
+    ap.add_argument("--conditions", default="",
+                    help="how the machine was shared meanwhile, said in the table")
     ap.add_argument("--redraw", action="store_true",
                     help="rewrite docs/robustness.md from benchmarks/corpus.json")
     args = ap.parse_args(argv)
@@ -211,6 +213,7 @@ def main(argv=None) -> dict:
                          **_solved(args.out / "runs" / stem / "summary.json", r["verdict"]),
                          "message": r["message"].replace(here, "")})
     result = {"seed": args.seed, "budget_s": args.budget_s, "count": args.count,
+              "jobs": args.jobs, "conditions": args.conditions,
               "wall_s": time.perf_counter() - t0, "rows": rows}
     (ROOT / "benchmarks" / "corpus.json").write_text(json.dumps(result, indent=2) + "\n")
     _write_doc(result)
@@ -229,6 +232,11 @@ def _solved(summary: Path, verdict: str) -> dict:
     return {"objective": data["objective"]["value"], "iterations": by_stage}
 
 
+def _at_a_time(result: dict) -> str:
+    said = f", {result['jobs']} at a time" if "jobs" in result else ""
+    return f"{said} ({result['conditions']})" if result.get("conditions") else said
+
+
 def _write_doc(result: dict) -> None:
     rows = result["rows"]
     decided = [r for r in rows if r["exit_status"] in ("won", "lost", "no plan")]
@@ -239,7 +247,8 @@ def _write_doc(result: dict) -> None:
     lines = ["# Robustness on a generated corpus", "",
              f"`make corpus` (`benchmarks/corpus.py`, seed {result['seed']}): "
              f"{result['count']} scenarios, planning budget {result['budget_s']:g} s each, "
-             "solved by `radarplan batch`; JSON in `benchmarks/corpus.json`. The grid check "
+             f"solved by `radarplan batch`{_at_a_time(result)}; JSON in "
+             "`benchmarks/corpus.json`. The grid check "
              "is on a flat Earth with antennas at ground level; the scenarios are planned on "
              "the default 4/3 Earth with 10 m antennas, whose horizon only hides more and "
              "whose slant ranges differ by under 0.1 % at these ranges.", "",

@@ -45,6 +45,7 @@ PROFILE_STEP_S = 0.1
 # (a 5-radar table case took all of its 180 s there, at up to 5 s per iteration).
 STEALTH_ROUTE_SHARE = 0.25
 DYNAMICS_TOLERANCE = 1e-4  # relative error estimate an interval must meet when refining
+MEND_ROUNDS = 2   # a mended plan may stray elsewhere: one more mend, at most
 
 
 class PlanningError(Exception):
@@ -460,7 +461,8 @@ class PlannerSession:
                     self.weights, self.stages, [], list(continuation), rules)
 
     def refine(self, plan: Plan) -> Plan:
-        """Refine the mesh where the plan failed its check, re-solve, re-check.
+        """Refine the mesh where the plan failed its check, re-solve, re-check; then mend
+        the stray peak crossings of a plan still lost.
 
         Intervals holding a stealth violation are halved; intervals whose dynamics error
         estimate exceeds the tolerance get more nodes or are split (``ocp.refine_problem``).
@@ -470,30 +472,41 @@ class PlannerSession:
         for round_no in range(1, self.scenario.solver.mesh_max_rounds + 1):
             if plan.won:
                 return plan
-            schedule, guess = plan.schedule, plan.result
-            step = f"mesh refined (round {round_no})"
-            mended = self._mend_stray_crossings(plan)
-            if mended is not None:
-                # A finer mesh cannot stop a peak swept between two nodes: an exposure
-                # there or a sector can.
-                schedule, problem, guess = mended
-                step = f"stray peak crossings mended (round {round_no})"
-            else:
-                bad = [t for a, b in plan.verdict.stealth_violations for t in (a, b)]
-                halve = {ph.name: [t for t in bad if ph.t0 <= t <= ph.tf]
-                         for ph in plan.result.phases}
-                problem = ocp.refine_problem(plan.result.problem, plan.result, rule, halve)
-                if problem is None:
-                    return plan
-            label = f"refine round {round_no}"
-            self.reporter.stage(label)
-            # A mended problem is started cold: warm, corpus-25's re-solve converged to a
-            # losing plan in 533 iterations, where cold it won in 407.
-            result = self.solve(problem, guess, label, warm_start=mended is None)
-            if not result.success:
+            bad = [t for a, b in plan.verdict.stealth_violations for t in (a, b)]
+            halve = {ph.name: [t for t in bad if ph.t0 <= t <= ph.tf]
+                     for ph in plan.result.phases}
+            finer = ocp.refine_problem(plan.result.problem, plan.result, rule, halve)
+            if finer is None:
+                break
+            refined = self._resolve(plan, plan.schedule, finer, plan.result,
+                                    f"refine round {round_no}",
+                                    f"mesh refined (round {round_no})", warm=True)
+            if refined is None:
+                break
+            plan = refined
+        # Only then: mended first, corpus-15's plan, which the mesh rounds win, lost.
+        for round_no in range(1, MEND_ROUNDS + 1):
+            mended = None if plan.won else self._mend_stray_crossings(plan)
+            if mended is None:
                 return plan
-            plan = self.verify(schedule, result, plan.continuation + [step], plan.rules)
+            # Started cold: warm, corpus-25's mended re-solve converged to a losing plan
+            # in 533 iterations, where cold it won in 407.
+            fixed = self._resolve(plan, *mended, f"mend round {round_no}",
+                                  f"stray peak crossings mended (round {round_no})",
+                                  warm=False)
+            if fixed is None:
+                return plan
+            plan = fixed
         return plan
+
+    def _resolve(self, plan: Plan, schedule: Schedule, problem: ocp.Problem, guess,
+                 label: str, step: str, warm: bool) -> Plan | None:
+        """``problem`` solved from ``guess`` and verified; None when the solve fails."""
+        self.reporter.stage(label)
+        result = self.solve(problem, guess, label, warm_start=warm)
+        if not result.success:
+            return None
+        return self.verify(schedule, result, plan.continuation + [step], plan.rules)
 
     def _mend_stray_crossings(self, plan: Plan):
         """(schedule, problem, guess) with the plan's stray peak crossings mended
