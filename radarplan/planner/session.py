@@ -501,9 +501,14 @@ class PlannerSession:
 
     def _resolve(self, plan: Plan, schedule: Schedule, problem: ocp.Problem, guess,
                  label: str, step: str, warm: bool) -> Plan | None:
-        """``problem`` solved from ``guess`` and verified; None when the solve fails."""
+        """``problem`` solved from ``guess`` and verified; None when the solve fails or
+        the budget is spent (the plan at hand is kept: corpus-12's lost plan was dropped
+        for "no plan" when a mend round found the budget spent)."""
         self.reporter.stage(label)
-        result = self.solve(problem, guess, label, warm_start=warm)
+        try:
+            result = self.solve(problem, guess, label, warm_start=warm)
+        except BudgetSpent:
+            return None
         if not result.success:
             return None
         return self.verify(schedule, result, plan.continuation + [step], plan.rules)
