@@ -515,9 +515,8 @@ class PlannerSession:
 
     def _mend_stray_crossings(self, plan: Plan):
         """(schedule, problem, guess) with the plan's stray peak crossings mended
-        (``schedule.mend_stray_crossings``), or None when it has none."""
-        if not plan.rules or plan.schedule.phases[0].kind == PhaseKind.FREE:
-            return None
+        (``schedule.mend_stray_crossings``; a schedule without stealth phases has none),
+        or None when it has none."""
         track, game = plan.track, self.scenario.game
         ends = [ph.tf for ph in plan.result.phases]
         mended = mend_stray_crossings(plan.schedule, ends, (track.t, track.phase_index,
