@@ -130,3 +130,23 @@ def _wins_and_keeps_the_rules(path, out):
         else:
             tracks.append([start, end])
     assert max((b - a for a, b in tracks), default=0.0) <= 15.0 + 0.2
+
+
+def test_the_no_rules_plan_from_the_peak_free_optimum_is_a_better_optimum_of_the_real_one(
+        tmp_path):
+    # corpus-00's peaks put bumps in the stealth-Pd term wherever a node sees a radar on
+    # one, and the solve from straight legs stops among them; from the peak-free optimum
+    # it reaches a lower value of the same problem (not the peak-free one's: re-solved on
+    # the real RCS from itself, it stays put).
+    from radarplan import ocp
+    from radarplan.loader import load_scenario
+    from radarplan.planner.session import PlannerSession
+    from radarplan.world import build_world
+    corpus.main(["--count", "1", "--only-write", "--out", str(tmp_path)])
+    scenario = load_scenario(tmp_path / "scenarios" / "corpus-00-layout.yaml")
+    session = PlannerSession(scenario, build_world(scenario), scenario.objective.resolved())
+    free, direct = session.no_rules_solve()
+    kept = session.no_rules_restart(free, direct)
+    assert kept is not direct and kept.objective < direct.objective - 1e-3
+    again = ocp.solve(session.problem(free), guess=kept)
+    assert again.success and again.objective == pytest.approx(kept.objective, rel=1e-4)

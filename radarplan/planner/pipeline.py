@@ -128,6 +128,8 @@ def _plan(session: PlannerSession, opts: Options) -> Plan:
         return _along(session, opts.candidate_budget, opts.source, None)
     free, no_rules = session.no_rules_solve(opts.seed)
     if not opts.rules:
+        if opts.seed is None:
+            no_rules = session.no_rules_restart(free, no_rules)
         session.reporter.stage("verify")
         unruled = session.refine(session.verify(free, no_rules, [], rules=False))
         unruled.no_rules = no_rules

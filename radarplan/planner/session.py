@@ -289,6 +289,31 @@ class PlannerSession:
             raise PlanningError(self.diagnose())
         return free, result
 
+    def no_rules_restart(self, free: Schedule, direct: ocp.Result) -> ocp.Result:
+        """The no-rules optimum reached from the peak-free RCS's, when better than
+        ``direct`` (the one from straight legs) on the same objective.
+
+        With the peaks, the stealth-Pd term has a bump wherever a node sees a radar on a
+        peak, and the solve from straight legs settles among the local optima of where
+        the nodes fall: on corpus-01 at 2.60, against 2.32 from the peak-free optimum.
+        """
+        quiet = self.world.quiet_rcs()
+        if quiet == self.world.rcs or not self.weights.get("stealth_pd", 0.0):
+            return direct   # the same problem (with no Pd term the RCS is not in it)
+        try:
+            label = "no-rules solve, peak-free RCS"
+            self.reporter.stage(label)
+            start = self.solve(self.problem(free, rcs=quiet),
+                               guesses.straight_line(self.scenario, free), label)
+            if not start.success:
+                return direct
+            label = "no-rules solve from the peak-free optimum"
+            self.reporter.stage(label)
+            again = self.solve(self.problem(free), start, label)
+        except BudgetSpent:
+            return direct
+        return again if again.success and again.objective < direct.objective else direct
+
     def no_rules_plan_wins(self, free: Schedule, no_rules: ocp.Result) -> Plan | None:
         """The no-rules plan, when it already wins the game: it is then the optimum with
         the rules too (they bind nowhere on it), and the radar stages are skipped.  A dense
