@@ -162,6 +162,9 @@ def _open_result(result: Path, scenario: Path | None):
 
     from radarplan.plot import PlotError, check_result, read_trajectory
 
+    if not result.exists():
+        _say(err, f"{result}: no such result folder or trajectory file")
+        raise typer.Exit(EXIT_BAD_INPUT)
     csv_path = result / "trajectory.csv" if result.is_dir() else result
     summary_path = csv_path.parent / "summary.json"
     summary = None

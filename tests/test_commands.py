@@ -51,6 +51,11 @@ def test_plot_refuses_a_csv_missing_a_radar_column(result_dir, tmp_path):
     _one_line_error(_plot(d, "--scenario", SMALL), "has no column rcs_dbsm_R1")
 
 
+def test_plot_of_a_missing_result_names_it(tmp_path):
+    missing = tmp_path / "never-solved"
+    _one_line_error(_plot(missing), f"{missing}: no such result folder")
+
+
 def test_plot_refuses_another_scenarios_result(result_dir, tmp_path):
     d = _copy(result_dir, tmp_path)
     _one_line_error(_plot(d, "--scenario", SCENARIOS / "paper_scenario2.yaml"),
