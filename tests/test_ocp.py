@@ -204,6 +204,20 @@ def test_iteration_callback_reports_and_can_stop():
     assert stopped.status is ocp.Status.STOPPED and not stopped.success
 
 
+def test_an_iterate_the_callback_accepts_is_the_one_returned():
+    seen = []
+
+    def accept_fourth(info):
+        seen.append(info)
+        return ocp.ACCEPT if info["iteration"] == 4 else False
+    r = ocp.solve(brachistochrone(), on_iteration=accept_fourth)
+    assert r.status is ocp.Status.ACCEPTABLE and r.success
+    assert len(seen) == 4
+    # Not the optimum (1.8016 s): the point IPOPT stood at, its objective as reported then.
+    assert r.objective == pytest.approx(seen[-1]["objective"], rel=1e-12)
+    assert abs(r.objective - 1.8016031) > 1e-6
+
+
 @pytest.mark.parametrize("make, fragment", [
     (lambda: ocp.Phase("p", ["x"], ["u"], lambda x, u, t, p: u,
                        state_bounds={"x": (1, 0)}), "exceeds upper bound"),

@@ -461,6 +461,26 @@ def test_a_solve_that_is_feasible_and_only_optimising_is_not_called_stalled():
                    for k in range(900))
 
 
+def test_a_feasible_solve_whose_objective_has_settled_is_stopped_as_acceptable():
+    from radarplan.planner.session import StallWatch
+    # As a fence's full solve did: feasible to 6e-5 with a spike to 7e-3 every 25
+    # iterations, the objective still to 1e-8 of its size.
+    def info(k, objective):
+        return {"infeasibility": 7e-3 if k % 25 == 0 else 6e-5, "objective": objective}
+    watch = StallWatch()
+    fired = next(k for k in range(2000) if watch.stalled(info(k, 1.98464 + 1e-9 * (k % 3))))
+    assert watch.settled and fired == StallWatch.SETTLE_MIN - 1
+    assert "settled" in watch.why
+    # Still improving, by 1e-7 of its size per iteration: 1e-5 over the window.
+    improving = StallWatch()
+    assert not any(improving.stalled(info(k, 2.0 * (1.0 - 1e-7 * k))) for k in range(2000))
+    # Flat, but not feasible to IPOPT's constr_viol_tol: not settled.
+    loose = StallWatch()
+    assert not any(loose.stalled({"infeasibility": 5e-4, "objective": 2.0})
+                   for k in range(2000))
+    assert not loose.settled
+
+
 def _planned(overrides, cache=None):
     from radarplan.planner.pipeline import Options, plan
 

@@ -22,6 +22,7 @@ from radarplan.ocp.problem import (
 )
 from radarplan.ocp.solution import PhaseSolution
 from radarplan.ocp.solve import (
+    ACCEPT,
     Build,
     Result,
     RoundStats,
@@ -33,7 +34,7 @@ from radarplan.ocp.solve import (
 )
 
 __all__ = [
-    "BoundaryConstraint", "Bounds", "Build", "Collocation", "Endpoints", "Gauss", "Guess", "Link",
+    "ACCEPT", "BoundaryConstraint", "Bounds", "Build", "Collocation", "Endpoints", "Gauss", "Guess", "Link",
     "METHODS", "Mesh", "Parameter", "PathConstraint", "Phase", "PhaseSolution", "Problem",
     "ProblemDefinitionError", "Radau", "Refinement", "Result", "RoundStats", "SolveStats",
     "Saved", "SolverCache", "Status", "mesh_within", "refine_mesh", "refine_problem",

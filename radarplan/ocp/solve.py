@@ -31,6 +31,8 @@ class Status(enum.Enum):
     FAILED = "failed"
 
 
+ACCEPT = "accept"   # what an iteration callback returns to stop at an acceptable iterate
+
 _IPOPT_STATUS = {
     "Solve_Succeeded": Status.CONVERGED,
     "Solved_To_Acceptable_Level": Status.ACCEPTABLE,
@@ -239,7 +241,9 @@ def solve(problem: Problem, method: str = "lg", guess=None, *,
     mesh).  With ``refine``, the mesh is refined and the problem re-solved, each round
     warm-started from the last, until the error estimate meets the tolerance or the
     rounds run out.  ``on_iteration`` receives the iteration number, objective and
-    scaled constraint violation of every IPOPT iterate, and may return True to stop.
+    scaled constraint violation of every IPOPT iterate, and may return True to stop, or
+    ``ACCEPT`` to stop and have that iterate reported as ``Status.ACCEPTABLE`` (the
+    caller's own termination test, as IPOPT's acceptable level is its own).
     ``bounds`` solves with other path-constraint and end-time bounds than the problem's;
     ``reuse``, a Result of this same ``problem`` object, re-solves its NLP without
     building it again (its scaling and IPOPT options stay those of the first solve).
@@ -439,13 +443,16 @@ def _solve_once(problem, guess, run: _Run, stats, round_no, reuse=None):
     t_build = time.perf_counter()
     tr, v0, reused = _transcription(problem, guess, run, reuse)
     lbx, ubx, lbg, ubg = scaled_bounds(tr, run.bounds)
-    timed_out = []
+    timed_out, accepted = [], []
 
     def watch(info):
         if run.deadline is not None and time.perf_counter() > run.deadline:
             timed_out.append(True)
             return True
-        return bool(on_iteration(info)) if on_iteration is not None else False
+        verdict = on_iteration(info) if on_iteration is not None else False
+        if verdict == ACCEPT:
+            accepted.append(True)
+        return bool(verdict)
 
     tr.callback.lbg, tr.callback.ubg, tr.callback.iteration = lbg, ubg, 0
     tr.callback.labels, tr.callback.fn = tr.g_labels, watch
@@ -457,6 +464,8 @@ def _solve_once(problem, guess, run: _Run, stats, round_no, reuse=None):
     st = tr.solver.stats()
     status = Status.TIME_LIMIT if timed_out else status_from_ipopt(
         st.get("return_status", "unknown"), bool(st.get("success")))
+    if accepted and status == Status.STOPPED:
+        status = Status.ACCEPTABLE   # IPOPT returns the iterate it was stopped at
     z = np.asarray(out["x"]).ravel()
     lam_g = np.asarray(out["lam_g"]).ravel() / np.where(tr.g_scale > 0, tr.g_scale, 1.0)
     g = np.asarray(out["g"]).ravel()

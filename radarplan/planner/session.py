@@ -65,27 +65,41 @@ class StallWatch:
     system turns nearly singular (a 470 km loop went from 0.1 s to 8 s per iteration; a
     table-RCS run alternated 1 s and 14 s iterations, which a bound on every one of them
     missed).  Such runs were seen to go on for minutes and still fail; the continuation
-    moves on instead."""
+    moves on instead.
+
+    A run that has *settled* is stopped too, and its iterate taken (``settled``): after
+    SETTLE_MIN iterations, the current one feasible to SETTLED_FEASIBLE (IPOPT's own
+    constr_viol_tol) and at least half of the last SETTLE_WINDOW as well, their objective
+    spread under SETTLED_CHANGE of its size.  A fence took 1489 iterations (158 s) to
+    converge to within 1e-8 of where it stood at iteration 350, the violation cycling
+    between 5e-5 and 7e-3 all along."""
 
     WARMUP, WINDOW, FEASIBLE = 300, 150, 1e-3
     SLOW_RUN, SLOW_FACTOR, SLOW_MIN_S, BASELINE = 5, 20.0, 2.0, 30
     PACE = 3
+    SETTLE_MIN, SETTLE_WINDOW, SETTLED_FEASIBLE, SETTLED_CHANGE = 200, 100, 1e-4, 1e-6
 
     def __init__(self, clock=time.perf_counter):
         self.clock, self.last = clock, clock()
         self.history: list[float] = []
         self.steps: list[float] = []     # wall time of each iteration
+        self.objectives: list[float | None] = []
         self.before = float("inf")       # best violation before the current window
-        self.fired, self.why = False, ""
+        self.fired, self.why, self.settled = False, "", False
 
     def stalled(self, info: dict) -> bool:
         now = self.clock()
         self.steps.append(now - self.last)
         self.last = now
         self.history.append(float(info.get("infeasibility", 0.0)))
+        self.objectives.append(info.get("objective"))
         n = len(self.history)
         if n > self.WINDOW:
             self.before = min(self.before, self.history[n - self.WINDOW - 1])
+        if n >= self.SETTLE_MIN and self._settled():
+            self.settled = True
+            return self._fire(f"settled: objective within {self.SETTLED_CHANGE:g} of its "
+                              f"size over {self.SETTLE_WINDOW} iterations", info)
         if self.history[-1] <= self.FEASIBLE:
             return False
         if n >= self.WARMUP:
@@ -104,6 +118,16 @@ class StallWatch:
                 return self._fire(f"iterations slowed to {slow:.1f} s at the median (from "
                                   f"{typical:.2f} s) with no progress", info)
         return False
+
+    def _settled(self) -> bool:
+        if self.history[-1] > self.SETTLED_FEASIBLE or self.objectives[-1] is None:
+            return False
+        window = zip(self.history[-self.SETTLE_WINDOW:], self.objectives[-self.SETTLE_WINDOW:],
+                     strict=True)
+        feasible = [f for v, f in window if v <= self.SETTLED_FEASIBLE and f is not None]
+        if 2 * len(feasible) < self.SETTLE_WINDOW:
+            return False
+        return max(feasible) - min(feasible) <= self.SETTLED_CHANGE * max(1.0, abs(feasible[-1]))
 
     def next_step_s(self) -> float:
         """What the next iteration may take: the longest of the last PACE ones (the first,
@@ -262,13 +286,16 @@ class PlannerSession:
             if self.remaining_s() <= stall.next_step_s():
                 over.append(True)
                 return True
+            if stall.settled:
+                return ocp.ACCEPT   # verified like any plan, as every plan is
             return self.reporter.stopped() or stalled
 
         r = ocp.solve(problem, guess=guess, tolerance=solver.tolerance,
                       max_iterations=solver.max_iterations,
                       max_wall_time_s=min(solver.max_wall_time_s, self.remaining_s()),
                       on_iteration=on_iteration, cache=self.cache, **kwargs)
-        status = "stalled" if stall.fired else "time_limit" if over else r.status.value
+        status = "time_limit" if over else r.status.value if stall.settled or \
+            not stall.fired else "stalled"
         self.record(StageRecord(label, time.perf_counter() - t0, r.stats.ipopt_s,
                                 r.stats.build_s, r.stats.iterations, status,
                                 detail=stall.why if stall.fired else r.worst_constraint,
