@@ -34,8 +34,9 @@ from radarplan.ocp.solve import (
 )
 
 __all__ = [
-    "ACCEPT", "BoundaryConstraint", "Bounds", "Build", "Collocation", "Endpoints", "Gauss", "Guess", "Link",
-    "METHODS", "Mesh", "Parameter", "PathConstraint", "Phase", "PhaseSolution", "Problem",
+    "ACCEPT", "BoundaryConstraint", "Bounds", "Build", "Collocation", "Endpoints", "Gauss",
+    "Guess", "Link", "METHODS", "Mesh", "Parameter", "PathConstraint", "Phase", "PhaseSolution",
+    "Problem",
     "ProblemDefinitionError", "Radau", "Refinement", "Result", "RoundStats", "SolveStats",
     "Saved", "SolverCache", "Status", "mesh_within", "refine_mesh", "refine_problem",
     "restore", "solve",

@@ -97,9 +97,11 @@ class StallWatch:
         if n > self.WINDOW:
             self.before = min(self.before, self.history[n - self.WINDOW - 1])
         if n >= self.SETTLE_MIN and self._settled():
+            # Not ``fired``: a settled run is not a stalled one.
             self.settled = True
-            return self._fire(f"settled: objective within {self.SETTLED_CHANGE:g} of its "
-                              f"size over {self.SETTLE_WINDOW} iterations", info)
+            self.why = (f"settled: objective within {self.SETTLED_CHANGE:g} of its size "
+                        f"over {self.SETTLE_WINDOW} iterations")
+            return True
         if self.history[-1] <= self.FEASIBLE:
             return False
         if n >= self.WARMUP:
@@ -124,7 +126,7 @@ class StallWatch:
             return False
         window = zip(self.history[-self.SETTLE_WINDOW:], self.objectives[-self.SETTLE_WINDOW:],
                      strict=True)
-        feasible = [f for v, f in window if v <= self.SETTLED_FEASIBLE and f is not None]
+        feasible = [f for v, f in window if v <= self.SETTLED_FEASIBLE]
         if 2 * len(feasible) < self.SETTLE_WINDOW:
             return False
         return max(feasible) - min(feasible) <= self.SETTLED_CHANGE * max(1.0, abs(feasible[-1]))
@@ -294,11 +296,10 @@ class PlannerSession:
                       max_iterations=solver.max_iterations,
                       max_wall_time_s=min(solver.max_wall_time_s, self.remaining_s()),
                       on_iteration=on_iteration, cache=self.cache, **kwargs)
-        status = "time_limit" if over else r.status.value if stall.settled or \
-            not stall.fired else "stalled"
+        status = "stalled" if stall.fired else "time_limit" if over else r.status.value
         self.record(StageRecord(label, time.perf_counter() - t0, r.stats.ipopt_s,
                                 r.stats.build_s, r.stats.iterations, status,
-                                detail=stall.why if stall.fired else r.worst_constraint,
+                                detail=stall.why or r.worst_constraint,
                                 reused=r.stats.reused == len(r.stats.rounds)))
         if self.reporter.stopped():
             raise Interrupted(f"stopped during {label}")
