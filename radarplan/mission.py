@@ -23,11 +23,12 @@ import numpy as np
 
 from radarplan.models.radar import network_pd
 from radarplan.planner.corridor import sampled, stealth_path
-from radarplan.planner.formulation import plan_controls, state_bounds
+from radarplan.planner.formulation import plan_controls
 from radarplan.planner.horizon import HorizonPlanner
+from radarplan.planner.legs import shifted, start_at
 from radarplan.planner.pipeline import Options, Plan, PlanningError, Reporter, plan
 from radarplan.planner.types import PhasePlan, Sampled, Schedule
-from radarplan.scenario import PhaseKind, RadarSpec, Scenario, StartPoint, ThreatSpec
+from radarplan.scenario import PhaseKind, RadarSpec, Scenario, ThreatSpec
 from radarplan.verify import (
     FlightPhase,
     Track,
@@ -557,21 +558,14 @@ def remainder(scenario: Scenario, current: Flown, start_s: float,
                     len(p.phases) - 1))
     leg = current.first_leg + p.phases[k].leg
     route = scenario.route
-    # Within the NLP's own state bounds (the aircraft's, pulled in a little), which the
-    # flight may have grazed.
-    inner = state_bounds(scenario)
-    begin = StartPoint(name=route.start.name, x_km=float(x[0] / 1e3), y_km=float(x[1] / 1e3),
-                       altitude_m=float(np.clip(x[2], *inner["h"])),
-                       speed_mps=float(np.clip(x[3], *inner["v"])),
-                       heading_deg=float(math.degrees(math.remainder(x[4], 2 * math.pi))),
-                       gamma_deg=float(math.degrees(np.clip(x[5], *inner["gamma"]))))
-    ahead = [w.model_copy(update={"phases": None, "arrival_max_s": _shifted(w.arrival_max_s,
+    begin = start_at(scenario, route.start.name, x)
+    ahead = [w.model_copy(update={"phases": None, "arrival_max_s": shifted(w.arrival_max_s,
                                                                              start_s)})
              for w in route.waypoints[leg:]]
-    end = route.end.model_copy(update={"phases": None, "arrival_max_s": _shifted(
+    end = route.end.model_copy(update={"phases": None, "arrival_max_s": shifted(
         route.end.arrival_max_s, start_s)})
     rest = route.model_copy(update={"start": begin, "waypoints": ahead, "end": end,
-                                    "max_duration_s": _shifted(route.max_duration_s,
+                                    "max_duration_s": shifted(route.max_duration_s,
                                                                start_s)})
     return with_radars(scenario, radars).model_copy(update={"route": rest}), leg
 
@@ -588,12 +582,6 @@ def ahead(current: Flown, start_s: float) -> Sampled:
     legs = sorted({ph.leg for ph in p.phases})
     ends = [max(ph.tf for ph in p.phases if ph.leg == leg) - rel for leg in legs]
     return Sampled(np.concatenate([[0.0], tr.t[later] - rel]), x, u, [e for e in ends if e > 0])
-
-
-def _shifted(t: float | None, by: float) -> float | None:
-    """A mission-time limit as a limit of a plan starting at ``by`` (one second at least:
-    a limit already passed cannot be met, and the re-plan says so)."""
-    return None if t is None else max(t - by, 1.0)
 
 
 def stitch(scenario: Scenario, world_all: World, flown: list[Flown], until: float = math.inf

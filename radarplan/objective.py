@@ -39,6 +39,7 @@ class Term:
     cost: Callable
     measure: Callable                 # (flight) -> value in ``unit``
     integrand: Callable | None = None  # (x, u, models) -> CasADi scalar
+    reference: str = ""   # the ``refs`` field the measure is normalised by (none: 1)
 
     @property
     def key(self) -> str:
@@ -89,12 +90,12 @@ def _fuel_cost(e, q, role, refs):
 
 register(Term("fuel", "kg", "fuel burnt, over the straight route's at mid speed",
               _fuel_cost, lambda flight: float(flight.fuel_kg[-1]),
-              integrand=lambda x, u, models: models.fuel_rate(x, u)))
+              integrand=lambda x, u, models: models.fuel_rate(x, u), reference="fuel_kg"))
 
 register(Term("stealth_pd", "", "mean stealth-phase network Pd, over p_low", _pd_cost,
-              mean_stealth_pd, integrand=lambda x, u, models: models.pd(x)))
+              mean_stealth_pd, integrand=lambda x, u, models: models.pd(x), reference="p"))
 register(Term("time", "s", "flight time, over the straight route's at mid speed",
-              _time_cost, _flight_time))
+              _time_cost, _flight_time, reference="time_s"))
 
 PRESETS: dict[str, dict[str, float]] = {
     "integrated": {"time": 1.0, "stealth_pd": 1.0, "fuel": 1.0},
@@ -128,6 +129,15 @@ def phase_cost(weights: dict, e, q: dict, role: PhaseRole, refs):
         if c is not None:
             total = w * c if total is None else total + w * c
     return total
+
+
+def flown_value(weights: dict[str, float], flight, refs) -> float:
+    """The objective measured on a flight: each term's measure over its normaliser,
+    weighted (the NLP's value less its small control-effort term)."""
+    def scale(term: Term) -> float:
+        return getattr(refs, term.reference) if term.reference else 1.0
+    return sum(w * TERMS[name].measure(flight) / scale(TERMS[name])
+               for name, w in weights.items() if w)
 
 
 def measure_all(flight) -> dict[str, float]:

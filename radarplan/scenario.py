@@ -382,6 +382,9 @@ class SolverSpec(Strict):
     corridors: Annotated[Whole, Field(ge=1, le=10)] = 1
     # The corridors after the first planned at once in worker processes (0: one per core).
     corridor_jobs: Annotated[Whole, Field(ge=0, le=64)] = 0
+    # legs: a route of several legs is planned a leg at a time first, the legs' plans
+    # joined and solved as one route (planner/legs.py); whole: as one route from the start.
+    decompose: Literal["legs", "whole"] = "legs"
     waypoint_tolerance_m: Annotated[Positive, Field(le=1e6)] = 500.0
 
 

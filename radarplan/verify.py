@@ -267,6 +267,7 @@ def judge(scenario: Scenario, track: Track, phases: Sequence[FlightPhase],
         k = int(np.argmax(track.seams_m))
         reasons.append(f"phase {k + 1} flown ends {max_seam:.0f} m from where phase {k + 2} "
                        f"is planned to start (tolerance {waypoint_tolerance_m:g} m)")
+    reasons += _unflyable_seams(scenario, track, phases, waypoint_tolerance_m)
     reasons += _bound_problems(scenario, track)
     overshoot = 0.0
     if planned_controls is not None:
@@ -283,6 +284,34 @@ def judge(scenario: Scenario, track: Track, phases: Sequence[FlightPhase],
                    waypoint_miss_m=misses, max_seam_m=max_seam, control_overshoot=overshoot,
                    exposures=exposures,
                    detections=detections, stealth_violations=violations)
+
+
+def _unflyable_seams(scenario: Scenario, track: Track, phases, tolerance_m: float) -> list[str]:
+    """Seams where the next phase starts on a speed, heading or flight-path angle the
+    flown end could not reach, at the aircraft's load-factor limits, in the time the
+    position tolerance takes at its speed (the position seam is judged on its own)."""
+    u, out = scenario.uav, []
+    n_y = max(abs(u.n_y_min), abs(u.n_y_max))
+    for k in range(len(phases) - 1):
+        end = track.end_states[:, k]
+        start = track.x[:, int(np.searchsorted(track.t, phases[k + 1].t0))]
+        v = max(min(end[3], start[3]), 1.0)
+        cos_gamma = max(math.cos(end[5]), 1e-3)
+        within = tolerance_m / v
+        jumps = {"speed": (abs(start[3] - end[3]),
+                           G0 * (1.0 + max(u.n_x_max, -u.n_x_min)) * within, "m/s", 1.0),
+                 "heading": (abs(math.remainder(start[4] - end[4], 2 * math.pi)),
+                             G0 * n_y / (v * cos_gamma) * within, "deg", math.degrees(1.0)),
+                 "flight-path angle": (abs(start[5] - end[5]),
+                                       G0 * (1.0 + max(u.n_h_max, -u.n_h_min)) / v * within,
+                                       "deg", math.degrees(1.0))}
+        for name, (jump, reach, unit, show) in jumps.items():
+            if jump > reach:
+                out.append(f"phase {k + 2} starts {jump * show:.1f} {unit} off phase {k + 1}'s "
+                           f"flown end in {name}: more than the aircraft turns or "
+                           f"accelerates within the waypoint tolerance ({reach * show:.1f} "
+                           f"{unit})")
+    return out
 
 
 def _waypoint_misses(scenario: Scenario, track: Track, phases) -> list[float]:

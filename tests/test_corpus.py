@@ -116,7 +116,10 @@ def _wins_and_keeps_the_rules(path, out):
             table = [(float(a), float(v)) for a, v in list(csv_module.reader(fh))[1:]]
     result = CliRunner().invoke(app, ["solve", str(path), "-o", str(out), "-q", "--no-plots"])
     assert result.exit_code == 0, result.output
-    frame = pd.read_csv(out / "trajectory.csv")
+    _keeps_the_rules(pd.read_csv(out / "trajectory.csv"), scenario, table)
+
+
+def _keeps_the_rules(frame, scenario, table):
     pd_net = _recomputed_pd(frame, scenario, table)
     assert pd_net == pytest.approx(frame["pd_network"].to_numpy(), abs=2e-3)
     t = frame["time_s"].to_numpy()
@@ -130,6 +133,50 @@ def _wins_and_keeps_the_rules(path, out):
         else:
             tracks.append([start, end])
     assert max((b - a for a, b in tracks), default=0.0) <= 15.0 + 0.2
+
+
+def test_a_loop_planned_leg_by_leg_is_one_flyable_flight_that_keeps_the_rules(tmp_path):
+    # corpus-12 (lost as one route within 180 s): each leg planned alone from the last
+    # one's end, then joined. The joined flight keeps every rule across the waypoints
+    # (Pd recomputed by the test's own radar equation), and at each waypoint flies on
+    # with no step in heading or speed.
+    import yaml
+
+    from radarplan.io import write_trajectory
+    from radarplan.loader import load_scenario
+    from radarplan.planner.legs import plan_by_legs
+    from radarplan.planner.pipeline import Options, _plan
+    from radarplan.planner.session import PlannerSession
+    from radarplan.world import build_world
+    pd = pytest.importorskip("pandas")
+    corpus.main(["--count", "13", "--only-write", "--out", str(tmp_path)])
+    path = tmp_path / "scenarios" / "corpus-12-loop.yaml"
+    # On a flat Earth with the antennas on the ground, as the test's radar equation has it.
+    overrides = ["solver.planning_budget_s=180", "world.earth=flat",
+                 *(f"radars.{k}.antenna_height_m=0" for k in range(5))]
+    scenario = load_scenario(path, overrides)
+    world, weights = build_world(scenario), scenario.objective.resolved()
+
+    def plan_leg(sub, reporter, lead):
+        return _plan(PlannerSession(sub, world, weights, reporter, None, lead),
+                     Options(reporter=reporter, lead_in_s=lead))
+    plan = plan_by_legs(PlannerSession(scenario, world, weights), plan_leg)
+    assert plan.won, plan.verdict.reasons
+    assert {ph.leg for ph in plan.schedule.phases} == {0, 1, 2}
+    csv_path = tmp_path / "trajectory.csv"
+    with csv_path.open("w", newline="") as fh:
+        write_trajectory(plan, fh)
+    frame = pd.read_csv(csv_path)
+    _keeps_the_rules(frame, yaml.safe_load(path.read_text()), None)
+    phases = plan.result.phases
+    joins = [k for k in range(len(phases) - 1)
+             if plan.schedule.phases[k].leg != plan.schedule.phases[k + 1].leg]
+    assert len(joins) == 2
+    for k in joins:
+        end, start = phases[k].x[:, -1], phases[k + 1].x[:, 0]
+        assert np.hypot(*(start[:2] - end[:2])) < 1.0
+        assert abs(math.remainder(start[4] - end[4], 2 * math.pi)) < math.radians(0.5)
+        assert abs(start[3] - end[3]) < 0.5
 
 
 def test_the_no_rules_plan_from_the_peak_free_optimum_is_a_better_optimum_of_the_real_one(

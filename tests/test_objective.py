@@ -113,3 +113,21 @@ def test_radars_out_of_reach_stay_out_of_the_nlp():
     full, pruned = world.detect(x), world.detect(x, active=frozenset({0, 1}))
     assert pruned.pd[2, 0] == 0.0 and full.pd[2, 0] > 0.0
     assert pruned.pd_network[0] == pytest.approx(full.pd_network[0], abs=1e-6)
+
+
+def test_the_objective_measured_on_a_flight_is_each_term_over_its_normaliser():
+    # 100 s, 4 kg, one stealth phase at Pd 0.05 throughout; normalisers 50 s, 8 kg, p 0.1:
+    # 2 x 100/50 + 1 x 0.05/0.1 + 3 x 4/8 by hand.
+    class Flight:
+        t = np.array([0.0, 100.0])
+        pd_network = np.array([0.05, 0.05])
+        fuel_kg = np.array([0.0, 4.0])
+        phase_index = np.zeros(2, dtype=int)
+        kinds = ("stealth",)
+
+    class Refs:
+        time_s, fuel_kg, p = 50.0, 8.0, 0.1
+
+    value = objective.flown_value({"time": 2.0, "stealth_pd": 1.0, "fuel": 3.0}, Flight(), Refs())
+    assert value == pytest.approx(4.0 + 0.5 + 1.5)
+    assert objective.flown_value({"time": 0.0, "fuel": 1.0}, Flight(), Refs()) == 0.5

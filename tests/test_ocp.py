@@ -545,3 +545,18 @@ def test_a_solution_moved_onto_a_phase_cut_at_its_breaks_is_the_closed_form_at_t
     assert x[0] == pytest.approx(np.cosh(1 - guess.t) / np.cosh(1), abs=1e-7)
     inner = (guess.t > 0.5) & (guess.t < 1.0)
     assert u[0][inner] == pytest.approx(-np.sinh(1 - guess.t[inner]) / np.cosh(1), abs=1e-5)
+
+
+def test_a_point_laid_out_from_a_solution_is_that_solution_and_restarts_at_the_optimum():
+    problem = brachistochrone()
+    solved = ocp.solve(problem)
+    shifted = dataclasses.replace(solved.phases[0])   # a point found another way
+    laid = ocp.laid_out(problem, {"descent": shifted})
+    assert laid.status is ocp.Status.UNSOLVED and not laid.success
+    assert math.isnan(laid.objective)
+    assert np.allclose(laid.phases[0].x, solved.phases[0].x, atol=1e-12)
+    assert np.allclose(laid.phases[0].u, solved.phases[0].u, atol=1e-12)
+    assert laid.phases[0].tf == pytest.approx(1.8016031, rel=1e-5)   # Dymos' optimum
+    again = ocp.solve(problem, guess=laid)
+    assert again.success and again.stats.iterations < solved.stats.iterations
+    assert again.objective == pytest.approx(1.8016031, rel=1e-5)

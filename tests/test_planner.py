@@ -621,3 +621,43 @@ def test_corridors_in_workers_share_what_is_left_evenly_among_those_not_finished
     out = list(in_order(session, _fraction_and_value, 2, [("a",), ("b",), ("c",)], "corridor",
                         shared_out=True))
     assert out == [(pytest.approx(2 / 3), "a"), (pytest.approx(2 / 3), "b"), (1.0, "c")]
+
+
+def test_a_leg_hands_on_the_time_since_its_last_detection_and_refuses_to_end_in_one():
+    from types import SimpleNamespace
+
+    from radarplan.planner.legs import lead_in_after
+    scenario = load_scenario(SCENARIOS / "paper_scenario1.yaml")
+    t_loss, p_low = scenario.game.t_loss_s, scenario.game.p_low
+    t = np.arange(0.0, 80.0 + 0.5 * t_loss + 1e-9, 0.1)
+    seen = np.where((t >= 50.0) & (t <= 80.0), 0.9, 0.5 * p_low)
+
+    def after(pd, times=t):
+        return lead_in_after(scenario, SimpleNamespace(track=SimpleNamespace(
+            t=times, pd_network=pd)))
+    # Detected until 80 s, the leg ends t_loss/2 later: the next leg owes the other half.
+    assert after(seen) == pytest.approx(0.5 * t_loss, abs=0.2)
+    assert after(np.full_like(t, 0.5 * p_low)) == 0.0
+    assert after(np.where(t >= 50.0, 0.9, 0.0)) is None
+    later = np.arange(0.0, 80.0 + 2.0 * t_loss, 0.1)
+    assert after(np.where((later >= 50.0) & (later <= 80.0), 0.9, 0.0), later) == 0.0
+
+
+def test_a_leg_alone_starts_where_the_last_ended_with_its_limits_moved_on():
+    from radarplan.planner.legs import leg_scenario, start_at
+    base = load_scenario(SCENARIOS / "paper_scenario2.yaml")
+    route = base.route.model_copy(update={"max_duration_s": 9000.0, "waypoints": [
+        base.route.waypoints[0].model_copy(update={"arrival_max_s": 3000.0}),
+        *base.route.waypoints[1:]]})
+    scenario = base.model_copy(update={"route": route})
+    x = np.array([248e3, 272e3, 5000.0, 200.0, 2.5 * math.pi, 0.01])
+    start = start_at(scenario, "T1", x)
+    assert start.heading_deg == pytest.approx(90.0) and start.speed_mps == 200.0
+    leg = leg_scenario(scenario, 0, scenario.route.start, 0.0, 60.0)
+    assert leg.route.end.name == "T1" and leg.route.end.arrival_max_s == 3000.0
+    assert leg.solver.planning_budget_s == 60.0
+    second = leg_scenario(scenario, 1, start, 1200.0, 60.0)
+    assert (second.route.start.x_km, second.route.start.y_km) == (248.0, 272.0)
+    assert second.route.end.name == "T2" and second.route.waypoints == []
+    assert second.route.max_duration_s == 9000.0 - 1200.0
+    assert len(second.route.points()) == 2

@@ -62,3 +62,36 @@ def test_each_phase_is_flown_from_the_plans_own_start_and_the_seam_is_measured()
     # The waypoint check uses the flown end of each phase, not the plan's restart.
     assert track.end_states[1, 0] == pytest.approx(0.0, abs=1e-9)
     assert track.end_states[0, 0] == pytest.approx(300.0, abs=1e-6)
+
+
+@pytest.mark.parametrize("jump_deg, flyable", [(90.0, False), (5.0, True)])
+def test_a_seam_that_turns_the_aircraft_faster_than_it_can_is_a_lost_plan(jump_deg, flyable):
+    # Level flight at 200 m/s; the second phase is planned to start on another heading.
+    # Within the 500 m tolerance (2.5 s at 200 m/s) the lateral load factor turns the
+    # aircraft by at most g n_y / v * 2.5 s: 90 deg is out of reach, 5 deg is not.
+    import math
+
+    import numpy as np
+    from conftest import SCENARIOS
+
+    from radarplan.loader import load_scenario
+    from radarplan.verify import FlightPhase, judge, resimulate
+    from radarplan.world import build_world
+
+    scenario = load_scenario(SCENARIOS / "paper_scenario1.yaml")
+    u = scenario.uav
+    reach = math.degrees(9.80665 * max(abs(u.n_y_min), u.n_y_max) / 200.0 * 500.0 / 200.0)
+    assert 5.0 < reach < 90.0
+    phases = [FlightPhase("stealth", 0, 0.0, 1.5), FlightPhase("stealth", 0, 1.5, 3.0)]
+    level = lambda t: np.vstack([np.zeros_like(t), np.zeros_like(t), np.ones_like(t)])  # noqa: E731
+
+    def planned(t):
+        return np.array([[300.0], [0.0], [1000.0], [200.0], [math.radians(jump_deg)], [0.0]])
+
+    world = build_world(scenario)
+    track = resimulate(scenario, world, np.array([0.0, 0.0, 1000.0, 200.0, 0.0, 0.0]),
+                       level, phases, restart=planned)
+    verdict = judge(scenario, track, phases, reached=False)
+    assert track.seams_m == pytest.approx((0.0,), abs=1e-6)
+    turned = [r for r in verdict.reasons if "heading" in r]
+    assert (not turned) == flyable, verdict.reasons

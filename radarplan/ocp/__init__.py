@@ -29,6 +29,7 @@ from radarplan.ocp.solve import (
     Saved,
     SolveStats,
     Status,
+    laid_out,
     restore,
     solve,
 )
@@ -38,6 +39,6 @@ __all__ = [
     "Guess", "Link", "METHODS", "Mesh", "Parameter", "PathConstraint", "Phase", "PhaseSolution",
     "Problem",
     "ProblemDefinitionError", "Radau", "Refinement", "Result", "RoundStats", "SolveStats",
-    "Saved", "SolverCache", "Status", "mesh_within", "refine_mesh", "refine_problem",
+    "Saved", "SolverCache", "Status", "laid_out", "mesh_within", "refine_mesh", "refine_problem",
     "restore", "solve",
 ]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import math
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -29,6 +30,7 @@ class Status(enum.Enum):
     TIME_LIMIT = "time_limit"
     STOPPED = "stopped"
     FAILED = "failed"
+    UNSOLVED = "unsolved"   # a point laid out on the nodes, never handed to IPOPT
 
 
 ACCEPT = "accept"   # what an iteration callback returns to stop at an acceptable iterate
@@ -225,6 +227,20 @@ def restore(problem: Problem, saved: Saved) -> Result:
         ph.costate = saved.costates[ph.name]
     return Result(phases=phases, parameters=params, transcription=tr, vector=saved.vector,
                   **saved.fields)
+
+
+def laid_out(problem: Problem, guess, method: str = "lg",
+             values: Mapping[str, float] | None = None) -> Result:
+    """``guess`` laid out on ``problem``'s nodes, not solved (status ``UNSOLVED``, no
+    objective value): a point found another way, in the shape of a solve's result, to
+    verify or to start from.  Nothing is differentiated."""
+    tr = transcribe(problem, METHODS[method], _initial_vector(problem, guess),
+                    derivatives=False)
+    v = tr.v0
+    return Result(status=Status.UNSOLVED, message="laid out, not solved",
+                  objective=math.nan, phases=_phase_solutions(tr, v),
+                  parameters=_parameter_values(tr, v, problem.fixed_values(values)),
+                  max_violation=math.nan, stats=SolveStats(), transcription=tr, vector=v)
 
 
 def solve(problem: Problem, method: str = "lg", guess=None, *,

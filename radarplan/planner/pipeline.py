@@ -11,7 +11,14 @@ from radarplan import ocp
 from radarplan.planner import route_search
 from radarplan.planner.corridor import sampled as corridor_sampled
 from radarplan.planner.formulation import weight_parameter
-from radarplan.planner.processes import even_share, in_order, worker_session, workers
+from radarplan.planner.legs import plan_by_legs
+from radarplan.planner.processes import (
+    Background,
+    even_share,
+    in_order,
+    worker_session,
+    workers,
+)
 from radarplan.planner.session import (
     BudgetSpent,
     CandidateRecord,
@@ -126,6 +133,16 @@ def _plan(session: PlannerSession, opts: Options) -> Plan:
     scenario = session.scenario
     if opts.source is not None and opts.rules and manual_phases(scenario) is None:
         return _along(session, opts.candidate_budget, opts.source, None)
+    legs = _legs_started(session, opts)
+    try:
+        return _stages(session, opts, legs)
+    finally:
+        if legs is not None:
+            legs.close()
+
+
+def _stages(session: PlannerSession, opts: Options, legs: Background | None) -> Plan:
+    scenario = session.scenario
     free, no_rules = session.no_rules_solve(opts.seed)
     if not opts.rules:
         if opts.seed is None:
@@ -144,7 +161,7 @@ def _plan(session: PlannerSession, opts: Options) -> Plan:
     # With other corridors to plan, the first gets its share of the budget, not all of it.
     session.share(1.0 / scenario.solver.corridors)
     try:
-        first = _along(session, opts.candidate_budget, session.sampled(no_rules), no_rules)
+        first = _first_plan(session, opts, no_rules, legs)
         failure = None
     except BudgetSpent as exc:
         if session.share_ends is None:
@@ -154,6 +171,69 @@ def _plan(session: PlannerSession, opts: Options) -> Plan:
         first, failure = None, exc
     session.share(1.0)
     return _other_corridors(session, opts, no_rules, first, failure)
+
+
+def _legs_started(session: PlannerSession, opts: Options) -> Background | None:
+    """A route of several legs planned leg by leg (``planner/legs.py``) in a worker
+    process, started at once, while this process plans it as one route; None where that
+    does not apply (one leg, manual phases, no rules, ``solver.decompose: whole``)."""
+    scenario = session.scenario
+    if not opts.rules or manual_phases(scenario) is not None or opts.source is not None \
+            or scenario.solver.decompose != "legs" or len(scenario.route.points()) < 3:
+        return None
+    session.reporter.note("the route is also planned leg by leg, in a worker process")
+    return Background(session, _legs_in_worker, (scenario, session.weights,
+                                                 opts.candidate_budget, session.lead_in_s))
+
+
+def _legs_in_worker(handout, scenario: Scenario, weights, candidate_budget: int | None,
+                    lead_in_s: float):
+    """The route planned leg by leg in a worker: (portable plan or None, why not, its
+    stages).  Each leg's candidates and corridors are solved one after another there."""
+    serial = scenario.model_copy(update={"solver": scenario.solver.model_copy(
+        update={"candidate_jobs": 1, "corridor_jobs": 1})})
+    session = worker_session(serial, weights, handout, lead_in_s)
+
+    def plan_leg(sub: Scenario, reporter: Reporter, lead: float) -> Plan:
+        return _plan(PlannerSession(sub, session.world, weights, reporter, session.cache, lead),
+                     Options(candidate_budget=candidate_budget, reporter=reporter,
+                             cache=session.cache, lead_in_s=lead))
+    try:
+        planned = plan_by_legs(session, plan_leg)
+    except PlanningError as exc:
+        return None, str(exc), session.stages
+    return session.portable(planned), "", session.stages
+
+
+def _first_plan(session: PlannerSession, opts: Options, no_rules: ocp.Result,
+                legs: Background | None) -> Plan:
+    """Along the no-rules solve's corridor, as one route; and, on a route of several legs,
+    the plan made leg by leg meanwhile (``_legs_started``): the better of the two."""
+    try:
+        whole, failure = _along(session, opts.candidate_budget, session.sampled(no_rules),
+                                no_rules), None
+    except PlanningError as exc:
+        if legs is None:
+            raise
+        whole, failure = None, exc
+    if legs is None:
+        return whole
+    saved, why, stages = legs.result(session, "the route leg by leg")
+    _take_stages(session, stages)
+    by_legs = None if saved is None else session.restore(saved)
+    if by_legs is None:
+        session.reporter.note(f"planned leg by leg: no plan ({why})")
+    elif whole is None or _better(by_legs, whole):
+        session.reporter.note("the plan made leg by leg is kept" + (
+            "" if whole is None else f": {by_legs.verdict.label}, objective "
+            f"{by_legs.result.objective:.5f}, against {whole.verdict.label}, "
+            f"{whole.result.objective:.5f} as one route"))
+        by_legs.no_rules = no_rules
+        by_legs.stages = session.stages
+        return by_legs
+    if whole is None:
+        raise failure
+    return whole
 
 
 def _other_corridors(session: PlannerSession, opts: Options, no_rules: ocp.Result,

@@ -85,3 +85,28 @@ def worker_session(scenario: Scenario, weights: dict[str, float], handout: Hando
         session.share_ends = time.perf_counter() + handout.fraction * max(
             session.remaining_s(), 0.0)
     return session
+
+
+class Background:
+    """One task in a worker process, started now and collected later (while the parent
+    plans something else), within the parent's planning budget."""
+
+    def __init__(self, session: PlannerSession, task: Callable, args: tuple):
+        self.pool = multiprocessing.get_context("spawn").Pool(1)
+        self.job = self.pool.apply_async(task, (Handout(
+            time.perf_counter() - session.started, time.time(), session.reserved_s), *args))
+
+    def result(self, session: PlannerSession, what: str):
+        """The task's return value, once it is done; the worker is then stopped."""
+        try:
+            while not self.job.ready():
+                self.job.wait(POLL_S)
+                if session.reporter.stopped():
+                    raise Interrupted(f"stopped while {what} was planned")
+            return self.job.get()
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        self.pool.terminate()
+        self.pool.join()
