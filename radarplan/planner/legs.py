@@ -24,13 +24,11 @@ from radarplan.models.aircraft import STATE_NAMES
 from radarplan.planner.formulation import state_bounds
 from radarplan.planner.session import Plan, PlannerSession, PlanningError, Reporter, StageRecord
 from radarplan.planner.types import Schedule
-from radarplan.scenario import Scenario, StartPoint
+from radarplan.scenario import PhaseKind, Scenario, StartPoint
 from radarplan.verify import exposure_intervals
 
 JOINED = "joined solve"
 HEADING = STATE_NAMES.index("heading")
-# Kept back from the legs for the joined solve, of the planning budget.
-JOIN_SHARE = 0.2
 
 
 def start_at(scenario: Scenario, name: str, x: np.ndarray) -> StartPoint:
@@ -103,16 +101,17 @@ class _LegReporter(Reporter):
 def plan_by_legs(session: PlannerSession,
                  plan_leg: Callable[[Scenario, Reporter, float], Plan]) -> Plan:
     """Every leg planned in turn by ``plan_leg(leg scenario, reporter, lead_in_s)``, each
-    given an even part of what is left of the budget (less the joined solve's share),
-    then joined (``join``).  Raises ``PlanningError`` naming the leg that has no won plan."""
+    given an even part of what is left of the budget, then joined (``join``) with what is
+    left after them.  Raises ``PlanningError`` naming the leg that has no won plan."""
     scenario = session.scenario
     points = scenario.route.points()
     n = len(points) - 1
     start, lead, elapsed = scenario.route.start, session.lead_in_s, 0.0
-    keep_back = JOIN_SHARE * scenario.solver.planning_budget_s
     legs: list[Plan] = []
     for k in range(n):
-        left = session.remaining_s() - keep_back
+        # Nothing is kept back for the joined solve: the legs joined are a plan already
+        # (corpus-01's third leg needed all that was left; the solve had 34 s then).
+        left = session.remaining_s()
         if left <= 0:
             raise PlanningError(f"planning by legs: the budget ran out before leg {k + 1}")
         sub = leg_scenario(scenario, k, start, elapsed, left / (n - k))
@@ -140,9 +139,13 @@ def plan_by_legs(session: PlannerSession,
 def join(session: PlannerSession, legs: list[Plan]) -> Plan:
     """The legs' plans as one schedule and one point of the whole route's NLP, solved from
     there and verified; the joined legs themselves, verified as one, when that solve fails
-    or its plan loses."""
-    schedule = Schedule([dataclasses.replace(ph, leg=k) for k, p in enumerate(legs)
-                         for ph in p.schedule.phases])
+    or its plan loses (refined only when the joined legs lose too: a won plan is at hand,
+    and corpus-04's refinement of a lost joined solve took 100 s)."""
+    # A leg whose no-rules plan won is one free phase: held in stealth in the whole route,
+    # where it kept p_low, or the joined solve takes it into coverage (corpus-04).
+    schedule = Schedule([dataclasses.replace(ph, leg=k, kind=PhaseKind.STEALTH
+                                             if ph.kind == PhaseKind.FREE else ph.kind)
+                         for k, p in enumerate(legs) for ph in p.schedule.phases])
     names = schedule.names()
     pieces, offset, turns = [], 0.0, 0.0
     for p in legs:
@@ -171,8 +174,9 @@ def join(session: PlannerSession, legs: list[Plan]) -> Plan:
     except PlanningError:   # the budget: the joined legs stand
         result = None
     if result is not None and result.success:
-        whole = session.refine(session.verify(schedule, result,
-                                              [*steps, "solved as one route"]))
+        whole = session.verify(schedule, result, [*steps, "solved as one route"])
+        if not stitched.won:
+            whole = session.refine(whole)
         if whole.won or not stitched.won:
             return _with_records(whole, legs)
     stitched.continuation.append("the solve as one route failed or lost: the legs' plans "

@@ -182,8 +182,10 @@ def _legs_started(session: PlannerSession, opts: Options) -> Background | None:
             or scenario.solver.decompose != "legs" or len(scenario.route.points()) < 3:
         return None
     session.reporter.note("the route is also planned leg by leg, in a worker process")
+    # Beside the first plan, within the first plan's share (the other corridors' after).
     return Background(session, _legs_in_worker, (scenario, session.weights,
-                                                 opts.candidate_budget, session.lead_in_s))
+                                                 opts.candidate_budget, session.lead_in_s),
+                      fraction=1.0 / scenario.solver.corridors)
 
 
 def _legs_in_worker(handout, scenario: Scenario, weights, candidate_budget: int | None,
@@ -208,7 +210,8 @@ def _legs_in_worker(handout, scenario: Scenario, weights, candidate_budget: int 
 def _first_plan(session: PlannerSession, opts: Options, no_rules: ocp.Result,
                 legs: Background | None) -> Plan:
     """Along the no-rules solve's corridor, as one route; and, on a route of several legs,
-    the plan made leg by leg meanwhile (``_legs_started``): the better of the two."""
+    the plan made leg by leg meanwhile (``_legs_started``): the better of the two, or the
+    one route's when it has won before the legs are done."""
     try:
         whole, failure = _along(session, opts.candidate_budget, session.sampled(no_rules),
                                 no_rules), None
@@ -217,6 +220,11 @@ def _first_plan(session: PlannerSession, opts: Options, no_rules: ocp.Result,
             raise
         whole, failure = None, exc
     if legs is None:
+        return whole
+    if whole is not None and whole.won and not legs.done():
+        # Waited for, it took corpus-04 from 14 s to 134 s for the same plan.
+        legs.close()
+        session.reporter.note("the plan as one route won first: planning by legs stopped")
         return whole
     saved, why, stages = legs.result(session, "the route leg by leg")
     _take_stages(session, stages)

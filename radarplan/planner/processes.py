@@ -89,12 +89,18 @@ def worker_session(scenario: Scenario, weights: dict[str, float], handout: Hando
 
 class Background:
     """One task in a worker process, started now and collected later (while the parent
-    plans something else), within the parent's planning budget."""
+    plans something else), within the parent's planning budget (``fraction`` of what is
+    left of it now)."""
 
-    def __init__(self, session: PlannerSession, task: Callable, args: tuple):
+    def __init__(self, session: PlannerSession, task: Callable, args: tuple,
+                 fraction: float = 1.0):
         self.pool = multiprocessing.get_context("spawn").Pool(1)
         self.job = self.pool.apply_async(task, (Handout(
-            time.perf_counter() - session.started, time.time(), session.reserved_s), *args))
+            time.perf_counter() - session.started, time.time(), session.reserved_s,
+            fraction=fraction), *args))
+
+    def done(self) -> bool:
+        return self.job.ready()
 
     def result(self, session: PlannerSession, what: str):
         """The task's return value, once it is done; the worker is then stopped."""
