@@ -1,9 +1,10 @@
 """Independent check of a plan: dense re-simulation and the radar-game verdict.
 
 Nothing here uses the transcription: the controls are taken as functions of time,
-clipped to the aircraft's limits (it cannot fly beyond them), and integrated with a
-tight-tolerance Runge-Kutta method, one mesh interval at a time so no step straddles a
-control discontinuity.  Each phase is flown from the plan's state at its start (as
+clipped to the aircraft's limits (it cannot fly beyond them), and integrated by CVODES at
+tight tolerances, one mesh interval at a time so no step straddles a control
+discontinuity; controls that stall the aircraft, so the integrator gives up, make a lost
+plan.  Each phase is flown from the plan's state at its start (as
 Dymos' simulate() does): flown open loop for an hour, the neutral speed and flight-path
 modes of the point mass carry any plan kilometres off, so drift is checked where it
 arises, at each seam between phases, against the waypoint tolerance.  The radar rules
@@ -14,6 +15,7 @@ from __future__ import annotations
 
 import functools
 import math
+import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -62,6 +64,16 @@ class Track:
     end_states: np.ndarray    # (6, phases) flown state at each phase's end
     seams_m: tuple[float, ...] = ()   # flown phase end to the plan's next phase start
     kinds: tuple[PhaseKind, ...] = ()  # of each phase, as phase_index counts them
+    unflown: tuple[tuple[float, float], ...] = ()   # control segments the flight could not fly
+
+
+class FlightStopped(RuntimeError):
+    """The controls cannot be flown on: the integrator gave up inside a segment."""
+
+    def __init__(self, a: float, b: float, cause: Exception):
+        code = re.search(r'returned "(\w+)"', str(cause))
+        super().__init__(f"the flight cannot be flown between t = {a:.1f} s and {b:.1f} s "
+                         f"(the integrator gave up: {code[1] if code else cause})")
 
 
 @dataclass
@@ -121,7 +133,7 @@ def resimulate(scenario: Scenario, world: World, x0: np.ndarray,
     state = np.asarray(x0, dtype=float)
     edges = sorted({*marks, *(b for p in phases for b in p.breaks)})
     phase_starts = {p.t0 for p in phases[1:]}
-    seams, flown_end = [], {}
+    seams, flown_end, unflown = [], {}, []
     for a, b in zip(edges[:-1], edges[1:], strict=True):
         if a in phase_starts:
             flown_end[a] = state.copy()
@@ -132,10 +144,20 @@ def resimulate(scenario: Scenario, world: World, x0: np.ndarray,
         if b - a <= 1e-12:
             continue
         mask = (times >= a) & (times <= b)
-        samples, state = _fly_segment(flown, a, b, state, times[mask])
+        try:
+            samples, state = _fly_segment(flown, a, b, state, times[mask])
+        except RuntimeError as exc:
+            if restart is None:
+                raise FlightStopped(a, b, exc) from None
+            # Controls that stall the aircraft (its flight-path rate grows as 1/v): the
+            # plan is lost; the track holds the plan's own states where it was not flown.
+            unflown.append((a, b))
+            samples = np.asarray(restart(times[mask]), dtype=float)
+            state = np.asarray(restart(np.array([b])), dtype=float)[:, 0]
         states[:, mask] = samples
     ends = np.column_stack([*(flown_end[p.t0] for p in phases[1:]), state])
-    return _track(world, times, states, flown(times), phases, ends, tuple(seams))
+    return _track(world, times, states, flown(times), phases, ends, tuple(seams),
+                  tuple(unflown))
 
 
 def _fly_segment(flown, a: float, b: float, state: np.ndarray, times: np.ndarray):
@@ -154,7 +176,8 @@ def _fly_segment(flown, a: float, b: float, state: np.ndarray, times: np.ndarray
     tau = np.clip(2.0 * (times - a) / (b - a) - 1.0, -1.0, 1.0)
     grid = np.unique(np.append(tau[tau > -1.0 + 1e-12], 1.0))
     segment = ca.integrator("segment", "cvodes", _segment_ode(), -1.0, grid,
-                            {"abstol": 1e-8, "reltol": 1e-10, "max_num_steps": 100000})
+                            {"abstol": 1e-8, "reltol": 1e-10, "max_num_steps": 100000,
+                             "disable_internal_warnings": True})
     out = np.asarray(segment(x0=state, p=np.append(coeffs.ravel(order="F"),
                                                    0.5 * (b - a)))["xf"])
     flown_at = np.column_stack([state, out])
@@ -183,7 +206,7 @@ def _control_limits(scenario: Scenario):
             np.array([u.n_x_max, u.n_y_max, u.n_h_max]))
 
 
-def _track(world: World, t, x, u, phases, end_states, seams) -> Track:
+def _track(world: World, t, x, u, phases, end_states, seams, unflown=()) -> Track:
     seen = world.detect(x)
     # Eq. (5)'s factor 1 + f1 dv/dt goes below zero when braking hard; no engine burns
     # negative fuel, so the flown record floors the flow at zero (the NLP uses the model).
@@ -196,7 +219,7 @@ def _track(world: World, t, x, u, phases, end_states, seams) -> Track:
                  azimuth_deg=azimuth_deg(seen.cos_az, seen.sin_az),
                  fuel_kg=fuel, distance_m=np.concatenate([[0.0], np.cumsum(step)]),
                  phase_index=index, end_states=end_states, seams_m=seams,
-                 kinds=tuple(p.kind for p in phases))
+                 kinds=tuple(p.kind for p in phases), unflown=unflown)
 
 
 def above_intervals(t: np.ndarray, values: np.ndarray, level: float,
@@ -267,6 +290,8 @@ def judge(scenario: Scenario, track: Track, phases: Sequence[FlightPhase],
         k = int(np.argmax(track.seams_m))
         reasons.append(f"phase {k + 1} flown ends {max_seam:.0f} m from where phase {k + 2} "
                        f"is planned to start (tolerance {waypoint_tolerance_m:g} m)")
+    reasons += [f"the controls cannot be flown between t = {a:.1f} s and {b:.1f} s (the "
+                "re-flight's integrator gave up there)" for a, b in track.unflown]
     reasons += _unflyable_seams(scenario, track, phases, waypoint_tolerance_m)
     reasons += _bound_problems(scenario, track)
     overshoot = 0.0

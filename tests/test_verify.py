@@ -95,3 +95,56 @@ def test_a_seam_that_turns_the_aircraft_faster_than_it_can_is_a_lost_plan(jump_d
     assert track.seams_m == pytest.approx((0.0,), abs=1e-6)
     turned = [r for r in verdict.reasons if "heading" in r]
     assert (not turned) == flyable, verdict.reasons
+
+
+def _stalling_flight(restart):
+    # Level at 200 m/s, full thrust-off deceleration n_x_min and n_h above 1: the flight
+    # path climbs, so dv/dt lies between g (n_x_min - 1) and g n_x_min, and the speed
+    # reaches zero between 200 / (g (1 - n_x_min)) and 200 / (g |n_x_min|) s, where the
+    # flight-path rate g (n_h - cos gamma) / v has no bound.
+    import numpy as np
+    from conftest import SCENARIOS
+
+    from radarplan.loader import load_scenario
+    from radarplan.verify import FlightPhase, judge, resimulate
+    from radarplan.world import build_world
+
+    scenario = load_scenario(SCENARIOS / "paper_scenario1.yaml")
+    n_x = scenario.uav.n_x_min
+    phases = [FlightPhase("stealth", 0, 0.0, 30.0, breaks=tuple(map(float, range(1, 30))))]
+
+    def controls(t):
+        return np.vstack([np.full_like(t, n_x), np.zeros_like(t), np.full_like(t, 1.5)])
+
+    track = resimulate(scenario, build_world(scenario),
+                       np.array([0.0, 0.0, 1000.0, 200.0, 0.0, 0.0]), controls, phases,
+                       restart=restart)
+    stall = (200.0 / (9.80665 * (1.0 - n_x)), 200.0 / (9.80665 * -n_x))
+    return track, judge(scenario, track, phases, reached=False), stall
+
+
+def test_controls_that_stall_the_aircraft_stop_an_open_flight_with_the_segment_named():
+    import re
+
+    from radarplan.verify import FlightStopped
+
+    with pytest.raises(FlightStopped) as caught:
+        _stalling_flight(None)
+    a, b = map(float, re.findall(r"([\d.]+) s\b", str(caught.value)))
+    n_x = -2.0   # paper_scenario1's n_x_min, as _stalling_flight flies it
+    assert a <= 200.0 / (9.80665 * -n_x) and b >= 200.0 / (9.80665 * (1.0 - n_x))
+
+
+def test_a_plan_whose_controls_stall_the_aircraft_is_lost_not_a_crash():
+    import numpy as np
+
+    def planned(t):
+        t = np.atleast_1d(t)
+        return np.vstack([200.0 * t, 0 * t, 1000.0 + 0 * t, 200.0 + 0 * t, 0 * t, 0 * t])
+
+    track, verdict, (first, last) = _stalling_flight(planned)
+    # Flown on from the plan's state after each stall, it stalls again as often.
+    a, b = track.unflown[0]
+    assert a <= last and b >= first
+    assert not verdict.won
+    assert any("cannot be flown" in r for r in verdict.reasons), verdict.reasons

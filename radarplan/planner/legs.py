@@ -157,7 +157,7 @@ def join(session: PlannerSession, legs: list[Plan]) -> Plan:
             pieces.append(_later(ph, offset, turns))
         offset += p.result.phases[-1].tf
     guess = dict(zip(names, pieces, strict=True))
-    problem = session.problem(schedule)
+    problem = _on_meshes(session.problem(schedule), legs)
     steps = [f"planned leg by leg ({len(legs)} legs), then joined"]
     session.reporter.stage("legs joined")
     t0 = time.perf_counter()
@@ -182,6 +182,15 @@ def join(session: PlannerSession, legs: list[Plan]) -> Plan:
     stitched.continuation.append("the solve as one route failed or lost: the legs' plans "
                                  "joined are kept")
     return _with_records(stitched, legs)
+
+
+def _on_meshes(problem: ocp.Problem, legs: list[Plan]) -> ocp.Problem:
+    """``problem`` on the legs' own meshes, so that the joined legs laid out on it are
+    their verified polynomials (on other nodes, corpus-37's climbing last leg, flown open
+    loop, stalled)."""
+    meshes = [ph.mesh for p in legs for ph in p.result.transcription.problem.phases]
+    return dataclasses.replace(problem, phases=tuple(
+        dataclasses.replace(ph, mesh=m) for ph, m in zip(problem.phases, meshes, strict=True)))
 
 
 def _later(ph: ocp.PhaseSolution, by: float, turns: float) -> ocp.PhaseSolution:

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from radarplan import ocp
+from radarplan.interrupt import Interrupted
 from radarplan.planner import route_search
 from radarplan.planner.corridor import sampled as corridor_sampled
 from radarplan.planner.formulation import weight_parameter
@@ -226,7 +227,12 @@ def _first_plan(session: PlannerSession, opts: Options, no_rules: ocp.Result,
         legs.close()
         session.reporter.note("the plan as one route won first: planning by legs stopped")
         return whole
-    saved, why, stages = legs.result(session, "the route leg by leg")
+    try:
+        saved, why, stages = legs.result(session, "the route leg by leg")
+    except Interrupted:
+        raise
+    except Exception as exc:  # noqa: BLE001 - the side plan's failure must not lose the whole
+        saved, why, stages = None, f"{type(exc).__name__}: {exc}", []
     _take_stages(session, stages)
     by_legs = None if saved is None else session.restore(saved)
     if by_legs is None:
