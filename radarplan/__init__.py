@@ -4,6 +4,13 @@
 (docs/api.md); the rest is imported on first use, so ``import radarplan`` stays light.
 """
 
+import os
+
+# OpenBLAS's threads spin while MUMPS factors our small sparse systems: they doubled the
+# CPU time and slowed solves beside them (docs/performance.md). Set before casadi, numpy or
+# scipy load it; a user's own setting stands.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 __version__ = "0.1.0"
 
 _API = ("solve", "PlanResult", "PlanningError", "InfeasibleScenario")

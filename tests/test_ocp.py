@@ -2,6 +2,9 @@
 
 import dataclasses
 import math
+import os
+import subprocess
+import sys
 
 import casadi as ca
 import numpy as np
@@ -560,3 +563,27 @@ def test_a_point_laid_out_from_a_solution_is_that_solution_and_restarts_at_the_o
     again = ocp.solve(problem, guess=laid)
     assert again.success and again.stats.iterations < solved.stats.iterations
     assert again.objective == pytest.approx(1.8016031, rel=1e-5)
+
+
+_OPENBLAS_THREADS = """
+import ctypes, pathlib
+import radarplan
+import casadi as ca
+x = ca.SX.sym("x")
+ca.nlpsol("s", "ipopt", {"x": x, "f": (x - 1) ** 2},
+          {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes"})(x0=0)
+lib = next(pathlib.Path(ca.__file__).parent.glob("libcasadi-tp-openblas.so*"))
+print(ctypes.CDLL(str(lib)).openblas_get_num_threads())
+"""
+
+
+@pytest.mark.skipif((os.cpu_count() or 1) < 2 or not sys.platform.startswith("linux"),
+                    reason="one core: OpenBLAS starts one thread anyway; the library name is Linux's")
+@pytest.mark.parametrize(("user_setting", "threads"), [(None, "1"), ("2", "2")])
+def test_ipopt_linear_algebra_runs_on_one_thread_unless_the_user_says(user_setting, threads):
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    if user_setting is not None:
+        env["OPENBLAS_NUM_THREADS"] = user_setting
+    out = subprocess.run([sys.executable, "-c", _OPENBLAS_THREADS], env=env, check=True,
+                         capture_output=True, text=True).stdout
+    assert out.split()[-1] == threads
