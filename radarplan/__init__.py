@@ -6,9 +6,9 @@
 
 import os
 
-# OpenBLAS's threads spin while MUMPS factors our small sparse systems: they doubled the
-# CPU time and slowed solves beside them (docs/performance.md). Set before casadi, numpy or
-# scipy load it; a user's own setting stands.
+# OpenBLAS's second thread spins while MUMPS factors our sparse systems: 1.6 times the CPU
+# time, and a fifth more wall time with a worker process beside (docs/performance.md). Set
+# before casadi, numpy or scipy load it; a user's own setting stands.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 __version__ = "0.1.0"
