@@ -153,3 +153,22 @@ def test_the_search_prices_a_second_as_the_objective_does():
     # The mean Pd is over the mission's time: over twice T_ref, half the rate.
     longer = objective_rate(scenario, world, grid, {"stealth_pd": 1.0}, v_mid, 2 * t_ref)
     assert longer == pytest.approx(stealth / 2)
+
+
+def test_a_corridor_round_a_radar_is_not_planned_when_the_first_plan_between_them_won(
+        tmp_path):
+    # Scenario 1: the first plan flies between the radars, about 181 km. Round either
+    # radar (at y = +-40 km, seen to 35.8 km) a route must reach |y| >= 75.8 km at x = 0:
+    # at least 2 sqrt(90^2 + 75.8^2) = 235.3 km, 1.3 times as far, so its time and fuel
+    # terms alone come to more than the first plan's whole objective.
+    out = solved(SCENARIOS / "paper_scenario1.yaml", tmp_path / "out", "--set",
+                 "solver.corridors=3")
+    summary = json.loads((out / "summary.json").read_text())
+    first, *found = summary["schedule"]["corridors"]
+    assert first["verdict"] == "won"
+    around = [c for c in found if c["length_km"] >= 2 * math.hypot(90.0, 75.8)]
+    assert around
+    for c in around:
+        assert c["objective"] is None and "not planned" in c["note"]
+        assert 0.85 * c["search_cost"] > first["objective"]
+    assert summary["objective"]["value"] == pytest.approx(first["objective"])

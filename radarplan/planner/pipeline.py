@@ -39,6 +39,10 @@ from radarplan.world import World
 OWN_WEIGHTS = "objective's own weights"   # the stage re-solving a lead plan on them
 # A corridor whose every point lies this close to the first plan is that plan's.
 SAME_CORRIDOR_M = 5000.0
+# A corridor's plan has come out at 0.89 to 0.98 of the search's estimate (the NLP
+# smooths the grid path and picks its speeds; docs/performance.md): an estimate this much
+# lowered that is still above a won first plan's objective is not planned.
+PLANNED_OVER_ESTIMATE_MIN = 0.85
 
 __all__ = ["CandidateRecord", "Options", "Plan", "PlanningError", "Reporter", "StageRecord",
            "plan"]
@@ -276,6 +280,11 @@ def _other_corridors(session: PlannerSession, opts: Options, no_rules: ocp.Resul
                                           c.cost, None, "none"))
             if first is not None and _same_corridor(c, first):
                 records[-1].note = "the first plan's corridor: not planned again"
+            elif first is not None and first.won and \
+                    PLANNED_OVER_ESTIMATE_MIN * c.cost > first.result.objective:
+                records[-1].note = (f"estimated {c.cost:.4f}: even at "
+                                    f"{PLANNED_OVER_ESTIMATE_MIN:g} of that, above the "
+                                    f"first plan's {first.result.objective:.4f}; not planned")
             else:
                 todo.append((k, c))
         jobs = min(workers(scenario.solver.corridor_jobs), len(todo))
