@@ -377,8 +377,8 @@ class SolverSpec(Strict):
     # The whole planning run's budget: each solve gets what is left of it (at most
     # max_wall_time_s); when it is spent the best verified plan so far is returned.
     planning_budget_s: Seconds = 900.0
-    # Above 1: the corridor search's best this many corridors are planned too, unless
-    # one is the first plan's (planner/route_search.py); the best verified plan is kept.
+    # Above 1: the corridor search's best this many corridors are planned too, unless one
+    # is the first plan's or cannot beat it (planner/pipeline.py); the best plan is kept.
     corridors: Annotated[Whole, Field(ge=1, le=10)] = 1
     # The corridors after the first planned at once in worker processes (0: one per core).
     corridor_jobs: Annotated[Whole, Field(ge=0, le=64)] = 0
