@@ -39,9 +39,9 @@ from radarplan.world import World
 OWN_WEIGHTS = "objective's own weights"   # the stage re-solving a lead plan on them
 # A corridor whose every point lies this close to the first plan is that plan's.
 SAME_CORRIDOR_M = 5000.0
-# A corridor's plan has come out at 0.89 to 0.98 of the search's estimate (the NLP
-# smooths the grid path and picks its speeds; docs/performance.md): an estimate this much
-# lowered that is still above a won first plan's objective is not planned.
+# No corridor's plan has come out below 0.89 of the search's estimate (the NLP smooths
+# the grid path and picks its speeds; docs/performance.md): an estimate this much lowered
+# that is still above a won first plan's objective is not planned.
 PLANNED_OVER_ESTIMATE_MIN = 0.85
 
 __all__ = ["CandidateRecord", "Options", "Plan", "PlanningError", "Reporter", "StageRecord",
