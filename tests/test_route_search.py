@@ -11,6 +11,7 @@ from test_reproduction import exposures, network_pd
 from radarplan.defaults import PAPER_K1, PAPER_K2, PAPER_K3
 from radarplan.loader import load_scenario
 from radarplan.planner.corridor import Grid, grid_of
+from radarplan.planner.pipeline import PLANNED_OVER_ESTIMATE_MIN
 from radarplan.planner.route_search import Rules, corridors, objective_rate
 from radarplan.world import build_world
 
@@ -170,5 +171,5 @@ def test_a_corridor_round_a_radar_is_not_planned_when_the_first_plan_between_the
     assert around
     for c in around:
         assert c["objective"] is None and "not planned" in c["note"]
-        assert 0.85 * c["search_cost"] > first["objective"]
+        assert PLANNED_OVER_ESTIMATE_MIN * c["search_cost"] > first["objective"]
     assert summary["objective"]["value"] == pytest.approx(first["objective"])

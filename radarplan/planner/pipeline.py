@@ -276,16 +276,10 @@ def _other_corridors(session: PlannerSession, opts: Options, no_rules: ocp.Resul
                                    detail=f"{count(len(found), 'corridor')} found"))
         todo = []
         for k, c in enumerate(found, start=1):
+            why_not = _not_planned(c, first)
             records.append(CorridorRecord(f"corridor {k}", c.length_m / 1e3, c.exposures,
-                                          c.cost, None, "none"))
-            if first is not None and _same_corridor(c, first):
-                records[-1].note = "the first plan's corridor: not planned again"
-            elif first is not None and first.won and \
-                    PLANNED_OVER_ESTIMATE_MIN * c.cost > first.result.objective:
-                records[-1].note = (f"estimated {c.cost:.4f}: even at "
-                                    f"{PLANNED_OVER_ESTIMATE_MIN:g} of that, above the "
-                                    f"first plan's {first.result.objective:.4f}; not planned")
-            else:
+                                          c.cost, None, "none", why_not))
+            if not why_not:
                 todo.append((k, c))
         jobs = min(workers(scenario.solver.corridor_jobs), len(todo))
         planned = _corridors_in_workers(session, opts, todo, jobs) if jobs > 1 else \
@@ -353,6 +347,18 @@ def _plan_corridor(session: PlannerSession, k: int, legs, exposures: int,
         session.reporter.stage(f"corridor {k} stealth solve")
         path = session.fly_stealthy(legs, f"corridor {k} stealth solve")
     return _along(session, candidate_budget, path, None, reroute=False)
+
+
+def _not_planned(c, first: Plan | None) -> str:
+    """Why corridor ``c`` is not planned beside the first plan ("" when it is)."""
+    if first is None:
+        return ""
+    if _same_corridor(c, first):
+        return "the first plan's corridor: not planned again"
+    if first.won and PLANNED_OVER_ESTIMATE_MIN * c.cost > first.result.objective:
+        return (f"estimated {c.cost:.4f}: even at {PLANNED_OVER_ESTIMATE_MIN:g} of that, "
+                f"above the first plan's {first.result.objective:.4f}; not planned")
+    return ""
 
 
 def _flown_km(plan: Plan) -> float:
