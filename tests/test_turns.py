@@ -12,6 +12,7 @@ from radarplan.planner.schedule import (
     Exposure,
     build_schedule,
     find_crossings,
+    search_order,
     turned_candidate,
 )
 
@@ -90,3 +91,51 @@ def test_no_candidate_for_a_guess_seen_at_the_quiet_aspect():
     profile.quiet_pd[100] = 0.5
     assert turned_candidate(profile, find_crossings(profile, P_LOW), ARCS, P_LOW, T_EXPOSURE,
                             T_LOSS) is None
+
+
+def _spread_profile(duration=1000.0):
+    """Three radars seen with the nose held (arc 0 the nose arc, 1 from 64 to 176 deg):
+    A starts on the 60 deg peak (58 deg) and climbs 0.02 deg/s; B sits at 66 deg, in peak
+    reach only from 500 s; C creeps from 175 deg up the 180 deg peak's flank and stays
+    there, so the guess never crosses it."""
+    t = np.arange(0.0, duration, 0.1)
+    aspect = np.radians(np.vstack([58.0 + 0.02 * t, np.full_like(t, 66.0),
+                                   175.0 + 0.0025 * t]))
+    peak = np.ones_like(aspect)
+    peak[1, t < 500.0] = 0.0
+    rate = np.gradient(np.unwrap(aspect, axis=1), t, axis=1)
+    return Profile(t=t, pd=np.zeros_like(t),
+                   arc=arc_index(aspect, ARCS),
+                   peak_pd=peak, leg_ends=[float(t[-1])], aspect=aspect,
+                   quiet_pd=np.zeros_like(t), sight_rate=rate)
+
+
+def test_a_turn_regroups_radars_spread_wider_than_one_arc():
+    # Once B is in reach (440 s: a stealth period before 500 s), A and B in arc 1 need
+    # an offset of at least 64.5 - 66 = -1.5 deg, and C in arc 1 at most 175.5 - a_C,
+    # under -1.5 deg from 800 s on: the three cannot share one arc then, and C has no
+    # crossing of its own in the guess.  Least offset held: A crosses its peak before
+    # B comes in, and C the 180 deg peak just before 800 s (held in arc 2 from earlier,
+    # C would need 8.5 deg and more for the whole time).
+    profile = _spread_profile()
+    crossings = find_crossings(profile, P_LOW)
+    cand = turned_candidate(profile, crossings, ARCS, P_LOW, T_EXPOSURE, T_LOSS)
+    assert cand is not None and len(cand.exposures) == 2
+    taken = [[(cand.crossings[i].radar, cand.crossings[i].from_arc, cand.crossings[i].to_arc)
+              for i in e.crossings] for e in cand.exposures]
+    assert taken == [[(0, 0, 1)], [(2, 1, 2)]]
+    first, second = (e.centre_s + e.length_s / 2 for e in cand.exposures)
+    assert first <= 440.0 and 700.0 <= second <= 800.0
+    schedule, ends = build_schedule(cand, profile, ARCS, P_LOW)
+    assert turns.fits(schedule, ends, profile)
+
+
+def test_regrouped_windows_go_first_when_the_guess_own_crossings_cannot_fit():
+    # The guess crosses nothing, so the proposal is one stealth phase holding every radar
+    # in arc 1 from the start: A (58 deg) needs an offset of at least 6.5 deg there and
+    # C (175 deg) at most 0.5 deg.
+    profile = _spread_profile()
+    order = search_order(profile, find_crossings(profile, P_LOW), ARCS, P_LOW, T_EXPOSURE,
+                         T_LOSS, 3)
+    assert order[0].regrouped and order[1].label == "proposal"
+    assert not turns.fits(*build_schedule(order[1], profile, ARCS, P_LOW), profile)

@@ -31,7 +31,7 @@ import numpy as np
 
 from radarplan.planner import turns
 from radarplan.planner.profile import Profile, arc_index, beyond_arc, first_arc
-from radarplan.planner.types import PhasePlan, Schedule, Sector
+from radarplan.planner.types import Crossing, PhasePlan, Schedule, Sector
 from radarplan.scenario import PhaseKind
 from radarplan.verify import above_intervals, merge_close
 
@@ -51,20 +51,6 @@ SECTOR_MARGIN_RAD = math.radians(0.5)   # a sector stops this far inside its qui
 
 
 @dataclass(frozen=True)
-class Crossing:
-    radar: int
-    time_s: float
-    from_arc: int
-    to_arc: int
-    needs_exposure: bool
-    # The aspect change the crossing needs (rad, signed: from the last sample in the old
-    # arc to the first in the new one, plus the sectors' margins) and, at the crossing,
-    # how fast the aspect moves with the nose held (rad/s).  None: not known.
-    change_rad: float | None = None
-    sight_rate: float | None = None
-
-
-@dataclass(frozen=True)
 class Exposure:
     centre_s: float
     length_s: float
@@ -79,6 +65,9 @@ class Candidate:
     crossings: tuple[Crossing, ...] = ()   # what the exposures' indices refer to
     # A radar gets sectors in a phase where a peak would give it this share of p_low.
     relevant_fraction: float = RELEVANT_FRACTION
+    # Each radar's arc at the start, where not the first its aspect enters on the guess.
+    initial_arcs: tuple[int, ...] | None = None
+    regrouped: bool = False   # the guess's own crossings could not be flown (turns)
 
 
 def find_crossings(profile: Profile, p_low: float) -> list[Crossing]:
@@ -286,7 +275,8 @@ def search_order(profile: Profile, crossings: list[Crossing], arcs, p_low: float
                  t_exposure: float, t_loss: float, budget: int) -> list[Candidate]:
     """Candidates in the order they are tried: with shallow excursions held (when there
     are any), then the guess's own crossings and that proposal's neighbours, with the
-    windows a turn can fly (``turns``) second."""
+    windows a turn can fly (``turns``) second, or first where only regrouped crossings
+    fit."""
     held = hold_shallow_excursions(crossings, profile, arcs)
     order = candidates(propose(profile, crossings, p_low, t_exposure, t_loss), crossings,
                        t_exposure, budget)
@@ -298,9 +288,13 @@ def search_order(profile: Profile, crossings: list[Crossing], arcs, p_low: float
     # Laid out in phases, a radar gets its sector for the whole phase, where the search
     # freed it away from its peak's reach: the candidate goes only when its phases fit.
     # Second: on Scenario 2 and corpus-34 a first candidate failing the test still won,
-    # nearer the optimum (the path moves, and the sight lines with it).
+    # nearer the optimum (the path moves, and the sight lines with it).  First when no
+    # turn could fly the guess's own crossings and the first candidate's phases fail the
+    # test as well (corpus-33's stalled for 120 s of its 180 s).
     if turn is not None and turns.fits(*build_schedule(turn, profile, arcs, p_low), profile):
-        order.insert(1, turn)
+        lead = turn.regrouped and not turns.fits(*build_schedule(order[0], profile, arcs,
+                                                                 p_low), profile)
+        order.insert(0 if lead else 1, turn)
     return order[:max(1, budget)]
 
 
@@ -312,12 +306,12 @@ def turned_candidate(profile: Profile, crossings: list[Crossing], arcs, p_low: f
                          t_exposure, t_loss)
     if not found or not found[0]:
         return None
-    windows, kept = found
-    index = {old: new for new, old in enumerate(kept)}
+    windows, happen, initial, regrouped = found
     exposures = tuple(Exposure(0.5 * (a + b), b - a, _leg_of(0.5 * (a + b), profile.leg_ends),
-                               tuple(index[i] for i in taken)) for a, b, taken in windows)
+                               taken) for a, b, taken in windows)
     return Candidate(f"turns: {len(exposures)} exposure(s) a turn can fly", exposures,
-                     tuple(crossings[i] for i in kept), relevant_fraction=1.0)
+                     tuple(happen), relevant_fraction=1.0, initial_arcs=tuple(initial),
+                     regrouped=regrouped)
 
 
 def hold_shallow_excursions(crossings: list[Crossing], profile: Profile, arcs,
@@ -370,7 +364,7 @@ def build_schedule(candidate: Candidate, profile: Profile, arcs: list[tuple[floa
         leg_start = leg_end
     schedule = Schedule(phases)
     _assign_sectors(schedule, ends, profile, list(candidate.crossings), arcs,
-                    candidate.relevant_fraction * p_low)
+                    candidate.relevant_fraction * p_low, candidate.initial_arcs)
     return schedule, ends
 
 
@@ -412,9 +406,11 @@ def manual_schedule(leg_kinds: list[list[str]], profile: Profile, crossings: lis
 
 
 def _assign_sectors(schedule: Schedule, ends: list[float], profile: Profile,
-                    crossings: list[Crossing], arcs, relevant_pd: float) -> None:
+                    crossings: list[Crossing], arcs, relevant_pd: float,
+                    initial: tuple[int, ...] | None = None) -> None:
     n_radars = profile.arc.shape[0]
-    current = [first_arc(profile.arc[r]) for r in range(n_radars)]
+    current = list(initial) if initial is not None else \
+        [first_arc(profile.arc[r]) for r in range(n_radars)]
     taken = {i for plan in schedule.phases if plan.kind == PhaseKind.EXPOSURE
              for i in plan.crossings}
     start = float(profile.t[0])

@@ -13,6 +13,8 @@ the two peaks' widths apart, however the windows are placed.
 flying the guess with the offset free, a window is placed just before the offsets run
 out, and the radar whose arc ran out crosses there (with the others about to cross the
 same way), each window at least t_loss after the last, backtracking when none fits.
+Where the guess's own crossings cannot be placed so, the radars are regrouped at each
+window into the arcs one offset puts them all in (``_Regrouping``).
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ import math
 import numpy as np
 
 from radarplan.planner.profile import Profile, first_arc
-from radarplan.planner.types import Schedule
+from radarplan.planner.types import Crossing, Schedule
 from radarplan.scenario import PhaseKind
 
 # The guess is bent by the offset, which the model ignores: beyond this the model says
@@ -139,29 +141,17 @@ class _Search:
             cost: float = 0.0) -> None:
         """Branch and bound: every way on from ``start`` within MAX_STEPS; the cheapest
         (least offset held, in rad s, plus WINDOW_COST per window) ends in ``best``."""
-        self.steps += 1
-        if self.steps > MAX_STEPS or cost >= self.best[0]:
+        entered = self._enter(arc, ptr, start, windows, cost)
+        if entered is None:
             return
         t = self.p.t
-        lo_rows, hi_rows = room(self.p, self._arcs_from(arc, ptr, start), self.arcs,
-                                self.margin, self.mask, start)
-        lo, hi = lo_rows.max(axis=0), hi_rows.min(axis=0)
-        # Offset the path has to hold, sample by sample: the room's distance from zero.
-        held = np.maximum(np.maximum(lo, -hi), 0.0) * self.dt
-        bad = np.flatnonzero(lo > hi)
-        if not bad.size:
-            total = cost + float(held.sum())
-            if total < self.best[0]:
-                self.best = (total, windows, list(ptr))
-            return
-        if bad[0] == 0:
-            return
-        s = start + int(bad[0])
+        (lo_rows, hi_rows), held, first_bad = entered
+        s = start + first_bad
         options = []
         # The radars whose arcs ran out there (none where the offset cap binds).
         cap = len(arc)
-        for r, sign in ((int(hi_rows[:, bad[0]].argmin()), 1.0),
-                        (int(lo_rows[:, bad[0]].argmax()), -1.0)):
+        for r, sign in ((int(hi_rows[:, first_bad].argmin()), 1.0),
+                        (int(lo_rows[:, first_bad].argmax()), -1.0)):
             i = self.next_needing(ptr, r, s)[0] if r != cap else None
             if i is not None and math.copysign(1.0, self.crossings[i].change_rad or 0.0) == sign:
                 options.append((self.crossings[i].time_s, r, sign))
@@ -170,11 +160,7 @@ class _Search:
             along = [r] + [q for q in range(len(arc))
                            if q != r and self._coming(ptr, q, sign, float(t[s]))]
             for bundle in ([along, [r]] if len(along) > 1 else [[r]]):
-                for back in EARLIER_S:
-                    end = float(t[s]) - END_BEFORE_S - back
-                    length = min(WINDOW_SHARE * self.t_exposure, end - earliest)
-                    if length < MIN_WINDOW_SHARE * self.t_exposure or end > t[-1] - 2.0:
-                        continue
+                for end, length in self._windows(float(t[s]), earliest):
                     e = self._index(end)
                     new_arc, new_ptr = self._advance(arc, ptr, e)
                     taken = []
@@ -191,6 +177,46 @@ class _Search:
                                  windows + [(end - length, end, tuple(sorted(taken)))],
                                  cost + spent + WINDOW_COST * self.t_exposure)
 
+    def _windows(self, before_s: float, earliest: float):
+        """(end, length) of the windows tried for a crossing due by ``before_s``."""
+        t = self.p.t
+        for back in EARLIER_S:
+            end = before_s - END_BEFORE_S - back
+            length = min(WINDOW_SHARE * self.t_exposure, end - earliest)
+            if length >= MIN_WINDOW_SHARE * self.t_exposure and end <= t[-1] - 2.0:
+                yield end, length
+
+    def _enter(self, arc, ptr, start: int, windows: list, cost: float):
+        """((lo rows, hi rows), offset held, first sample out of room) from ``start`` on;
+        None where the branch ends: over MAX_STEPS, no cheaper than the best, in room to
+        the end (then kept in ``best`` if cheaper) or out of room at once."""
+        self.steps += 1
+        if self.steps > MAX_STEPS or cost >= self.best[0]:
+            return None
+        rows = self.rows_from(arc, ptr, start)
+        lo, hi, held = self.room_from(arc, ptr, start, rows)
+        bad = np.flatnonzero(lo > hi)
+        if not bad.size:
+            total = cost + float(held.sum())
+            if total < self.best[0]:
+                self.best = (total, windows, list(ptr))
+            return None
+        if bad[0] == 0:
+            return None
+        return rows, held, int(bad[0])
+
+    def rows_from(self, arc, ptr, start: int):
+        return room(self.p, self._arcs_from(arc, ptr, start), self.arcs, self.margin,
+                    self.mask, start)
+
+    def room_from(self, arc, ptr, start: int, rows=None):
+        """From sample ``start`` on, with each radar held in ``arc``: the least and
+        greatest offsets, and the offset the path has to hold (its distance from zero,
+        times the sample step)."""
+        lo_rows, hi_rows = rows if rows is not None else self.rows_from(arc, ptr, start)
+        lo, hi = lo_rows.max(axis=0), hi_rows.min(axis=0)
+        return lo, hi, np.maximum(np.maximum(lo, -hi), 0.0) * self.dt
+
     def _coming(self, ptr, q: int, sign: float, now: float) -> bool:
         """Whether radar q's next crossing goes the same way, soon enough to share."""
         i = self.next_needing(ptr, q, self._index(now))[0]
@@ -201,19 +227,90 @@ class _Search:
             c.time_s <= now + self.t_loss + self.t_exposure
 
 
+class _Regrouping(_Search):
+    """The search when the guess's own crossings cannot be placed: at each window every
+    radar in reach may change arc, to whichever the offset that keeps them all in arcs
+    longest puts it in (the few best groupings are tried).  The guess's crossings that
+    need no exposure still lift their radars' sectors round them."""
+
+    BRANCH = 2
+    OFFSET_STEP_RAD = math.radians(0.25)
+
+    def __init__(self, profile: Profile, crossings, arcs, mask, margin, reach: int,
+                 t_exposure, t_loss):
+        super().__init__(profile, [c for c in crossings if not c.needs_exposure], arcs,
+                         mask, margin, reach, t_exposure, t_loss)
+        self.offsets = np.arange(-MAX_OFFSET_RAD, MAX_OFFSET_RAD + 1e-9, self.OFFSET_STEP_RAD)
+
+    def run(self, arc, ptr, start: int, last_end: float | None, windows: list,
+            cost: float = 0.0) -> None:
+        entered = self._enter(arc, ptr, start, windows, cost)
+        if entered is None:
+            return
+        t = self.p.t
+        _, held, first_bad = entered
+        earliest = t[0] + 2.0 if last_end is None else last_end + self.t_loss
+        for end, length in self._windows(float(t[start + first_bad]), earliest):
+            e = self._index(end)
+            now_arc, now_ptr = self._advance(arc, ptr, e)
+            for grouping in self.groupings(now_arc, now_ptr, e):
+                mid = end - 0.5 * length
+                taken = tuple(Crossing(r, mid, now_arc[r], grouping[r], True, None,
+                                       None if self.p.sight_rate is None
+                                       else float(self.p.sight_rate[r, e]))
+                              for r in range(len(arc)) if grouping[r] != now_arc[r])
+                spent = float(held[:max(self._index(end - length) - start, 0)].sum())
+                self.run(grouping, now_ptr, e, end, windows + [(end - length, end, taken)],
+                         cost + spent + WINDOW_COST * self.t_exposure)
+
+    def groupings(self, arc, ptr, at: int) -> list[list[int]]:
+        """The BRANCH groupings that last longest from sample ``at`` (ties: fewer radars
+        moved, then the smaller offset), each the arcs that some offset puts every radar
+        in reach in at ``at``; the grouping held now is left out."""
+        held = self._arcs_from(arc, ptr, at)[:, at]
+        live = np.flatnonzero(self.mask[:, at] & (held >= 0))
+        shifted = self.p.aspect[live, at][:, None] + self.offsets[None, :]
+        inside = np.full(shifted.shape, -1)
+        for k, (c, h) in enumerate(self.arcs):
+            inside[np.cos(shifted - c) >= math.cos(h - self.margin)] = k
+        found: dict[tuple, float] = {}
+        for j in np.flatnonzero((inside >= 0).all(axis=0)):
+            key = tuple(inside[:, j])
+            found[key] = min(found.get(key, math.inf), abs(float(self.offsets[j])))
+        ranked = []
+        for key, psi in found.items():
+            grouping = list(arc)
+            for r, k in zip(live, key, strict=True):
+                grouping[r] = int(k)
+            if grouping == list(arc):
+                continue
+            lo, hi, _ = self.room_from(grouping, ptr, at)
+            over = np.flatnonzero(lo > hi)
+            lasts = int(over[0]) if over.size else lo.size
+            moved = sum(g != a for g, a in zip(grouping, arc, strict=True))
+            ranked.append(((-lasts, moved, psi), grouping))
+        ranked.sort(key=lambda item: item[0])
+        return [grouping for _, grouping in ranked[:self.BRANCH]]
+
+
 def turned(profile: Profile, crossings, arcs, p_low: float, relevant_fraction: float,
            margin: float, t_exposure: float, t_loss: float
-           ) -> tuple[list[tuple[float, float, tuple[int, ...]]], list[int]] | None:
-    """Exposure windows (start, end, crossings taken) that a turn can fly, and the
-    crossings that happen (a radar whose next crossing no window took holds its arc from
-    there: that crossing and the radar's later ones are left out); or None.
+           ) -> tuple[list[tuple[float, float, tuple[int, ...]]], list[Crossing], list[int],
+                      bool] | None:
+    """Exposure windows (start, end, crossings taken, as indices into the list returned
+    with them) that a turn can fly, the crossings that happen, each radar's arc at the
+    start and whether they were regrouped; or None.  The crossings are each radar's in
+    ``crossings`` up to its first that no window took (it holds its arc from there), and
+    any the guess never makes but a window needs (``_Regrouping``): corpus-33's guess
+    keeps two radars 3 deg apart on either side of a peak for a minute, and skims
+    another's 180 deg peak while the radars in reach spread over more than one arc.
 
     Only for a guess that stays stealthy at the quiet aspect (its only exposures are the
     peak crossings); the search flies it with the heading offset free and places each
     window just before the offsets run out (see the module's docstring).
     """
     if profile.aspect is None or profile.quiet_pd is None or \
-            profile.quiet_pd.max() > p_low or not any(c.needs_exposure for c in crossings):
+            profile.quiet_pd.max() > p_low:
         return None
     # Sectors hold over whole phases: a radar in reach a stealth period away counts.
     reach = max(1, int(round(t_loss / max(float(np.median(np.diff(profile.t))), 1e-3))))
@@ -224,11 +321,42 @@ def turned(profile: Profile, crossings, arcs, p_low: float, relevant_fraction: f
     n = profile.aspect.shape[0]
     arc = [next((crossings[i].from_arc for i in search.seq[r]), first_arc(profile.arc[r]))
            for r in range(n)]
-    search.run(arc, [0] * n, 0, None, [])
-    cost, windows, ptr = search.best
-    if not math.isfinite(cost):
+    regroup = _Regrouping(profile, crossings, arcs, mask, margin, reach, t_exposure, t_loss)
+    starts = [arc]
+    lo, hi, _ = regroup.room_from(arc, [0] * n, 0)
+    if lo[0] > hi[0]:
+        # No heading keeps each radar in the arc it is first seen in (one starts on a
+        # peak, on its way into the arc beyond, while another sits at that arc's far
+        # edge): the start's groupings that some heading allows are tried instead.
+        starts = regroup.groupings(arc, [0] * n, 0)
+    # The guess's own crossings first; regrouped where they cannot all be placed, or
+    # where regrouping holds less offset (a start that lasts by holding 10 deg for good).
+    found = None
+    for way in (search, regroup):
+        for first in starts:
+            way.best = (math.inf, [], [])
+            way.steps = 0
+            way.run(first, [0] * n, 0, None, [])
+            if math.isfinite(way.best[0]) and (found is None or way.best[0] < found[0][0]):
+                found = (way.best, way, first)
+        if found is not None and found[1] is search and found[0][1]:
+            break
+    if found is None:
         return None
+    (cost, windows, ptr), search, arc = found
     # Each radar's crossings up to its first that no window took.
-    kept = [i for r, seq in enumerate(search.seq)
-            for i in seq[:search.next_needing(ptr, r, profile.t.size)[1]]]
-    return windows, sorted(kept)
+    kept = sorted(i for r, seq in enumerate(search.seq)
+                  for i in seq[:search.next_needing(ptr, r, profile.t.size)[1]])
+    happen = [search.crossings[i] for i in kept]
+    index = {old: new for new, old in enumerate(kept)}
+    out = []
+    for a, b, taken in windows:
+        ids = []
+        for c in taken:
+            if isinstance(c, Crossing):
+                happen.append(c)
+                ids.append(len(happen) - 1)
+            else:
+                ids.append(index[c])
+        out.append((a, b, tuple(ids)))
+    return out, happen, arc, search is regroup

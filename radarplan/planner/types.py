@@ -10,6 +10,22 @@ from radarplan.scenario import PhaseKind
 
 
 @dataclass(frozen=True)
+class Crossing:
+    """A radar's aspect leaving one quiet arc for another across a peak."""
+
+    radar: int
+    time_s: float
+    from_arc: int
+    to_arc: int
+    needs_exposure: bool
+    # The aspect change the crossing needs (rad, signed: from the last sample in the old
+    # arc to the first in the new one, plus the sectors' margins) and, at the crossing,
+    # how fast the aspect moves with the nose held (rad/s).  None: not known.
+    change_rad: float | None = None
+    sight_rate: float | None = None
+
+
+@dataclass(frozen=True)
 class Sampled:
     """A path as samples: times from its start, states (6, n), the plan's split controls
     (4, n), and each leg's end time.  What the scheduler plans along."""
