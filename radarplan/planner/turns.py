@@ -177,6 +177,13 @@ class _Search:
                                  windows + [(end - length, end, tuple(sorted(taken)))],
                                  cost + spent + WINDOW_COST * self.t_exposure)
 
+    def cheapest_from(self, arc) -> tuple[float, list, list]:
+        """(cost, windows, pointers) of the cheapest way from the start with each radar
+        in ``arc``; an infinite cost when there is none within MAX_STEPS."""
+        self.best, self.steps = (math.inf, [], []), 0
+        self.run(list(arc), [0] * len(arc), 0, None, [])
+        return self.best
+
     def _windows(self, before_s: float, earliest: float):
         """(end, length) of the windows tried for a crossing due by ``before_s``."""
         t = self.p.t
@@ -253,8 +260,8 @@ class _Regrouping(_Search):
         for end, length in self._windows(float(t[start + first_bad]), earliest):
             e = self._index(end)
             now_arc, now_ptr = self._advance(arc, ptr, e)
+            mid = end - 0.5 * length
             for grouping in self.groupings(now_arc, now_ptr, e):
-                mid = end - 0.5 * length
                 taken = tuple(Crossing(r, mid, now_arc[r], grouping[r], True, None,
                                        None if self.p.sight_rate is None
                                        else float(self.p.sight_rate[r, e]))
@@ -334,16 +341,14 @@ def turned(profile: Profile, crossings, arcs, p_low: float, relevant_fraction: f
     found = None
     for way in (search, regroup):
         for first in starts:
-            way.best = (math.inf, [], [])
-            way.steps = 0
-            way.run(first, [0] * n, 0, None, [])
-            if math.isfinite(way.best[0]) and (found is None or way.best[0] < found[0][0]):
-                found = (way.best, way, first)
-        if found is not None and found[1] is search and found[0][1]:
+            cost, windows, ptr = way.cheapest_from(first)
+            if math.isfinite(cost) and (found is None or cost < found[0]):
+                found = (cost, windows, ptr, way, first)
+        if found is not None and found[3] is search and found[1]:
             break
     if found is None:
         return None
-    (cost, windows, ptr), search, arc = found
+    _, windows, ptr, search, arc = found
     # Each radar's crossings up to its first that no window took.
     kept = sorted(i for r, seq in enumerate(search.seq)
                   for i in seq[:search.next_needing(ptr, r, profile.t.size)[1]])
