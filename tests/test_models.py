@@ -193,6 +193,24 @@ def test_a_pd_at_or_below_pfa_is_reached_only_at_infinite_range():
     assert r.range_for_pd(1.0, 1.0) == 0.0
 
 
+def test_a_coarse_table_without_its_spike_stays_at_its_floor():
+    from radarplan.models.rcs import TableRcs, quiet_rcs
+
+    # A 5 deg table, flat at -22 dBsm but for a -2 dBsm spike at 30 deg with -20.8 on
+    # either side: a cubic spline through it rings below the floor beside the spike.
+    # With the spike shaved off, what is left is the floor itself, -22 everywhere, not
+    # the spline's dips (which, joined across the spike, made a band quieter than every
+    # measured value where the table is loudest).
+    az = np.arange(0.0, 361.0, 5.0)
+    val = np.full(az.shape, -22.0)
+    val[az == 30.0] = -2.0
+    val[(az == 25.0) | (az == 35.0)] = -20.8
+    table = TableRcs(az, val)
+    fine = np.arange(0.0, 360.0, 0.25)
+    assert table.dbsm_at(fine).min() < -22.5   # the ringing this is about
+    assert np.max(np.abs(quiet_rcs(table).dbsm_at(fine) + 22.0)) < 0.05
+
+
 def test_a_table_without_its_peaks_keeps_broad_lobes_and_shaves_narrow_spikes():
     from radarplan.models.rcs import TableRcs, quiet_rcs
     from radarplan.planner.profile import quiet_arcs

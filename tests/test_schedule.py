@@ -299,3 +299,19 @@ def test_of_two_stray_crossings_under_t_loss_apart_only_one_gets_an_exposure():
     [hold] = out.phases[3].sectors
     assert hold.radar == 0 and hold.centre_rad == pytest.approx(0.0)
     assert out.phases[2].sectors == out.phases[4].sectors == out.phases[6].sectors == ()
+
+
+@pytest.mark.parametrize(("quiet_pd", "mended"), [(0.08, True), (0.02, False)])
+def test_a_peak_under_p_low_alone_is_stray_where_the_network_goes_over(quiet_pd, mended):
+    from radarplan.planner.schedule import mend_stray_crossings
+    schedule, ends, (t, phase, pd, az), _ = _stray(200.0)
+    on = (t >= 200.0) & (t <= 202.0)
+    # Radar 0 on its 60 deg peak at Pd 0.15, radar 2 at a quiet aspect throughout:
+    # 1 - 0.85 x 0.92 = 0.218 over p_low 0.2, 1 - 0.85 x 0.98 = 0.167 under it.
+    pd = np.vstack([np.where(on, 0.15, 0.01), np.zeros_like(t), np.full_like(t, quiet_pd)])
+    out = mend_stray_crossings(schedule, ends, (t, phase, pd, az), STRAY_ARCS, P_LOW,
+                               T_LOSS, T_EXPOSURE)
+    if not mended:
+        assert out is None
+        return
+    assert out[1] == pytest.approx([100.0, 110.0, 199.0, 203.0, 300.0, 310.0, 400.0])

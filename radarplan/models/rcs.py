@@ -187,11 +187,16 @@ class TableRcs(RcsModel):
                       step_deg: float = 0.5) -> TableRcs:
         """The table's morphological opening over ``width_deg`` (a running minimum, then
         a running maximum, round the circle): every feature narrower than that shaved
-        off, broad lobes kept as they are."""
+        off, broad lobes kept as they are.  Opened on the measured values joined by
+        straight lines, not on the spline: the spline through a spike rings below the
+        samples either side of it, and the opening kept those two dips and joined them
+        across the spike, a band quieter than the table anywhere (corpus-30's 5 deg table:
+        1.8 dB below its floor, where its spikes reach -2 dBsm)."""
         from scipy.ndimage import maximum_filter1d, minimum_filter1d
         az = np.arange(0.0, 360.0, step_deg)
         size = max(int(round(width_deg / step_deg)), 1)
-        opened = maximum_filter1d(minimum_filter1d(self.dbsm_at(az), size, mode="wrap"),
+        measured = np.interp(az, self.azimuth_deg, self.rcs_dbsm, period=360.0)
+        opened = maximum_filter1d(minimum_filter1d(measured, size, mode="wrap"),
                                   size, mode="wrap")
         return TableRcs(np.append(az, 360.0), np.append(opened, opened[0]))
 

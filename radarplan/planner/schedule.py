@@ -443,7 +443,8 @@ def mend_stray_crossings(schedule: Schedule, ends: list[float], flown, arcs, p_l
                          t_loss: float, t_exposure: float
                          ) -> tuple[Schedule, list[float]] | None:
     """``schedule`` (phase end times ``ends``) mended where a radar with no sector in a
-    stealth phase was detected with its aspect on a peak, on a flown plan ``flown`` =
+    stealth phase was detected with its aspect on a peak (its peak what took the network
+    over p_low), on a flown plan ``flown`` =
     (t, phase index, per radar Pd, per radar azimuth in degrees); None when none was.
 
     Sectors go to the radars a peak reaches along the guess, but the solve moves the path:
@@ -459,7 +460,13 @@ def mend_stray_crossings(schedule: Schedule, ends: list[float], flown, arcs, p_l
     t, phase_index, pd, azimuth_deg = flown
     aspect = np.radians(azimuth_deg)
     arc = arc_index(aspect, arcs)
-    on_peak = (pd > p_low) & (arc < 0)
+    # A radar is to blame where its aspect is on a peak and the network sees more than
+    # p_low while the other radars alone would not: on corpus-30's plan a peak gave its
+    # radar 0.17 and another radar's quiet aspect 0.045, 0.21 together.
+    missed = np.log1p(-np.minimum(pd, 1.0 - 1e-12))
+    others = -np.expm1(missed.sum(axis=0, keepdims=True) - missed)
+    network = -np.expm1(missed.sum(axis=0, keepdims=True))
+    on_peak = (arc < 0) & (network > p_low) & ((pd > p_low) | (others <= p_low))
     exposures = [((ends[i - 1] if i else 0.0), e) for i, (plan, e) in
                  enumerate(zip(schedule.phases, ends, strict=True))
                  if plan.kind == PhaseKind.EXPOSURE]
