@@ -36,7 +36,7 @@ bench-quick: venv
 
 # The generated robustness corpus, each scenario within its planning budget (long).
 corpus: venv
-	$(BIN)/python benchmarks/corpus.py --count 40 --budget-s 180 --jobs 2
+	$(BIN)/python benchmarks/corpus.py --count 40 --budget-s 180 --jobs 1
 
 # Every run of docs/reproduction.md (long: Scenario 2 included), then the paper's claims.
 reproduce: venv

@@ -164,7 +164,7 @@ def main(argv=None) -> dict:
     ap.add_argument("--count", type=int, default=40)
     ap.add_argument("--seed", type=int, default=2026)
     ap.add_argument("--budget-s", type=float, default=180.0)
-    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--out", type=Path, default=ROOT / "out" / "corpus")
     ap.add_argument("--only-write", action="store_true")
     ap.add_argument("--conditions", default="",

@@ -187,17 +187,19 @@ class TableRcs(RcsModel):
                       step_deg: float = 0.5) -> TableRcs:
         """The table's morphological opening over ``width_deg`` (a running minimum, then
         a running maximum, round the circle): every feature narrower than that shaved
-        off, broad lobes kept as they are.  Opened on the measured values joined by
-        straight lines, not on the spline: the spline through a spike rings below the
-        samples either side of it, and the opening kept those two dips and joined them
-        across the spike, a band quieter than the table anywhere (corpus-30's 5 deg table:
-        1.8 dB below its floor, where its spikes reach -2 dBsm)."""
+        off, broad lobes kept as they are.  Never below the quietest measured value: the
+        spline through a spike rings below the samples either side of it, the opening
+        kept those two dips and joined them across the spike, and a spike on the floor
+        of a 5 deg table (corpus-30's) became a band 1.8 dB quieter than any measured
+        value, where the table is loudest.  (Opened on the samples joined by straight
+        lines instead, a spike on a loud beam lost its 0.25 dB band too, and corpus-17's
+        plan came out 26.5 km longer, its objective 2.41 against 2.21.)"""
         from scipy.ndimage import maximum_filter1d, minimum_filter1d
         az = np.arange(0.0, 360.0, step_deg)
         size = max(int(round(width_deg / step_deg)), 1)
-        measured = np.interp(az, self.azimuth_deg, self.rcs_dbsm, period=360.0)
-        opened = maximum_filter1d(minimum_filter1d(measured, size, mode="wrap"),
+        opened = maximum_filter1d(minimum_filter1d(self.dbsm_at(az), size, mode="wrap"),
                                   size, mode="wrap")
+        opened = np.maximum(opened, float(np.min(self.rcs_dbsm)))
         return TableRcs(np.append(az, 360.0), np.append(opened, opened[0]))
 
 
