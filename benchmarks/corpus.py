@@ -1,6 +1,11 @@
 """A seeded corpus of scenarios nobody tuned for, solved as a user would, tabulated.
 
-    python benchmarks/corpus.py --count 40 --budget-s 180 --jobs 2   # make corpus
+    python benchmarks/corpus.py --count 40 --budget-s 180 --jobs 1   # make corpus
+
+One scenario at a time by default: a route of several legs is planned in two processes
+(the whole route, and leg by leg beside it), so two scenarios at once on two cores give a
+loop a quarter of the machine (corpus-01 and corpus-34 won alone, and found no plan two
+at a time).
     python benchmarks/corpus.py --count 6 --budget-s 60 --only-write   # scenarios only
 
 Kinds (cycled, then varied by the seed): random layouts of 1-20 radars of mixed strength

@@ -193,7 +193,7 @@ class TableRcs(RcsModel):
         of a 5 deg table (corpus-30's) became a band 1.8 dB quieter than any measured
         value, where the table is loudest.  (Opened on the samples joined by straight
         lines instead, a spike on a loud beam lost its 0.25 dB band too, and corpus-17's
-        plan came out 26.5 km longer, its objective 2.41 against 2.21.)"""
+        plan came out 26.5 km longer, its objective 2.41 against 2.21; corpus-39 lost.)"""
         from scipy.ndimage import maximum_filter1d, minimum_filter1d
         az = np.arange(0.0, 360.0, step_deg)
         size = max(int(round(width_deg / step_deg)), 1)
