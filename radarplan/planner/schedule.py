@@ -29,6 +29,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from radarplan.models.radar import network_pd
 from radarplan.planner import turns
 from radarplan.planner.profile import Profile, arc_index, beyond_arc, first_arc
 from radarplan.planner.types import Crossing, PhasePlan, Schedule, Sector
@@ -463,9 +464,8 @@ def mend_stray_crossings(schedule: Schedule, ends: list[float], flown, arcs, p_l
     # A radar is to blame where its aspect is on a peak and the network sees more than
     # p_low while the other radars alone would not: on corpus-30's plan a peak gave its
     # radar 0.17 and another radar's quiet aspect 0.045, 0.21 together.
-    missed = np.log1p(-np.minimum(pd, 1.0 - 1e-12))
-    others = -np.expm1(missed.sum(axis=0, keepdims=True) - missed)
-    network = -np.expm1(missed.sum(axis=0, keepdims=True))
+    network = network_pd(pd)
+    others = np.array([network_pd(np.delete(pd, r, axis=0)) for r in range(pd.shape[0])])
     on_peak = (arc < 0) & (network > p_low) & ((pd > p_low) | (others <= p_low))
     exposures = [((ends[i - 1] if i else 0.0), e) for i, (plan, e) in
                  enumerate(zip(schedule.phases, ends, strict=True))

@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from radarplan.planner.profile import Profile, first_arc
+from radarplan.planner.profile import Profile, arc_index, first_arc
 from radarplan.planner.types import Crossing, Schedule
 from radarplan.scenario import PhaseKind
 
@@ -277,9 +277,7 @@ class _Regrouping(_Search):
         held = self._arcs_from(arc, ptr, at)[:, at]
         live = np.flatnonzero(self.mask[:, at] & (held >= 0))
         shifted = self.p.aspect[live, at][:, None] + self.offsets[None, :]
-        inside = np.full(shifted.shape, -1)
-        for k, (c, h) in enumerate(self.arcs):
-            inside[np.cos(shifted - c) >= math.cos(h - self.margin)] = k
+        inside = arc_index(shifted, [(c, h - self.margin) for c, h in self.arcs])
         found: dict[tuple, float] = {}
         for j in np.flatnonzero((inside >= 0).all(axis=0)):
             key = tuple(inside[:, j])
