@@ -18,6 +18,7 @@ from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+from radarplan.cores import environment_for
 from radarplan.exit_codes import ExitCode
 from radarplan.interrupt import STOP
 
@@ -77,7 +78,9 @@ def end_children(*_signal) -> None:
 
 
 def run_one(scenario: Path, out_dir: Path, timeout_s: float | None,
-            overrides: list[str]) -> JobResult:
+            overrides: list[str], side_by_side: int | None = None) -> JobResult:
+    """One scenario solved in a process of its own; ``side_by_side``: how many such solves
+    share this machine's cores with it (None: run elsewhere, on the machine's own)."""
     cmd = [sys.executable, "-m", "radarplan.cli", "solve", str(scenario), "-o", str(out_dir),
            "--quiet", "--no-plots", *[a for o in overrides for a in ("--set", o)]]
     start = time.perf_counter()
@@ -86,7 +89,8 @@ def run_one(scenario: Path, out_dir: Path, timeout_s: float | None,
                          "interrupted before it started")
     # A session of its own: ending the batch ends the solve and anything it started.
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                            start_new_session=True, env=None if side_by_side is None
+                            else environment_for(side_by_side))
     with _children_lock:
         _children.add(proc)
     try:
@@ -137,7 +141,7 @@ def run_batch(files: list[Path], root: Path, jobs: int, timeout_s: float | None,
 
     def job(i: int) -> JobResult:
         started[i] = time.perf_counter()
-        return run_one(*pairs[i], timeout_s, overrides)
+        return run_one(*pairs[i], timeout_s, overrides, jobs)
 
     # Threads only wait on the solver subprocesses: IPOPT needs a process of its own.
     with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:

@@ -370,7 +370,7 @@ def sweep(
         def job(w, submit=None):
             sets = ["objective.preset=null", f"objective.weights={json.dumps(w)}"]
             args = (scenario, output / label(w), timeout_s, sets)
-            return submit(run_one, *args) if submit else run_one(*args)
+            return submit(run_one, *args) if submit else run_one(*args, jobs)
 
         if dask:
             from distributed import Client

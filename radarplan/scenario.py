@@ -371,9 +371,10 @@ class SolverSpec(Strict):
     # until_won: stop at the first candidate whose plan verifies as won; all: solve every
     # candidate and keep the best won plan (neighbouring schedules often reach the same plan).
     candidate_search: Literal["until_won", "all"] = "until_won"
-    # Candidates solved at once in worker processes (0: one per core); the plan kept is
-    # the one a serial search keeps.
-    candidate_jobs: Annotated[Whole, Field(ge=0, le=64)] = 1
+    # Candidates solved at once in worker processes (0: one per core not planning the
+    # route leg by leg beside them; 1: in this process); the plan kept is the one a serial
+    # search keeps.
+    candidate_jobs: Annotated[Whole, Field(ge=0, le=64)] = 0
     # The whole planning run's budget: each solve gets what is left of it (at most
     # max_wall_time_s); when it is spent the best verified plan so far is returned.
     planning_budget_s: Seconds = 900.0

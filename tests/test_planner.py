@@ -623,6 +623,39 @@ def test_corridors_in_workers_share_what_is_left_evenly_among_those_not_finished
     assert out == [(pytest.approx(2 / 3), "a"), (pytest.approx(2 / 3), "b"), (1.0, "c")]
 
 
+def test_each_solve_of_a_batch_gets_its_share_of_the_cores_and_a_side_worker_holds_one(
+        monkeypatch):
+    import os
+
+    from radarplan.cores import CORES_VAR, environment_for
+    from radarplan.planner.processes import workers
+    monkeypatch.setenv(CORES_VAR, "4")
+    # Two solves side by side on 4 cores get 2 each; more solves than cores, 1 each.
+    assert [environment_for(j)[CORES_VAR] for j in (1, 2, 3, 8)] == ["4", "2", "1", "1"]
+    # "0" is one worker per core; one core already planning the legs leaves 3.
+    assert (workers(0), workers(0, busy=1), workers(3, busy=3)) == (4, 3, 3)
+    monkeypatch.setenv(CORES_VAR, "1")
+    assert workers(0, busy=1) == 1
+    monkeypatch.setenv(CORES_VAR, "many")
+    assert workers(0) == max(1, os.cpu_count() or 1)
+
+
+def _echo(handout, value):
+    return value
+
+
+def test_a_side_worker_holds_a_core_until_it_is_collected():
+    from radarplan.planner.processes import Background
+    from radarplan.planner.session import PlannerSession
+    s = load_scenario(SMALL)
+    session = PlannerSession(s, build_world(s), s.objective.resolved())
+    side = Background(session, _echo, ("legs",))
+    assert session.side_workers == 1
+    assert side.result(session, "the echo") == "legs"
+    side.close()
+    assert session.side_workers == 0
+
+
 def test_a_leg_hands_on_the_time_since_its_last_detection_and_refuses_to_end_in_one():
     from types import SimpleNamespace
 

@@ -388,7 +388,7 @@ def _along(session: PlannerSession, candidate_budget: int | None, path: Sampled,
     solver = scenario.solver
     best: Plan | None = None
     records: list[CandidateRecord] = []
-    jobs = min(workers(solver.candidate_jobs), len(tried))
+    jobs = min(workers(solver.candidate_jobs, session.side_workers), len(tried))
     outcomes = parallel_candidates(session, tried, (profile, samples, crossings, manual),
                                    jobs) if jobs > 1 else serial_candidates(
         session, tried, (profile, samples, crossings, manual))

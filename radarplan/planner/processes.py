@@ -4,11 +4,11 @@ the order it was asked for, within the parent's planning budget."""
 from __future__ import annotations
 
 import multiprocessing
-import os
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
+from radarplan.cores import cores
 from radarplan.interrupt import Interrupted
 from radarplan.planner.session import PlannerSession
 from radarplan.scenario import Scenario
@@ -17,9 +17,9 @@ from radarplan.world import build_world
 POLL_S = 2.0   # how often the parent looks for a stop request while it waits
 
 
-def workers(jobs: int) -> int:
-    """A ``*_jobs`` option: 0 is one worker per core."""
-    return jobs if jobs > 0 else max(1, os.cpu_count() or 1)
+def workers(jobs: int, busy: int = 0) -> int:
+    """A ``*_jobs`` option: 0 is one worker per core not ``busy`` with other work."""
+    return jobs if jobs > 0 else max(1, cores() - busy)
 
 
 def even_share(k: int, n: int, jobs: int) -> float:
@@ -94,6 +94,8 @@ class Background:
 
     def __init__(self, session: PlannerSession, task: Callable, args: tuple,
                  fraction: float = 1.0):
+        self.session = session
+        session.side_workers += 1
         self.pool = multiprocessing.get_context("spawn").Pool(1)
         self.job = self.pool.apply_async(task, (Handout(
             time.perf_counter() - session.started, time.time(), session.reserved_s,
@@ -114,5 +116,8 @@ class Background:
             self.close()
 
     def close(self) -> None:
-        self.pool.terminate()
-        self.pool.join()
+        if self.pool is not None:
+            self.pool.terminate()
+            self.pool.join()
+            self.pool = None
+            self.session.side_workers -= 1

@@ -232,6 +232,7 @@ class PlannerSession:
         self.share_ends: float | None = None
         self.reserved_s = 0.0   # of the budget, kept back for a stage still to come
         self.hardest = ""   # the radar whose rules the last failed candidate broke most
+        self.side_workers = 0   # worker processes at work beside this one (a Background)
 
     def record(self, stage: StageRecord) -> None:
         self.stages.append(stage)
