@@ -469,7 +469,8 @@ class LiveReporter:
             self._line(f"stage {self.count}: {name}")
 
     def iteration(self, info: dict) -> None:
-        where = f"stage {self.count}: {self.name} ({info.get('stage', '')})"
+        # A worker's iteration says itself where it is (its work and stage).
+        where = info.get("where") or f"stage {self.count}: {self.name} ({info.get('stage', '')})"
         text = (f"{where}: iteration {info['iteration']}, objective "
                 f"{info['objective']:.5g}, infeasibility {info.get('infeasibility', 0.0):.1e}")
         self._news(f"{where}: after iteration {info['iteration']}")

@@ -501,9 +501,12 @@ def _replan(scenario: Scenario, world_all: World, flown: list[Flown], event: str
     lead_in = 0.0 if last_end is None else max(scenario.game.t_loss_s - (start - last_end), 0.0)
     rest, first_leg = remainder(scenario, current, start, known_at(scenario, appear))
     if not offline:
-        # A re-plan later than the deadline is not flown: it gets no more time than that.
+        # A re-plan later than the deadline is not flown: it gets no more time than that;
+        # and its candidates are solved in process unless asked otherwise: a worker takes
+        # seconds to start (imports, world, NLP build), a re-plan aims at one.
         rest = rest.model_copy(update={"solver": rest.solver.model_copy(update={
-            "planning_budget_s": min(rest.solver.planning_budget_s, deadline)})})
+            "planning_budget_s": min(rest.solver.planning_budget_s, deadline),
+            "candidate_jobs": rest.solver.candidate_jobs or 1})})
     reporter.stage(f"re-plan at {start:.1f} s ({event} appeared at {appear:g} s)")
     t0 = time.perf_counter()
     try:

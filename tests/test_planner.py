@@ -517,7 +517,7 @@ def test_candidates_solved_in_worker_processes_give_the_serial_plan(tmp_path):
     from conftest import solved
 
     every = ["--set", "solver.schedule_candidates=3", "--set", "solver.candidate_search=all"]
-    serial = solved(SMALL, tmp_path / "serial", *every)
+    serial = solved(SMALL, tmp_path / "serial", *every, "--set", "solver.candidate_jobs=1")
     parallel = solved(SMALL, tmp_path / "parallel", *every, "--set", "solver.candidate_jobs=2")
     a, b = (json.loads((d / "summary.json").read_text()) for d in (serial, parallel))
     assert len(a["schedule"]["candidates"]) >= 2
@@ -654,6 +654,54 @@ def test_a_side_worker_holds_a_core_until_it_is_collected():
     assert side.result(session, "the echo") == "legs"
     side.close()
     assert session.side_workers == 0
+
+
+def _speaks(handout, scenario):
+    from radarplan.planner.processes import worker_session
+    from radarplan.planner.session import StageRecord
+    session = worker_session(scenario, scenario.objective.resolved(), handout)
+    session.reporter.stage("mend round 1")
+    session.reporter.iteration({"iteration": 7, "objective": 2.5, "infeasibility": 0.1,
+                                "stage": "mend round 1"})
+    session.record(StageRecord("mend round 1", 3.0, iterations=7))
+    return handout.tag
+
+
+class _Heard:
+    def __init__(self):
+        self.notes, self.iterations, self.done = [], [], []
+
+    def stage(self, name):
+        self.notes.append(name)
+
+    def note(self, text):
+        self.notes.append(text)
+
+    def iteration(self, info):
+        self.iterations.append(info)
+
+    def finished(self, record):
+        self.done.append(record.name)
+
+    def stopped(self):
+        return False
+
+
+def test_what_workers_do_is_shown_by_the_parent_as_they_do_it_named_by_their_work():
+    from radarplan.planner.processes import in_order
+    from radarplan.planner.session import PlannerSession
+    s = load_scenario(SMALL)
+    heard = _Heard()
+    session = PlannerSession(s, build_world(s), s.objective.resolved(), heard)
+    out = list(in_order(session, _speaks, 2, [(s,), (s,)], "candidate",
+                        names=["candidate 1", "corridor 3"]))
+    assert out == ["candidate 1", "corridor 3"]
+    assert {"candidate 1: mend round 1", "corridor 3: mend round 1"} <= set(heard.notes)
+    assert sorted(heard.done) == ["candidate 1: mend round 1", "corridor 3: mend round 1"]
+    # The first iteration of each is always sent (none before it to rate-limit against).
+    assert sorted(i["where"] for i in heard.iterations) == \
+        ["candidate 1: mend round 1", "corridor 3: mend round 1"]
+    assert all(i["iteration"] == 7 for i in heard.iterations)
 
 
 def test_a_leg_hands_on_the_time_since_its_last_detection_and_refuses_to_end_in_one():

@@ -331,8 +331,8 @@ def _corridors_in_workers(session: PlannerSession, opts: Options, todo, jobs: in
               opts.candidate_budget, session.lead_in_s) for k, c in todo]
     out = []
     for saved, why, stages in in_order(session, _corridor_in_worker, jobs, calls, "corridor",
-                                       shared_out=True):
-        _take_stages(session, stages)
+                                       shared_out=True, names=[f"corridor {k}" for k, _ in todo]):
+        _take_stages(session, stages, shown=True)
         out.append((None if saved is None else session.restore(saved), why))
     return out
 
@@ -447,7 +447,7 @@ def parallel_candidates(session: PlannerSession, tried, shared, jobs: int):
             yield None
             return
         record, saved, stages = outcome
-        _take_stages(session, stages)
+        _take_stages(session, stages, shown=True)
         yield record, None if saved is None else session.restore(saved)
 
 
@@ -476,9 +476,11 @@ def _corridor_in_worker(handout, scenario: Scenario, weights, k: int, legs, expo
     return session.portable(planned), "", session.stages
 
 
-def _take_stages(session: PlannerSession, stages: list[StageRecord]) -> None:
+def _take_stages(session: PlannerSession, stages: list[StageRecord], shown: bool = False
+                 ) -> None:
+    """A worker's stages, recorded here; shown too unless the worker's did it live."""
     session.stages.extend(stages)
-    for stage in stages:
+    for stage in [] if shown else stages:
         session.reporter.finished(stage)
 
 

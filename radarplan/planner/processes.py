@@ -3,6 +3,7 @@ the order it was asked for, within the parent's planning budget."""
 
 from __future__ import annotations
 
+import dataclasses
 import multiprocessing
 import time
 from collections.abc import Callable, Iterator
@@ -10,11 +11,13 @@ from dataclasses import dataclass
 
 from radarplan.cores import cores
 from radarplan.interrupt import Interrupted
-from radarplan.planner.session import PlannerSession
+from radarplan.planner.session import PlannerSession, Reporter
 from radarplan.scenario import Scenario
 from radarplan.world import build_world
 
 POLL_S = 2.0   # how often the parent looks for a stop request while it waits
+RELAY_S = 0.5  # how often it shows what the workers of ``in_order`` said meanwhile
+_progress = None   # in such a worker: where its reporter sends what it does
 
 
 def workers(jobs: int, busy: int = 0) -> int:
@@ -38,44 +41,100 @@ class Handout:
     reserved_s: float = 0.0   # kept back for a stage still to come
     share_s: float | None = None   # left of the parent's share then (None: no share)
     fraction: float = 1.0     # of what is left when the work starts
+    tag: str = ""             # the work's name in the parent's progress ("candidate 2")
 
 
 def in_order(session: PlannerSession, task: Callable, jobs: int, calls: list[tuple],
-             what: str, shared_out: bool = False) -> Iterator:
+             what: str, shared_out: bool = False, names: list[str] | None = None
+             ) -> Iterator:
     """``task(handout, *args)`` for each ``args`` of ``calls`` in ``jobs`` processes, the
     results yielded in order; the workers are stopped when the caller closes the
     generator.  With ``shared_out`` each call gets its ``even_share`` of what is left."""
     left = session.left_s()[1]
     n = len(calls)
-    pool = multiprocessing.get_context("spawn").Pool(jobs)
+    names = names or [f"{what} {k}" for k in range(1, n + 1)]
+    context = multiprocessing.get_context("spawn")
+    # Simple: a put is in the pipe when it returns, so a worker's last words come before
+    # its result (a Queue's feeder thread may send them after).
+    said = context.SimpleQueue()
+    pool = context.Pool(jobs, initializer=_listen, initargs=(said,))
     try:
         # The pool hands the calls out in the order they are submitted.
         pending = [pool.apply_async(task, (Handout(
             time.perf_counter() - session.started, time.time(), session.reserved_s,
             None if left == float("inf") else left,
-            even_share(k, n, jobs) if shared_out else 1.0), *args))
+            even_share(k, n, jobs) if shared_out else 1.0, names[k - 1]), *args))
             for k, args in enumerate(calls, start=1)]
         told = set()
         for k, job in enumerate(pending, start=1):
             while not job.ready():
-                job.wait(POLL_S)
+                job.wait(RELAY_S)
+                _relay(said, session.reporter)
                 if session.reporter.stopped():
-                    raise Interrupted(f"stopped while {what} {k} was solved")
+                    raise Interrupted(f"stopped while {names[k - 1]} was solved")
                 for j, other in enumerate(pending, start=1):
                     if j not in told and other.ready():
                         told.add(j)
-                        session.reporter.note(f"{what} {j} of {n} finished")
+                        session.reporter.note(f"{names[j - 1]} of {n} finished")
+            _relay(said, session.reporter)
             yield job.get()
     finally:
         pool.terminate()
         pool.join()
 
 
+def _listen(said) -> None:
+    global _progress
+    _progress = said
+
+
+class Forwarder(Reporter):
+    """A worker's reporter: what it does, sent to the parent's (``_relay``) tagged with
+    the work's name; iterations at most every EVERY_S, as a log shows them."""
+
+    EVERY_S = 1.0
+
+    def __init__(self, said, tag: str):
+        self.said, self.tag, self.last = said, tag, 0.0
+
+    def stage(self, name: str) -> None:
+        self.said.put(("note", self.tag, name))
+
+    def iteration(self, info: dict) -> None:
+        now = time.perf_counter()
+        if now - self.last >= self.EVERY_S:
+            self.last = now
+            self.said.put(("iteration", self.tag, {k: info[k] for k in (
+                "iteration", "objective", "infeasibility", "stage") if k in info}))
+
+    def note(self, text: str) -> None:
+        self.said.put(("note", self.tag, text))
+
+    def finished(self, record) -> None:
+        self.said.put(("finished", self.tag, record))
+
+
+def _relay(said, reporter: Reporter) -> None:
+    """What the workers said since the last look, shown by the parent's reporter."""
+    while not said.empty():
+        kind, tag, what = said.get()
+        if kind == "note":
+            reporter.note(f"{tag}: {what}")
+        elif kind == "iteration":
+            reporter.iteration({**what, "where": f"{tag}: {what.get('stage', '')}"})
+        else:
+            reporter.finished(dataclasses.replace(what, name=f"{tag}: {what.name}"))
+
+
 def worker_session(scenario: Scenario, weights: dict[str, float], handout: Handout,
                    lead_in_s: float = 0.0) -> PlannerSession:
     """A session in a worker that spends the parent's budget (and share of it), its wait
     for a free worker counted; then its fraction of what is left."""
-    session = PlannerSession(scenario, build_world(scenario), weights, lead_in_s=lead_in_s)
+    # Only the workers of ``in_order`` speak: a Background's work runs beside the
+    # parent's own, whose progress it would muddle.
+    reporter = None if _progress is None else Forwarder(_progress, handout.tag)
+    session = PlannerSession(scenario, build_world(scenario), weights, reporter,
+                             lead_in_s=lead_in_s)
     waited = max(time.time() - handout.handed_out, 0.0)
     session.started -= handout.spent_s + waited
     session.reserved_s = handout.reserved_s
