@@ -373,8 +373,9 @@ class SolverSpec(Strict):
     candidate_search: Literal["until_won", "all"] = "until_won"
     # Candidates solved at once in worker processes (0: one per core not planning the
     # route leg by leg beside them; 1: in this process); the plan kept is the one a serial
-    # search keeps.
-    candidate_jobs: Annotated[Whole, Field(ge=0, le=64)] = 0
+    # search keeps.  1 by default: on the corpus, workers won nothing more in an A/B run
+    # (docs/performance.md).
+    candidate_jobs: Annotated[Whole, Field(ge=0, le=64)] = 1
     # The whole planning run's budget: each solve gets what is left of it (at most
     # max_wall_time_s); when it is spent the best verified plan so far is returned.
     planning_budget_s: Seconds = 900.0
