@@ -480,8 +480,9 @@ def _take_stages(session: PlannerSession, stages: list[StageRecord], shown: bool
                  ) -> None:
     """A worker's stages, recorded here; shown too unless the worker's did it live."""
     session.stages.extend(stages)
-    for stage in [] if shown else stages:
-        session.reporter.finished(stage)
+    if not shown:
+        for stage in stages:
+            session.reporter.finished(stage)
 
 
 def _better(a: Plan, b: Plan) -> bool:

@@ -75,7 +75,7 @@ def in_order(session: PlannerSession, task: Callable, jobs: int, calls: list[tup
                 for j, other in enumerate(pending, start=1):
                     if j not in told and other.ready():
                         told.add(j)
-                        session.reporter.note(f"{names[j - 1]} of {n} finished")
+                        session.reporter.note(f"{names[j - 1]} finished ({len(told)} of {n})")
             _relay(said, session.reporter)
             yield job.get()
     finally:
