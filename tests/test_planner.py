@@ -278,13 +278,14 @@ def test_a_corridor_share_is_its_fraction_of_what_is_left_and_never_more():
 def test_a_stalled_solve_is_stopped_with_its_reason():
     from radarplan.planner.session import StallWatch
     watch = StallWatch()
-    # Halving every 100 iterations: progress, never stopped.
-    assert not any(watch.stalled({"infeasibility": 10.0 * 0.5 ** (k / 100)})
+    # Halving a little faster than once a window: progress, never stopped.
+    every = 0.8 * StallWatch.WINDOW
+    assert not any(watch.stalled({"infeasibility": 10.0 * 0.5 ** (k / every)})
                    for k in range(600))
     stuck = StallWatch()
     fired = [k for k in range(600) if stuck.stalled({"infeasibility": 0.3 + 0.01 * (k % 7),
                                                      "worst": "leg1_stealth1 path stealth_pd"})]
-    # Flat at about 0.3 from the start: stopped at the first check, iteration 300.
+    # Flat at about 0.3 from the start: stopped at the first check, at WARMUP.
     assert fired and fired[0] == StallWatch.WARMUP - 1
     assert "stealth_pd" in stuck.why and "no progress" in stuck.why
     feasible = StallWatch()
@@ -479,6 +480,24 @@ def test_a_feasible_solve_whose_objective_has_settled_is_stopped_as_acceptable()
     assert not any(loose.stalled({"infeasibility": 5e-4, "objective": 2.0})
                    for k in range(2000))
     assert not loose.settled
+
+
+def test_a_rough_step_is_called_settled_sooner_and_looser():
+    from radarplan.planner.session import StallWatch
+    # Feasible to 5e-4, the objective wobbling by 0.1 % of its size: the sectors step's
+    # plan, which only starts the full solve.  Settled once ROUGH_MIN iterations are in;
+    # never for a final step, whose objective must be still to 1e-6 of its size.
+    def info(k):
+        return {"infeasibility": 5e-4, "objective": 2.9 * (1.0 + 1e-3 * (k % 2))}
+    rough = StallWatch(rough=True)
+    fired = next(k for k in range(2000) if rough.stalled(info(k)))
+    assert rough.settled and not rough.fired and fired == StallWatch.ROUGH_MIN - 1
+    final = StallWatch()
+    assert not any(final.stalled(info(k)) for k in range(2000))
+    # Wobbling by 0.5 %: still at work on its objective, rough or not.
+    wide = StallWatch(rough=True)
+    assert not any(wide.stalled({**info(k), "objective": 2.9 * (1.0 + 5e-3 * (k % 2))})
+                   for k in range(2000))
 
 
 def _planned(overrides, cache=None):

@@ -36,7 +36,10 @@ def continue_to_full_rules(build: Callable[..., ocp.Problem], solve, guess, ends
     steps = []
     # The quiet-sector step is a problem of its own: the same NLP with the Pd rows left
     # unbounded took 3x the iterations on Scenario 1 (185 against 66).
-    shaped = solve(build(p_low=1.0, end_windows=windows), guess, "sectors")
+    # Rough: its plan only starts the full solve, which finishes the objective (corpus-30's
+    # sectors step took 440 iterations, 64 s, to take its objective from 1 % above its
+    # optimum to it).
+    shaped = solve(build(p_low=1.0, end_windows=windows), guess, "sectors", rough=True)
     if not shaped.success:
         # The full rules hold the sectors too: on the corpus (40 scenarios, two runs) no
         # plan ever came from a candidate whose sectors step failed, and the full solve
@@ -44,7 +47,8 @@ def continue_to_full_rules(build: Callable[..., ocp.Problem], solve, guess, ends
         return shaped, steps
     guess = shaped
     steps.append("quiet sectors with the schedule's timing held")
-    if meets_rules is not None and _windows_free(shaped, windows) and meets_rules(shaped):
+    if meets_rules is not None and shaped.status == ocp.Status.CONVERGED and \
+            _windows_free(shaped, windows) and meets_rules(shaped):
         steps.append("full rules already met: full solve skipped")
         return shaped, steps
     problem = build()

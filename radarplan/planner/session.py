@@ -72,14 +72,21 @@ class StallWatch:
     constr_viol_tol) and at least half of the last SETTLE_WINDOW as well, their objective
     spread under SETTLED_CHANGE of its size.  A fence took 1489 iterations (158 s) to
     converge to within 1e-8 of where it stood at iteration 350, the violation cycling
-    between 5e-5 and 7e-3 all along."""
+    between 5e-5 and 7e-3 all along.  A ``rough`` watch (a step whose plan only starts
+    the next one) calls a run settled sooner and looser (ROUGH_MIN, ROUGH_WINDOW,
+    ROUGH_CHANGE): the next step finishes its objective."""
 
-    WARMUP, WINDOW, FEASIBLE = 300, 150, 1e-3
+    WARMUP, WINDOW, FEASIBLE = 150, 100, 1e-3
     SLOW_RUN, SLOW_FACTOR, SLOW_MIN_S, BASELINE = 5, 20.0, 2.0, 30
     PACE = 3
     SETTLE_MIN, SETTLE_WINDOW, SETTLED_FEASIBLE, SETTLED_CHANGE = 200, 100, 1e-4, 1e-6
+    ROUGH_MIN, ROUGH_WINDOW, ROUGH_FEASIBLE, ROUGH_CHANGE = 60, 40, 1e-3, 2e-3
 
-    def __init__(self, clock=time.perf_counter):
+    def __init__(self, clock=time.perf_counter, rough: bool = False):
+        self.settle_min, self.settle_window, self.settle_feasible, self.settle_change = (
+            (self.ROUGH_MIN, self.ROUGH_WINDOW, self.ROUGH_FEASIBLE, self.ROUGH_CHANGE)
+            if rough else (self.SETTLE_MIN, self.SETTLE_WINDOW, self.SETTLED_FEASIBLE,
+                           self.SETTLED_CHANGE))
         self.clock, self.last = clock, clock()
         self.history: list[float] = []
         self.steps: list[float] = []     # wall time of each iteration
@@ -96,11 +103,11 @@ class StallWatch:
         n = len(self.history)
         if n > self.WINDOW:
             self.before = min(self.before, self.history[n - self.WINDOW - 1])
-        if n >= self.SETTLE_MIN and self._settled():
+        if n >= self.settle_min and self._settled():
             # Not ``fired``: a settled run is not a stalled one.
             self.settled = True
-            self.why = (f"settled: objective within {self.SETTLED_CHANGE:g} of its size "
-                        f"over {self.SETTLE_WINDOW} iterations")
+            self.why = (f"settled: objective within {self.settle_change:g} of its size "
+                        f"over {self.settle_window} iterations")
             return True
         if self.history[-1] <= self.FEASIBLE:
             return False
@@ -122,14 +129,14 @@ class StallWatch:
         return False
 
     def _settled(self) -> bool:
-        if self.history[-1] > self.SETTLED_FEASIBLE or self.objectives[-1] is None:
+        if self.history[-1] > self.settle_feasible or self.objectives[-1] is None:
             return False
-        window = zip(self.history[-self.SETTLE_WINDOW:], self.objectives[-self.SETTLE_WINDOW:],
+        window = zip(self.history[-self.settle_window:], self.objectives[-self.settle_window:],
                      strict=True)
-        feasible = [f for v, f in window if v <= self.SETTLED_FEASIBLE]
-        if 2 * len(feasible) < self.SETTLE_WINDOW:
+        feasible = [f for v, f in window if v <= self.settle_feasible]
+        if 2 * len(feasible) < self.settle_window:
             return False
-        return max(feasible) - min(feasible) <= self.SETTLED_CHANGE * max(1.0, abs(feasible[-1]))
+        return max(feasible) - min(feasible) <= self.settle_change * max(1.0, abs(feasible[-1]))
 
     def next_step_s(self) -> float:
         """What the next iteration may take: the longest of the last PACE ones (the first,
@@ -270,14 +277,16 @@ class PlannerSession:
         if fraction < 1.0:
             self.share_ends = time.perf_counter() + fraction * max(self.remaining_s(), 0.0)
 
-    def solve(self, problem: ocp.Problem, guess, label: str, **kwargs) -> ocp.Result:
+    def solve(self, problem: ocp.Problem, guess, label: str, rough: bool = False,
+              **kwargs) -> ocp.Result:
         """One solve, given what is left of the budget (never more than
-        ``solver.max_wall_time_s``), stopped early when it stalls."""
+        ``solver.max_wall_time_s``), stopped early when it stalls (or, ``rough``, as soon
+        as it has roughly settled)."""
         solver = self.scenario.solver
         t0 = time.perf_counter()
         if self.remaining_s() <= 0:
             raise BudgetSpent(f"{self.budget_name()} spent before {label}")
-        stall = StallWatch()
+        stall = StallWatch(rough=rough)
         over = []
 
         def on_iteration(info):
