@@ -205,7 +205,8 @@ def main(argv=None) -> dict:
                     str(args.budget_s + 60), "--set", f"solver.planning_budget_s={args.budget_s}"],
                    cwd=ROOT, check=False)
     rows = []
-    here = f"{ROOT}/"   # the table speaks of paths inside the checkout only
+    # The table names a scenario by its file alone: where --out put it is this machine's.
+    where = (f"{folder.resolve()}/", f"{folder}/")
     with (args.out / "runs" / "summary.csv").open() as fh:
         for r in csv.DictReader(fh):
             stem = Path(r["scenario"]).stem
@@ -216,7 +217,7 @@ def main(argv=None) -> dict:
                          "distance_km": dist, "grid_bound_km": bound,
                          "winnable_by_grid": bound is not None,
                          **_solved(args.out / "runs" / stem / "summary.json", r["verdict"]),
-                         "message": r["message"].replace(here, "")})
+                         "message": _named(r["message"], where)})
     result = {"seed": args.seed, "budget_s": args.budget_s, "count": args.count,
               "jobs": args.jobs, "conditions": args.conditions,
               "wall_s": time.perf_counter() - t0, "rows": rows}
@@ -240,6 +241,12 @@ def _solved(summary: Path, verdict: str) -> dict:
 def _at_a_time(result: dict) -> str:
     said = f", {result['jobs']} at a time" if "jobs" in result else ""
     return f"{said} ({result['conditions']})" if result.get("conditions") else said
+
+
+def _named(message: str, prefixes: tuple[str, ...]) -> str:
+    for prefix in prefixes:
+        message = message.replace(prefix, "")
+    return message
 
 
 def _write_doc(result: dict) -> None:

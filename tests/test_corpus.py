@@ -25,6 +25,15 @@ def test_the_generator_is_deterministic_and_valid(tmp_path):
             load_scenario(p)   # every generated scenario is valid input
 
 
+def test_the_table_names_a_scenario_by_its_file_wherever_the_run_put_it(tmp_path):
+    folder = tmp_path / "out" / "scenarios"
+    where = (f"{folder.resolve()}/", f"{folder}/")
+    said = f"{folder}/corpus-22-layout.yaml: infeasible, no plan can win"
+    assert corpus._named(said, where) == "corpus-22-layout.yaml: infeasible, no plan can win"
+    relative = "out/scenarios/corpus-22-layout.yaml: x"
+    assert corpus._named(relative, ("/elsewhere/", "out/scenarios/")) == "corpus-22-layout.yaml: x"
+
+
 def test_grid_bound_goes_round_a_disc_by_tangent_arc_tangent():
     # One radar on the route's midpoint; at the 6000 m ceiling its quiet-aspect (-20 dBsm)
     # p_low coverage is a disc of radius sqrt(R^2 - h^2) with R its 30 km reference range.
