@@ -470,7 +470,7 @@ def test_a_feasible_solve_whose_objective_has_settled_is_stopped_as_acceptable()
         return {"infeasibility": 7e-3 if k % 25 == 0 else 6e-5, "objective": objective}
     watch = StallWatch()
     fired = next(k for k in range(2000) if watch.stalled(info(k, 1.98464 + 1e-9 * (k % 3))))
-    assert watch.settled and fired == StallWatch.SETTLE_MIN - 1
+    assert watch.settled and fired == StallWatch.FINAL.iterations - 1
     assert "settled" in watch.why
     # Still improving, by 1e-7 of its size per iteration: 1e-5 over the window.
     improving = StallWatch()
@@ -485,13 +485,13 @@ def test_a_feasible_solve_whose_objective_has_settled_is_stopped_as_acceptable()
 def test_a_rough_step_is_called_settled_sooner_and_looser():
     from radarplan.planner.session import StallWatch
     # Feasible to 5e-4, the objective wobbling by 0.1 % of its size: the sectors step's
-    # plan, which only starts the full solve.  Settled once ROUGH_MIN iterations are in;
+    # plan, which only starts the full solve.  Settled once ROUGH.iterations are in;
     # never for a final step, whose objective must be still to 1e-6 of its size.
     def info(k):
         return {"infeasibility": 5e-4, "objective": 2.9 * (1.0 + 1e-3 * (k % 2))}
     rough = StallWatch(rough=True)
     fired = next(k for k in range(2000) if rough.stalled(info(k)))
-    assert rough.settled and not rough.fired and fired == StallWatch.ROUGH_MIN - 1
+    assert rough.settled and not rough.fired and fired == StallWatch.ROUGH.iterations - 1
     final = StallWatch()
     assert not any(final.stalled(info(k)) for k in range(2000))
     # Wobbling by 0.5 %: still at work on its objective, rough or not.

@@ -56,6 +56,18 @@ class BudgetSpent(PlanningError):
     """The planning budget ran out before a stage could start."""
 
 
+@dataclass(frozen=True)
+class Settling:
+    """When a feasible run counts as settled: after ``iterations``, at least half of the
+    last ``window`` feasible to ``feasible``, their objectives within ``change`` of its
+    size."""
+
+    iterations: int
+    window: int
+    feasible: float
+    change: float
+
+
 class StallWatch:
     """Stops an IPOPT run that makes no progress.  By count: after WARMUP iterations, when
     the best constraint violation of the last WINDOW iterations is no better than half the
@@ -68,25 +80,22 @@ class StallWatch:
     moves on instead.
 
     A run that has *settled* is stopped too, and its iterate taken (``settled``): after
-    SETTLE_MIN iterations, the current one feasible to SETTLED_FEASIBLE (IPOPT's own
-    constr_viol_tol) and at least half of the last SETTLE_WINDOW as well, their objective
-    spread under SETTLED_CHANGE of its size.  A fence took 1489 iterations (158 s) to
-    converge to within 1e-8 of where it stood at iteration 350, the violation cycling
-    between 5e-5 and 7e-3 all along.  A ``rough`` watch (a step whose plan only starts
-    the next one) calls a run settled sooner and looser (ROUGH_MIN, ROUGH_WINDOW,
-    ROUGH_CHANGE): the next step finishes its objective."""
+    ``FINAL.iterations``, the current one feasible to ``FINAL.feasible`` (IPOPT's own
+    constr_viol_tol) and at least half of the last ``FINAL.window`` as well, their
+    objective spread under ``FINAL.change`` of its size.  A fence took 1489 iterations
+    (158 s) to converge to within 1e-8 of where it stood at iteration 350, the violation
+    cycling between 5e-5 and 7e-3 all along.  A ``rough`` watch (a step whose plan only
+    starts the next one) settles by ``ROUGH``, sooner and looser: the next step finishes
+    its objective."""
 
     WARMUP, WINDOW, FEASIBLE = 150, 100, 1e-3
     SLOW_RUN, SLOW_FACTOR, SLOW_MIN_S, BASELINE = 5, 20.0, 2.0, 30
     PACE = 3
-    SETTLE_MIN, SETTLE_WINDOW, SETTLED_FEASIBLE, SETTLED_CHANGE = 200, 100, 1e-4, 1e-6
-    ROUGH_MIN, ROUGH_WINDOW, ROUGH_FEASIBLE, ROUGH_CHANGE = 60, 40, 1e-3, 2e-3
+    FINAL = Settling(iterations=200, window=100, feasible=1e-4, change=1e-6)
+    ROUGH = Settling(iterations=60, window=40, feasible=1e-3, change=2e-3)
 
     def __init__(self, clock=time.perf_counter, rough: bool = False):
-        self.settle_min, self.settle_window, self.settle_feasible, self.settle_change = (
-            (self.ROUGH_MIN, self.ROUGH_WINDOW, self.ROUGH_FEASIBLE, self.ROUGH_CHANGE)
-            if rough else (self.SETTLE_MIN, self.SETTLE_WINDOW, self.SETTLED_FEASIBLE,
-                           self.SETTLED_CHANGE))
+        self.settling = self.ROUGH if rough else self.FINAL
         self.clock, self.last = clock, clock()
         self.history: list[float] = []
         self.steps: list[float] = []     # wall time of each iteration
@@ -103,11 +112,11 @@ class StallWatch:
         n = len(self.history)
         if n > self.WINDOW:
             self.before = min(self.before, self.history[n - self.WINDOW - 1])
-        if n >= self.settle_min and self._settled():
+        if n >= self.settling.iterations and self._settled():
             # Not ``fired``: a settled run is not a stalled one.
             self.settled = True
-            self.why = (f"settled: objective within {self.settle_change:g} of its size "
-                        f"over {self.settle_window} iterations")
+            self.why = (f"settled: objective within {self.settling.change:g} of its size "
+                        f"over {self.settling.window} iterations")
             return True
         if self.history[-1] <= self.FEASIBLE:
             return False
@@ -129,14 +138,14 @@ class StallWatch:
         return False
 
     def _settled(self) -> bool:
-        if self.history[-1] > self.settle_feasible or self.objectives[-1] is None:
+        rule = self.settling
+        if self.history[-1] > rule.feasible or self.objectives[-1] is None:
             return False
-        window = zip(self.history[-self.settle_window:], self.objectives[-self.settle_window:],
-                     strict=True)
-        feasible = [f for v, f in window if v <= self.settle_feasible]
-        if 2 * len(feasible) < self.settle_window:
+        window = zip(self.history[-rule.window:], self.objectives[-rule.window:], strict=True)
+        feasible = [f for v, f in window if v <= rule.feasible]
+        if 2 * len(feasible) < rule.window:
             return False
-        return max(feasible) - min(feasible) <= self.settle_change * max(1.0, abs(feasible[-1]))
+        return max(feasible) - min(feasible) <= rule.change * max(1.0, abs(feasible[-1]))
 
     def next_step_s(self) -> float:
         """What the next iteration may take: the longest of the last PACE ones (the first,
