@@ -335,6 +335,29 @@ def test_sol_refuses_phases_with_other_control_names():
     assert r.phase("b").state([1.5])[0, 0] == pytest.approx(0.75, abs=1e-6)
 
 
+def test_a_repeated_point_is_evaluated_once_and_a_new_one_afresh():
+    from radarplan.ocp.solve import LastValue
+    x, p = ca.MX.sym("x", 3), ca.MX.sym("p")
+    fn = ca.Function("g", [x, p], [ca.sumsqr(x) + p, 2 * x], ["x", "p"], ["f", "grad_f_x"])
+    once = LastValue(fn)
+    points = [([1.0, 2.0, 3.0], 0.5), ([1.0, 2.0, 3.0], 0.5), ([1.0, 2.0, 4.0], 0.5),
+              ([1.0, 2.0, 4.0], 1.5), ([1.0, 2.0, 3.0], 0.5)]
+    for xv, pv in points:
+        f, g = once(xv, pv)
+        assert float(f) == pytest.approx(sum(v * v for v in xv) + pv)
+        assert np.asarray(g).ravel() == pytest.approx(2 * np.asarray(xv))
+    assert (once.evaluations, once.repeats) == (4, 1)
+
+
+def test_the_gradient_is_evaluated_once_per_iterate_with_fixed_variables():
+    # The Brachistochrone's start is fixed: IPOPT asks for the gradient twice per iterate.
+    r = ocp.solve(brachistochrone())
+    once = r.transcription.last_gradient
+    assert once.repeats >= r.stats.iterations - 1
+    assert once.evaluations <= r.stats.iterations + 3
+    assert r.objective == pytest.approx(1.8016031, rel=1e-5)
+
+
 def test_round_stats_read_the_solvers_own_clock():
     r = ocp.solve(brachistochrone())
     st = r.stats.rounds[0]

@@ -395,6 +395,58 @@ class _IterationCallback(ca.Callback):
         return [1 if stop else 0]
 
 
+class LastValue(ca.Callback):
+    """``fn`` evaluated once per point: a call with the last call's inputs gets its
+    outputs again.  IPOPT asks for the objective's gradient twice at every iterate where
+    the NLP has fixed variables (their bound multipliers are rebuilt from it): 262
+    evaluations for 129 iterations, 16 % of the evaluation time, on a full solve."""
+
+    def __init__(self, fn: ca.Function):
+        ca.Callback.__init__(self)
+        self.fn, self.evaluations, self.repeats = fn, 0, 0
+        # A buffer evaluates without allocating fn's work memory at every call.
+        self._buffer, self._run = fn.buffer()
+        self._args = [np.zeros(fn.nnz_in(i)) for i in range(fn.n_in())]
+        self._outs = [np.zeros(fn.nnz_out(i)) for i in range(fn.n_out())]
+        for i, a in enumerate(self._args):
+            self._buffer.set_arg(i, memoryview(a))
+        for i, r in enumerate(self._outs):
+            self._buffer.set_res(i, memoryview(r))
+        self._last = None
+        self.construct(f"{fn.name()}_once", {})
+
+    def get_n_in(self):
+        return self.fn.n_in()
+
+    def get_n_out(self):
+        return self.fn.n_out()
+
+    def get_name_in(self, i):
+        return self.fn.name_in(i)
+
+    def get_name_out(self, i):
+        return self.fn.name_out(i)
+
+    def get_sparsity_in(self, i):
+        return self.fn.sparsity_in(i)
+
+    def get_sparsity_out(self, i):
+        return self.fn.sparsity_out(i)
+
+    def eval(self, arg):
+        values = [np.asarray(a.nonzeros(), dtype=float) for a in arg]
+        if self._last is not None and all(
+                np.array_equal(v, w) for v, w in zip(values, self._last, strict=True)):
+            self.repeats += 1
+        else:
+            for dst, v in zip(self._args, values, strict=True):
+                dst[:] = v
+            self._run()
+            self.evaluations += 1
+            self._last = values
+        return [ca.DM(self.fn.sparsity_out(i), r.copy()) for i, r in enumerate(self._outs)]
+
+
 @dataclass(frozen=True)
 class _Run:
     """How every round of one ``solve`` call is transcribed and solved."""
@@ -441,6 +493,7 @@ def _build_solver(tr: Transcription, run: _Run) -> None:
         functions = {"grad_f": a.grad_f, "jac_g": a.jac_g, "hess_lag": a.hess_lag}
         if build.expand:
             functions = {k: f.expand() for k, f in functions.items()}
+        tr.last_gradient = functions["grad_f"] = LastValue(functions["grad_f"])
         opts.update(functions)
     elif build.derivatives == "assembled":
         opts["expand"] = True   # what the assembly leaves out, CasADi differentiates

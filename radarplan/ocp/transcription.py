@@ -111,6 +111,7 @@ class Transcription:
     assembled: Assembled | None = None
     solver: ca.Function | None = None   # the nlpsol built on it, kept for re-solves
     callback: object | None = None
+    last_gradient: object | None = None   # kept alive beside the solver that calls it
 
     @property
     def n_variables(self) -> int:
