@@ -412,7 +412,6 @@ class LastValue(ca.Callback):
             self._buffer.set_arg(i, memoryview(a))
         for i, r in enumerate(self._outs):
             self._buffer.set_res(i, memoryview(r))
-        self._last = None
         self.construct(f"{fn.name()}_once", {})
 
     def get_n_in(self):
@@ -435,15 +434,15 @@ class LastValue(ca.Callback):
 
     def eval(self, arg):
         values = [np.asarray(a.nonzeros(), dtype=float) for a in arg]
-        if self._last is not None and all(
-                np.array_equal(v, w) for v, w in zip(values, self._last, strict=True)):
+        # The buffer's inputs are the last point evaluated.
+        if self.evaluations and all(
+                np.array_equal(v, w) for v, w in zip(values, self._args, strict=True)):
             self.repeats += 1
         else:
             for dst, v in zip(self._args, values, strict=True):
                 dst[:] = v
             self._run()
             self.evaluations += 1
-            self._last = values
         return [ca.DM(self.fn.sparsity_out(i), r.copy()) for i, r in enumerate(self._outs)]
 
 
