@@ -449,7 +449,9 @@ def test_the_full_rules_are_tried_again_only_from_a_relaxed_plan_that_converged(
         return tried
 
     relaxing = ["sectors", "full solve", "relaxed p_low 0.5", "relaxed p_low 0.3"]
-    assert run({"sectors"}) == relaxing
+    # A failed level ends the ladder: the next, tighter one would start where it did.
+    assert run({"sectors"}) == relaxing[:3]
+    assert run({"sectors", "relaxed p_low 0.3"}) == relaxing[:3]
     assert run({"sectors", "relaxed p_low 0.5"}) == relaxing + ["full solve"]
 
 

@@ -139,3 +139,39 @@ def test_regrouped_windows_go_first_when_the_guess_own_crossings_cannot_fit():
                          T_LOSS, 3)
     assert order[0].regrouped and order[1].label == "proposal"
     assert not turns.fits(*build_schedule(order[1], profile, ARCS, P_LOW), profile)
+
+
+def _skim_profile(other_deg: float, duration=600.0):
+    """A skims 14 deg past arc 0's edge (aspect 40 deg, 70 deg over 300-420 s); B sits at
+    ``other_deg`` throughout; both in peak reach, never seen at the quiet aspect."""
+    t = np.arange(0.0, duration, 0.1)
+    a = np.where((t >= 300.0) & (t < 420.0), 70.0, 40.0)
+    aspect = np.radians(np.vstack([a, np.full_like(t, other_deg)]))
+    return Profile(t=t, pd=np.zeros_like(t), arc=arc_index(aspect, ARCS),
+                   peak_pd=np.ones_like(aspect), leg_ends=[float(t[-1])], aspect=aspect,
+                   quiet_pd=np.zeros_like(t), sight_rate=np.zeros_like(aspect))
+
+
+def _misfit_deg(cand, profile):
+    return math.degrees(turns.misfit(*build_schedule(cand, profile, ARCS, P_LOW), profile))
+
+
+@pytest.mark.parametrize(("other_deg", "held_first"), [(0.0, True), (-50.0, False)])
+def test_a_held_skim_goes_second_where_its_arcs_leave_no_heading(other_deg, held_first):
+    # Held, A stays in arc 0 through the skim: an offset of at most 55.5 - 70 = -14.5 deg
+    # (0.5 deg margin).  B at -50 deg needs at least -55.5 + 50 = -5.5 deg there: 9 deg
+    # short, so the path would have to move.  The proposal takes A into arc 1 and back in
+    # two exposures 120 s apart, A needing -5.5 deg or more, which B allows.  B at 0 deg
+    # allows down to -55.5 deg: the held arcs fit, and the held candidate stays first.
+    profile = _skim_profile(other_deg)
+    order = search_order(profile, find_crossings(profile, P_LOW), ARCS, P_LOW, T_EXPOSURE,
+                         T_LOSS, 3)
+    labels = [c.label for c in order]
+    held = order[labels.index("proposal, 1 shallow excursion(s) held")]
+    proposal = order[labels.index("proposal")]
+    assert (labels.index(held.label) < labels.index("proposal")) == held_first
+    assert labels[0] == (held.label if held_first else "proposal")
+    assert not held.exposures and len(proposal.exposures) == 2
+    assert _misfit_deg(proposal, profile) <= 0.0
+    if not held_first:
+        assert _misfit_deg(held, profile) == pytest.approx(9.0, abs=0.05)

@@ -3,9 +3,9 @@
 First the path that respects every quiet sector with the schedule's timing held near the
 guess (Pd left free), then the full radar rules from there; a candidate whose sectors step
 fails is given up (the full rules hold the sectors too).  If the full solve fails,
-relaxed p_low levels re-solve the full solve's NLP with other bounds (no new build), and
-the full rules are tried again from the last relaxed plan that converged (when none did,
-that try would repeat the first: it is skipped).
+relaxed p_low levels, loosest first, re-solve the full solve's NLP with other bounds (no
+new build) until one fails, and the full rules are tried again from the last relaxed plan
+that converged (when none did, that try would repeat the first: it is skipped).
 """
 
 from __future__ import annotations
@@ -64,9 +64,12 @@ def continue_to_full_rules(build: Callable[..., ocp.Problem], solve, guess, ends
             relaxed = solve(problem, guess, f"relaxed p_low {level:.2g}", reuse=full,
                             bounds=ocp.Bounds(path={STEALTH_PD: (-np.inf,
                                                                  stealth_pd_bound(level))}))
-            if relaxed.success:
-                guess = relaxed
-                steps.append(f"p_low relaxed to {level:.2g}")
+            if not relaxed.success:
+                # The next level is tighter, from the same start: a harder problem
+                # (corpus-25: 0.5 stalled after 38 s, then 0.3 ran 37 s to the budget's end).
+                break
+            guess = relaxed
+            steps.append(f"p_low relaxed to {level:.2g}")
         # From the sectors plan again, the same NLP retraced the failed run to its
         # iteration (corpus-20: 295 iterations both times, 19 s).
         if guess is not start:

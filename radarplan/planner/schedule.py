@@ -17,7 +17,9 @@ Candidates around the proposal swap crossings between neighbouring exposures, dr
 exposure or shift windows.  A guess that skims
 along a peak flips a radar's arc back and forth; excursions shallower than
 EXCURSION_DEPTH_DEG are held instead (the radar stays in the arc it left, which bends
-the path by about that much), so the first candidate needs fewer exposures.
+the path by about that much), so the first candidate needs fewer exposures; it goes
+second where its arcs leave the nose no heading along the guess and the proposal's
+miss by less (the path would have to move, not turn).
 Each stealth phase then keeps, for every radar in peak range, the aspect inside the arc
 that the crossings assigned so far leave it in.
 """
@@ -275,16 +277,29 @@ def candidates(proposal: list[Exposure], crossings: list[Crossing], t_exposure: 
 def search_order(profile: Profile, crossings: list[Crossing], arcs, p_low: float,
                  t_exposure: float, t_loss: float, budget: int) -> list[Candidate]:
     """Candidates in the order they are tried: with shallow excursions held (when there
-    are any), then the guess's own crossings and that proposal's neighbours, with the
+    are any; second where its arcs leave the nose no heading and the proposal's miss by
+    less), then the guess's own crossings and that proposal's neighbours, with the
     windows a turn can fly (``turns``) second, or first where only regrouped crossings
     fit."""
     held = hold_shallow_excursions(crossings, profile, arcs)
     order = candidates(propose(profile, crossings, p_low, t_exposure, t_loss), crossings,
                        t_exposure, budget)
+
+    def misfit(cand: Candidate) -> float:
+        return turns.misfit(*build_schedule(cand, profile, arcs, p_low), profile)
+
     if len(held) != len(crossings):
-        order = candidates(propose(profile, held, p_low, t_exposure, t_loss), held, t_exposure,
-                           1, f"proposal, {(len(crossings) - len(held)) // 2} shallow "
-                           "excursion(s) held") + order
+        holding = candidates(propose(profile, held, p_low, t_exposure, t_loss), held,
+                             t_exposure, 1, f"proposal, {(len(crossings) - len(held)) // 2} "
+                             "shallow excursion(s) held")[0]
+        # A held skim should cost a small turn.  Where the held arcs leave the nose no
+        # heading along the guess, and miss by more than the proposal's arcs do, the path
+        # itself must move, and the proposal goes first: on corpus-30 and corpus-25 the
+        # held sectors missed by 21.6 and 16.1 deg (the proposal's by 6.3 and 3.2), and
+        # their sectors steps stalled after 68 s and 31 s of a 180 s budget; where held
+        # candidates won (five fences and loops) they missed by at most 0.5 deg.
+        first = misfit(holding) <= max(0.0, misfit(order[0]))
+        order.insert(0 if first else 1, holding)
     turn = turned_candidate(profile, held, arcs, p_low, t_exposure, t_loss)
     # Laid out in phases, a radar gets its sector for the whole phase, where the search
     # freed it away from its peak's reach: the candidate goes only when its phases fit.
@@ -293,8 +308,7 @@ def search_order(profile: Profile, crossings: list[Crossing], arcs, p_low: float
     # turn could fly the guess's own crossings and the first candidate's phases fail the
     # test as well (corpus-33's stalled for 120 s of its 180 s).
     if turn is not None and turns.fits(*build_schedule(turn, profile, arcs, p_low), profile):
-        lead = turn.regrouped and not turns.fits(*build_schedule(order[0], profile, arcs,
-                                                                 p_low), profile)
+        lead = turn.regrouped and misfit(order[0]) > 0.0
         order.insert(0 if lead else 1, turn)
     return order[:max(1, budget)]
 
