@@ -29,6 +29,7 @@ bench: venv
 	$(BIN)/python benchmarks/figure.py
 	$(BIN)/python benchmarks/popup.py
 	$(BIN)/python benchmarks/corridors.py
+	$(BIN)/python benchmarks/exposures.py
 
 bench-quick: venv
 	$(BIN)/python benchmarks/run.py --quick

@@ -206,3 +206,22 @@ def test_the_no_rules_plan_from_the_peak_free_optimum_is_a_better_optimum_of_the
     assert kept is not direct and kept.objective < direct.objective - 1e-3
     again = ocp.solve(session.problem(free), guess=kept)
     assert again.success and again.objective == pytest.approx(kept.objective, rel=1e-4)
+
+
+def test_the_taut_never_exposed_route_round_a_disc_is_tangent_arc_tangent(tmp_path):
+    # As above at the start's 1000 m: r = sqrt(30^2 - 1^2).  The taut route is flyable, so
+    # it may not come in under the continuum's length, and pulled taut it should not run
+    # more than a fraction of a per cent over it, where the grid's own route runs more.
+    import exposures
+    path = tmp_path / "disc.yaml"
+    path.write_text("name: disc\nworld: {earth: flat}\nradars:\n"
+                    "  - {name: R, x_km: 0, y_km: 0, antenna_height_m: 0,\n"
+                    "     detection: {range_km: 30, rcs_dbsm: -20, pd: 0.2}}\n"
+                    "route:\n  start: {name: A, x_km: -100, y_km: 0, altitude_m: 1000}\n"
+                    "  end: {name: B, x_km: 100, y_km: 0}\n")
+    r, d = math.sqrt(30.0**2 - 1.0), 100.0
+    exact = 2 * math.sqrt(d * d - r * r) + r * (math.pi - 2 * math.acos(r / d))
+    never = exposures.shortest(path, 1000.0, [], [])["rows"][0]
+    assert never["longest_track_s"] == 0.0 and never["tracks"] == 0
+    assert exact * (1 - 1e-4) <= never["taut_km"] <= exact * 1.005
+    assert never["length_km"] > never["taut_km"]
