@@ -263,7 +263,10 @@ def _write_doc(result: dict) -> None:
              "`benchmarks/corpus.json`. The grid check "
              "is on a flat Earth with antennas at ground level; the scenarios are planned on "
              "the default 4/3 Earth with 10 m antennas, whose horizon only hides more and "
-             "whose slant ranges differ by under 0.1 % at these ranges.", "",
+             "whose slant ranges differ by under 0.1 % at these ranges. The grid bound is "
+             "the length of the grid's route (1 km cells, 16 headings), which runs up to "
+             "2.7 % over the shortest never-exposed route (`benchmarks/exposures.py`): a "
+             "plan may come in under it, by more where it has tracks.", "",
              f"- decided within the budget (won, lost with reasons, or no plan with its "
              f"diagnosis): {len(decided)} of {len(rows)}",
              f"- won where the grid check finds a never-exposed route at the quiet aspect: "
