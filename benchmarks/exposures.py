@@ -11,8 +11,9 @@ two rows on a finer cell.
 A grid route is not the shortest: its 16 headings make a straight line up to 2.7 % longer.
 So the never-exposed route is also pulled taut (``taut_km``): each node joined to the
 last of the nodes after it that straight segments reach, one after another, with the
-network's Pd at the quiet aspect, computed here from the radar equation (``corpus._network_pd``, antennas at
-ground level on a flat Earth), at most p_low every 100 m.  That route is flyable never
+network's Pd at the quiet aspect, computed here from the radar equation
+(``corpus._network_pd``, antennas at ground level on a flat Earth), at most p_low every
+100 m.  That route is flyable never
 exposed (turns aside), so its length is an upper bound on the shortest one and the
 grid's is a looser one.
 """
@@ -30,6 +31,7 @@ from corpus import _network_pd
 from radarplan.loader import load_scenario
 from radarplan.planner.corridor import grid_of, start_node
 from radarplan.planner.route_search import Rules, corridors
+from radarplan.scenario import Scenario
 from radarplan.world import build_world
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -51,8 +53,7 @@ def shortest(scenario_path: Path, cell_m: float, tracks_s: list[float],
         if found:
             c = found[0]
             if track_s == 0.0:
-                row["taut_km"] = round(taut_km(scenario_path, overrides, grid, c.nodes,
-                                               points, game.p_low), 2)
+                row["taut_km"] = round(taut_km(scenario, grid, c.nodes, points), 2)
             row |= {"length_km": round(c.length_m / 1e3, 2), "tracks": c.exposures,
                     "longest_track_flown_s": round(max((b - a for a, b in c.tracks),
                                                        default=0.0), 1)}
@@ -64,17 +65,17 @@ def shortest(scenario_path: Path, cell_m: float, tracks_s: list[float],
             "t_exposure_s": game.t_exposure_s, "rows": rows}
 
 
-def taut_km(scenario_path: Path, overrides: list[str], grid, nodes: list[int],
-            points: list, p_low: float, step_m: float = 100.0) -> float:
+def taut_km(scenario: Scenario, grid, nodes: list[int], points: list,
+            step_m: float = 100.0) -> float:
     """The never-exposed grid route ``nodes`` pulled taut leg by leg (see the module)."""
-    raw = load_scenario(scenario_path, overrides)
-    if raw.uav.rcs.model != "peaks" or raw.uav.rcs.base_cos_db or raw.uav.rcs.base_sin_db:
+    rcs, p_low = scenario.uav.rcs, scenario.game.p_low
+    if rcs.model != "peaks" or rcs.base_cos_db or rcs.base_sin_db:
         raise SystemExit("the taut route needs a flat base RCS (model: peaks)")
     radars = [{"x_km": r.x_km, "y_km": r.y_km,
                "detection": {"pd": r.detection.pd, "range_km": r.detection.range_km,
-                             "rcs_dbsm": r.detection.rcs_dbsm}} for r in raw.radars]
-    quiet, pfa = 10 ** (raw.uav.rcs.base_rcs_dbsm / 10), raw.radars[0].pfa
-    if any(r.pfa != pfa for r in raw.radars):
+                             "rcs_dbsm": r.detection.rcs_dbsm}} for r in scenario.radars]
+    quiet, pfa = 10 ** (rcs.base_rcs_dbsm / 10), scenario.radars[0].pfa
+    if any(r.pfa != pfa for r in scenario.radars):
         raise SystemExit("the taut route takes one false-alarm probability for all radars")
     xy = np.array([grid.xyz(n)[:2] for n in nodes])
     h = grid.xyz(nodes[0])[2]

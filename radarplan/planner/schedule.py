@@ -285,8 +285,13 @@ def search_order(profile: Profile, crossings: list[Crossing], arcs, p_low: float
     order = candidates(propose(profile, crossings, p_low, t_exposure, t_loss), crossings,
                        t_exposure, budget)
 
+    misfits: dict[int, float] = {}   # by id: a candidate's schedule is laid out once
+
     def misfit(cand: Candidate) -> float:
-        return turns.misfit(*build_schedule(cand, profile, arcs, p_low), profile)
+        if id(cand) not in misfits:
+            misfits[id(cand)] = turns.misfit(*build_schedule(cand, profile, arcs, p_low),
+                                             profile)
+        return misfits[id(cand)]
 
     if len(held) != len(crossings):
         holding = candidates(propose(profile, held, p_low, t_exposure, t_loss), held,
@@ -307,7 +312,7 @@ def search_order(profile: Profile, crossings: list[Crossing], arcs, p_low: float
     # nearer the optimum (the path moves, and the sight lines with it).  First when no
     # turn could fly the guess's own crossings and the first candidate's phases fail the
     # test as well (corpus-33's stalled for 120 s of its 180 s).
-    if turn is not None and turns.fits(*build_schedule(turn, profile, arcs, p_low), profile):
+    if turn is not None and misfit(turn) <= 0.0:
         lead = turn.regrouped and misfit(order[0]) > 0.0
         order.insert(0 if lead else 1, turn)
     return order[:max(1, budget)]
