@@ -30,6 +30,7 @@ bench: venv
 	$(BIN)/python benchmarks/popup.py
 	$(BIN)/python benchmarks/corridors.py
 	$(BIN)/python benchmarks/exposures.py
+	$(BIN)/python benchmarks/peak_free_source.py
 
 bench-quick: venv
 	$(BIN)/python benchmarks/run.py --quick

@@ -2,6 +2,7 @@
 
 import runpy
 
+import numpy as np
 from conftest import ROOT
 
 
@@ -23,3 +24,24 @@ def test_benchmark_smoke_run():
     assert not any(p["reused"] for p in fresh["points"])
     assert any(p["reused"] for p in shared["points"][1:])
     assert results["reuse"]["max_objective_gap"] < 1e-6
+
+
+def test_a_plan_is_handed_on_with_its_legs_ending_at_the_route_points():
+    from radarplan.loader import load_scenario
+    from radarplan.planner.pipeline import plan
+    from radarplan.world import build_world
+
+    path_of = runpy.run_path(str(ROOT / "benchmarks" / "peak_free_source.py"))["path_of"]
+    # Exposures on two of its three legs: more phases than legs.
+    scenario = load_scenario(ROOT / "tests" / "data" / "loop_small.yaml")
+    planned = plan(scenario, build_world(scenario))
+    assert len(planned.phases) > len(scenario.route.points()) - 1
+    path = path_of(planned)
+    points = np.array(scenario.route.points_m())
+    assert np.allclose(path.x[:2, 0], points[0, :2], atol=1.0)
+    assert len(path.leg_ends) == len(points) - 1
+    tolerance = scenario.solver.waypoint_tolerance_m
+    for end, point in zip(path.leg_ends, points[1:], strict=True):
+        here = [np.interp(end, path.t, row) for row in path.x[:2]]
+        assert np.hypot(*(np.array(here) - point[:2])) <= tolerance
+    assert np.all(np.diff(path.t) > 0) and path.u.shape == (4, path.t.size)
