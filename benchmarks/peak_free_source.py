@@ -22,7 +22,7 @@ import numpy as np
 from radarplan.loader import load_scenario
 from radarplan.planner.feasibility import check
 from radarplan.planner.formulation import plan_controls
-from radarplan.planner.pipeline import Options, Plan, plan
+from radarplan.planner.pipeline import Options, Plan, PlanningError, plan
 from radarplan.planner.types import Sampled
 from radarplan.world import build_world
 
@@ -32,6 +32,7 @@ ROOT = Path(__file__).resolve().parent.parent
 def path_of(planned: Plan) -> Sampled:
     """A plan's flown path as the scheduler takes it: one leg end per route leg."""
     tr = planned.track
+    # Phase boundaries on the track's clock can repeat a time; the scheduler needs rising times.
     keep = np.concatenate([[True], np.diff(tr.t) > 1e-9])
     legs = sorted({ph.leg for ph in planned.phases})
     ends = [max(ph.tf for ph in planned.phases if ph.leg == leg) for leg in legs]
@@ -55,7 +56,7 @@ def timed(label: str, scenario, source: Sampled | None = None) -> tuple[dict, Pl
     t0 = time.perf_counter()
     try:
         planned, why = plan(scenario, world, Options(source=source)), ""
-    except Exception as exc:  # noqa: BLE001 - a failed run is a figure, not a crash
+    except PlanningError as exc:   # no plan is a figure, not a crash
         planned, why = None, str(exc)
     row = figures(label, planned, time.perf_counter() - t0, why)
     print(json.dumps(row), flush=True)
