@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from radarplan import io
 from radarplan.loader import load_scenario
 from radarplan.planner.feasibility import check
 from radarplan.planner.formulation import plan_controls
@@ -39,18 +40,24 @@ def path_of(planned: Plan) -> Sampled:
     return Sampled(tr.t[keep], tr.x[:, keep], plan_controls(tr.u[:, keep]), ends)
 
 
-def figures(label: str, planned: Plan | None, wall_s: float, why: str = "") -> dict:
+def figures(label: str, planned: Plan | None, wall_s: float, why: str, scenario_path: Path,
+            overrides: list[str]) -> dict:
+    """A run's row, its figures read from the plan's ``summary.json`` content."""
     row = {"run": label, "wall_s": round(wall_s, 1)}
     if planned is None:
         return row | {"verdict": "no plan", "why": why}
-    tr = planned.track
-    return row | {"verdict": planned.verdict.label, "objective": planned.result.objective,
-                  "distance_km": round(float(tr.distance_m[-1]) / 1e3, 2),
-                  "time_s": round(float(tr.t[-1]), 1), "fuel_kg": round(float(tr.fuel_kg[-1]), 1),
-                  "tracks": planned.verdict.n_exposures}
+    summary = io.summary(planned, scenario_path, overrides)
+    flight = summary["flight"]
+    return row | {"verdict": summary["verdict"]["verdict"],
+                  "objective": summary["objective"]["value"],
+                  "distance_km": round(flight["distance_km"], 2),
+                  "time_s": round(flight["time_s"], 1), "fuel_kg": round(flight["fuel_kg"], 1),
+                  "tracks": summary["verdict"]["n_exposures"]}
 
 
-def timed(label: str, scenario, source: Sampled | None = None) -> tuple[dict, Plan | None]:
+def timed(label: str, scenario_path: Path, overrides: list[str],
+          source: Sampled | None = None) -> tuple[dict, Plan | None]:
+    scenario = load_scenario(scenario_path, overrides)
     world = build_world(scenario)
     check(scenario, world)
     t0 = time.perf_counter()
@@ -58,7 +65,7 @@ def timed(label: str, scenario, source: Sampled | None = None) -> tuple[dict, Pl
         planned, why = plan(scenario, world, Options(source=source)), ""
     except PlanningError as exc:   # no plan is a figure, not a crash
         planned, why = None, str(exc)
-    row = figures(label, planned, time.perf_counter() - t0, why)
+    row = figures(label, planned, time.perf_counter() - t0, why, scenario_path, overrides)
     print(json.dumps(row), flush=True)
     return row, planned
 
@@ -70,14 +77,12 @@ def main(argv=None) -> dict:
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "peak_free_source.json")
     args = ap.parse_args(argv)
     started = time.strftime("%Y-%m-%dT%H:%M:%S")
-    as_written = load_scenario(args.scenario, args.overrides)
-    flat = load_scenario(args.scenario, [*args.overrides, "uav.rcs.peaks=[]"])
-    rows = [timed("as radarplan solve plans it", as_written)[0]]
-    row, peak_free = timed("peaks removed", flat)
+    rows = [timed("as radarplan solve plans it", args.scenario, args.overrides)[0]]
+    row, peak_free = timed("peaks removed", args.scenario, [*args.overrides, "uav.rcs.peaks=[]"])
     rows.append(row)
     if peak_free is not None:
-        rows.append(timed("peaks kept, scheduled along the peak-free plan", as_written,
-                          path_of(peak_free))[0])
+        rows.append(timed("peaks kept, scheduled along the peak-free plan", args.scenario,
+                          args.overrides, path_of(peak_free))[0])
     result = {"started": started, "scenario": args.scenario.name,
               "overrides": args.overrides, "rows": rows}
     args.out.write_text(json.dumps(result, indent=1) + "\n")
