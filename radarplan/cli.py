@@ -141,60 +141,30 @@ def plot(
     from radarplan.world import build_world
 
     fmt = FigureFormat(fmt).value
-    csv_path, s, trajectory, _ = _open_result(result, scenario)
+    opened = _open_result(result, scenario)
+    target = output or opened.folder
     try:
-        paths = all_figures(trajectory, s, build_world(s), output or csv_path.parent, fmt, dpi)
+        paths = all_figures(opened.trajectory, opened.scenario, build_world(opened.scenario),
+                            target, fmt, dpi)
     except PlotError as exc:
         _say(err, str(exc))
         raise typer.Exit(EXIT_BAD_INPUT) from None
     except OSError as exc:
-        _say(err, f"{output or csv_path.parent}: cannot write the figures "
-                  f"({exc.strerror or exc})")
+        _say(err, f"{target}: cannot write the figures ({exc.strerror or exc})")
         raise typer.Exit(EXIT_BAD_INPUT) from None
     for p in paths:
         _say(out, f"wrote {p}")
 
 
 def _open_result(result: Path, scenario: Path | None):
-    """A result's trajectory, scenario and summary (None without one), checked against
-    each other (or exit 2)."""
-    import json
+    """A result folder read back as a sealed record (or exit 2)."""
+    from radarplan.result_folder import ResultProblem, open_result
 
-    from radarplan.plot import PlotError, check_result, read_trajectory
-
-    if not result.exists():
-        _say(err, f"{result}: no such result folder or trajectory file")
-        raise typer.Exit(EXIT_BAD_INPUT)
-    csv_path = result / "trajectory.csv" if result.is_dir() else result
-    summary_path = csv_path.parent / "summary.json"
-    summary = None
-    if summary_path.is_file():
-        try:
-            summary = json.loads(summary_path.read_text(encoding="utf-8"))
-            if not isinstance(summary, dict):
-                raise ValueError("not a mapping")
-        except (OSError, ValueError) as exc:
-            _say(err, f"{summary_path}: not a readable summary ({exc})")
-            raise typer.Exit(EXIT_BAD_INPUT) from None
-    resolved = csv_path.parent / "scenario.resolved.yaml"
-    named = scenario is None and not resolved.is_file()
-    if scenario is None and resolved.is_file():
-        scenario = resolved   # the result stands on its own
-    elif named:
-        try:
-            scenario = Path(summary["scenario"]["file"])
-        except (KeyError, TypeError):
-            _say(err, f"{summary_path}: no readable summary naming the scenario; "
-                      "pass --scenario")
-            raise typer.Exit(EXIT_BAD_INPUT) from None
-    s = load_or_exit(scenario)
     try:
-        trajectory = read_trajectory(csv_path)
-        check_result(trajectory, csv_path, summary, s, scenario if named else None)
-    except PlotError as exc:
+        return open_result(result, scenario)
+    except ResultProblem as exc:
         _say(err, str(exc))
         raise typer.Exit(EXIT_BAD_INPUT) from None
-    return csv_path, s, trajectory, summary
 
 
 @app.command()
@@ -212,19 +182,17 @@ def export(
                                        "highest)."),
 ):
     """Write a result as a map: track, exposures, route, radars and coverage polygons."""
-    from datetime import UTC, datetime
-
     from radarplan.export import ExportError, mission_of, write
+    from radarplan.files import FileProblem, check_target, write_atomic
+    from radarplan.result_folder import ResultProblem, start_time
     from radarplan.world import build_world
 
-    csv_path, s, trajectory, summary = _open_result(result, None)
-    when = start_utc or str((summary or {}).get("created_utc") or "2000-01-01T00:00:00+00:00")
+    opened = _open_result(result, None)
     try:
-        start = datetime.fromisoformat(when.replace("Z", "+00:00"))
-    except ValueError:
-        _say(err, f"--start-utc: not an ISO 8601 time ({literal(when)})")
+        start = start_time(opened.summary, start_utc)
+    except ResultProblem as exc:
+        _say(err, str(exc))
         raise typer.Exit(EXIT_BAD_INPUT) from None
-    start = start.replace(tzinfo=UTC) if start.tzinfo is None else start.astimezone(UTC)
     levels = None
     if altitudes is not None:
         try:
@@ -235,13 +203,18 @@ def export(
             _say(err, f"--altitudes-m: needs numbers in metres, comma separated "
                       f"(got {literal(altitudes)})")
             raise typer.Exit(EXIT_BAD_INPUT) from None
+    # Nothing of the result being read is written over, whatever name leads to it.
+    protected = [*opened.files, *(p for p in opened.folder.iterdir() if p.is_file())]
+    s = opened.scenario
     try:
-        mission = mission_of(trajectory, s, build_world(s), start, levels)
-        tmp = output.with_name(f".{output.name}.radarplan-new")
-        write(mission, MapFormat(fmt).value, tmp)
-        os.replace(tmp, output)
+        check_target(output, protected)
+        mission = mission_of(opened.trajectory, s, build_world(s), start, levels)
+        write_atomic(output, lambda tmp: write(mission, MapFormat(fmt).value, tmp), protected)
     except ExportError as exc:
-        _say(err, f"{csv_path.parent}: {exc}")
+        _say(err, f"{opened.folder}: {exc}")
+        raise typer.Exit(EXIT_BAD_INPUT) from None
+    except FileProblem as exc:
+        _say(err, f"-o {exc}")
         raise typer.Exit(EXIT_BAD_INPUT) from None
     except OSError as exc:
         _say(err, f"{output}: cannot write ({exc.strerror or exc})")
@@ -555,18 +528,13 @@ def replan(
     won), replans.csv, summary.json and mission.png.  Exit code 0: the flight won; 3: it
     lost; 4: no re-plan; 2: bad input."""
     from radarplan.mission import replan_stored
-    from radarplan.plot import PlotError, read_trajectory
 
-    scenario_path = result / "scenario.resolved.yaml"
-    if not scenario_path.is_file():
-        _say(err, f"{result}: not a result folder (no scenario.resolved.yaml)")
+    if not result.is_dir():
+        _say(err, f"{result}: not a result folder")
         raise typer.Exit(EXIT_BAD_INPUT)
-    s = load_or_exit(scenario_path)
-    try:
-        columns = read_trajectory(result / "trajectory.csv").columns
-    except PlotError as exc:
-        _say(err, str(exc))
-        raise typer.Exit(EXIT_BAD_INPUT) from None
+    opened = _open_result(result, None)
+    scenario_path = opened.folder / "scenario.resolved.yaml"
+    s, columns = opened.scenario, opened.trajectory.columns
     end = float(columns["time_s"][-1])
     if not 0.0 <= at_s < end:
         _say(err, f"--at-s: {at_s:g} s is not within the stored flight (0 to {end:.1f} s)")
@@ -582,29 +550,13 @@ def replan(
 def _threat_or_exit(text: str, at_s: float, k: int):
     """One --threat: a YAML file or an inline mapping, validated as a threat that
     appears at ``at_s`` unless it says otherwise."""
-    import yaml
-    from pydantic import ValidationError
+    from radarplan.loader import ScenarioError, load_threat
 
-    from radarplan.scenario import ThreatSpec
-
-    where = f"--threat {k + 1}"
-    path = Path(text)
     try:
-        data = yaml.safe_load(path.read_text() if path.is_file() else text)
-    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
-        _say(err, f"{where}: not a YAML mapping or file ({type(exc).__name__})")
-        raise typer.Exit(EXIT_BAD_INPUT) from None
-    if not isinstance(data, dict):
-        _say(err, f"{where}: give a mapping of the threat's fields (a radar's, and "
-                  "appears_at_s)")
-        raise typer.Exit(EXIT_BAD_INPUT)
-    data.setdefault("appears_at_s", at_s)
-    try:
-        spec = ThreatSpec.model_validate(data)
-    except ValidationError as exc:
-        first = exc.errors()[0]
-        field = ".".join(str(p) for p in first["loc"]) or "threat"
-        _say(err, f"{where}: {field}: {literal(first['msg'])}")
+        spec = load_threat(text, f"--threat {k + 1}", at_s)
+    except ScenarioError as exc:
+        for problem in exc.problems:
+            _say(err, str(problem))
         raise typer.Exit(EXIT_BAD_INPUT) from None
     if spec.altitude_m is None:
         spec.altitude_m = 0.0
@@ -612,16 +564,22 @@ def _threat_or_exit(text: str, at_s: float, k: int):
 
 
 def _threats_fit_or_exit(s, threats) -> None:
-    """The scenario's own checks (unique names, pd above pfa, times in order) on the
-    given threats, each problem named by its --threat."""
+    """The scenario's own checks (unique names, pd above pfa, times in order, no threat
+    on a route point) on the given threats: each problem they add, named by its
+    --threat where it is one threat's."""
     from radarplan.scenario import cross_checks
 
     stored = len(s.threats)
+    before = set(cross_checks(s))
     for loc, message in cross_checks(s.model_copy(update={"threats": [*s.threats, *threats]})):
+        if (loc, message) in before:
+            continue
         if loc[:1] == ("threats",) and len(loc) > 1 and loc[1] >= stored:
             field = ".".join(str(p) for p in loc[2:]) or "threat"
             _say(err, f"--threat {loc[1] - stored + 1}: {field}: {literal(message)}")
-            raise typer.Exit(EXIT_BAD_INPUT)
+        else:
+            _say(err, f"--threat: {'.'.join(map(str, loc))}: {literal(message)}")
+        raise typer.Exit(EXIT_BAD_INPUT)
 
 
 def _mission_command(scenario_path: Path, s, output: Path, quiet: bool, no_plots: bool,
@@ -786,14 +744,14 @@ def _write_result(result, output: Path, data: dict, figures: bool, fail) -> list
 
 def _print_outcome(result, data: dict, output: Path, as_json: bool, quiet: bool,
                    no_plots: bool) -> None:
-    import json
 
     v = result.verdict
     line = (f"{result.scenario.name}: {v.label} - {data['flight']['time_s']:.0f} s, "
             f"{data['flight']['distance_km']:.1f} km, {data['flight']['fuel_kg']:.1f} kg, "
             f"{count(v.n_exposures, 'exposure')} (longest {v.max_exposure_s:.1f} s)")
     if as_json:
-        typer.echo(json.dumps(data, indent=2, default=float))
+        from radarplan.files import json_text
+        typer.echo(json_text(data))
     elif quiet:
         typer.echo(line)
     else:

@@ -13,9 +13,15 @@ from pathlib import Path
 
 import numpy as np
 
+from radarplan.files import FileProblem, read_bytes
 from radarplan.models.terrain import Dem
+from radarplan.text import literal
 
 MAX_DEM_BYTES = 256 << 20
+# A grid value written with 17 significant digits, a sign, an exponent and a separator
+# fits in 26 characters; a body longer than this per cell is not the grid its header says.
+MAX_CHARS_PER_VALUE = 32
+TIFF_MAGIC = (b"II*\x00", b"MM\x00*", b"II+\x00", b"MM\x00+")   # classic and BigTIFF
 MAX_DEM_CELLS = 16_000_000
 _ASC_KEYS = ("ncols", "nrows", "xllcorner", "yllcorner", "xllcenter", "yllcenter", "cellsize",
              "dx", "dy", "nodata_value")
@@ -28,26 +34,35 @@ class DemProblem(Exception):
 def read_dem(path: Path, name: str, frame=None) -> Dem:
     """The DEM in ``path`` (shown to the user as ``name``); ``frame`` is the scenario's
     LocalFrame, needed for a GeoTIFF."""
-    if path.stat().st_size > MAX_DEM_BYTES:
-        raise DemProblem(f"{name}: larger than {MAX_DEM_BYTES >> 20} MB")
-    if path.suffix.lower() in (".tif", ".tiff"):
+    suffix = path.suffix.lower()
+    if suffix not in (".tif", ".tiff", ".asc"):
+        raise DemProblem(f"{name}: unknown DEM format (expected .asc or .tif)")
+    try:
+        data = read_bytes(path, MAX_DEM_BYTES, name)
+    except FileProblem as exc:
+        raise DemProblem(str(exc)) from None
+    # The format is judged by content, not by the name: a text file named .tif is no
+    # GeoTIFF, and only GDAL's GTiff driver is let near the bytes (no VRT or other
+    # format that could name files elsewhere).
+    if suffix in (".tif", ".tiff"):
+        if data[:4] not in TIFF_MAGIC:
+            raise DemProblem(f"{name}: not a GeoTIFF (it does not start with a TIFF header)")
         if frame is None:
             raise DemProblem(f"{name}: a GeoTIFF needs the scenario's origin to be placed "
                              "(origin: {lat_deg: ..., lon_deg: ...})")
-        return _read_geotiff(path, name, frame)
-    if path.suffix.lower() == ".asc":
-        return _read_ascii_grid(path, name)
-    raise DemProblem(f"{name}: unknown DEM format (expected .asc or .tif)")
-
-
-def _read_ascii_grid(path: Path, name: str) -> Dem:
-    """ESRI ASCII grid: a header of ``key value`` lines, then rows from north to south."""
+        return _read_geotiff(data, name, frame)
+    if data[:4] in TIFF_MAGIC:
+        raise DemProblem(f"{name}: a TIFF file named .asc; name a GeoTIFF .tif")
     try:
-        lines = path.read_text(encoding="utf-8").splitlines()
+        text = data.decode("utf-8-sig")
     except UnicodeDecodeError:
         raise DemProblem(f"{name}: not a UTF-8 text file") from None
-    except OSError as exc:
-        raise DemProblem(f"{name}: cannot be read ({exc.strerror})") from None
+    return _read_ascii_grid(text, name)
+
+
+def _read_ascii_grid(text: str, name: str) -> Dem:
+    """ESRI ASCII grid: a header of ``key value`` lines, then rows from north to south."""
+    lines = text.splitlines()
     header: dict[str, float] = {}
     first = 0   # the first line of values
     for line_no, line in enumerate(lines, start=1):
@@ -60,19 +75,28 @@ def _read_ascii_grid(path: Path, name: str) -> Dem:
         if len(parts) != 2:
             raise DemProblem(f"{name}:{line_no}: header lines are 'key value'")
         try:
-            header[parts[0].lower()] = float(parts[1])
+            value = float(parts[1]) if len(parts[1]) <= 64 else math.nan
         except ValueError:
-            raise DemProblem(f"{name}:{line_no}: {parts[0]} is not a number") from None
-    body = " ".join(lines[first:]).split()
+            value = math.nan
+        if not math.isfinite(value):
+            raise DemProblem(f"{name}:{line_no}: {literal(parts[0][:20])} is not a finite "
+                             "number")
+        if parts[0].lower() in header:
+            raise DemProblem(f"{name}:{line_no}: {parts[0].lower()} given twice")
+        header[parts[0].lower()] = value
     for key in ("ncols", "nrows"):
         if key not in header:
             raise DemProblem(f"{name}: the header lacks {key}")
     ncols, nrows = header["ncols"], header["nrows"]
     if ncols != int(ncols) or nrows != int(nrows) or ncols < 2 or nrows < 2:
         raise DemProblem(f"{name}: ncols and nrows must be whole numbers of at least 2")
-    ncols, nrows = int(ncols), int(nrows)
     if ncols * nrows > MAX_DEM_CELLS:
         raise DemProblem(f"{name}: more than {MAX_DEM_CELLS} cells")
+    ncols, nrows = int(ncols), int(nrows)
+    body_lines = lines[first:]
+    if sum(len(line) + 1 for line in body_lines) > ncols * nrows * MAX_CHARS_PER_VALUE:
+        raise DemProblem(f"{name}: far more data than its {nrows} rows of {ncols} values")
+    body = " ".join(body_lines).split()
     dx = header.get("dx", header.get("cellsize"))
     dy = header.get("dy", header.get("cellsize"))
     if dx is None or dy is None or not (dx > 0 and dy > 0) or not math.isfinite(dx + dy):
@@ -98,22 +122,26 @@ def _read_ascii_grid(path: Path, name: str) -> Dem:
     return _checked(Dem(x0, y0, dx, dy, z[::-1].T.copy()), name)
 
 
-def _read_geotiff(path: Path, name: str, frame) -> Dem:
+def _read_geotiff(data: bytes, name: str, frame) -> Dem:
     try:
         import rasterio
+        from rasterio.io import MemoryFile
         from rasterio.warp import Resampling, calculate_default_transform, reproject
     except ImportError:
         raise DemProblem(f"{name}: reading GeoTIFF needs rasterio "
                          "(pip install 'radarplan[geo]')") from None
     try:
-        with rasterio.open(path) as src:
+        # From memory, GTiff only, no side-car files looked for: what is planned on is
+        # these bytes and nothing they might point at.
+        with rasterio.Env(GDAL_DISABLE_READDIR_ON_OPEN="EMPTY_DIR"), MemoryFile(data) as mem, \
+                mem.open(driver="GTiff") as src:
             if src.crs is None:
                 raise DemProblem(f"{name}: the GeoTIFF has no CRS; its cells cannot be placed")
             if src.width * src.height > MAX_DEM_CELLS:
                 raise DemProblem(f"{name}: more than {MAX_DEM_CELLS} cells")
-            data = src.read(1, masked=True).astype(float)
-            if np.ma.count_masked(data) or not np.isfinite(data.filled(0.0)).all():
-                holes = int(np.ma.count_masked(data) + (~np.isfinite(data.filled(0.0))).sum())
+            grid = src.read(1, masked=True).astype(float)
+            if np.ma.count_masked(grid) or not np.isfinite(grid.filled(0.0)).all():
+                holes = int(np.ma.count_masked(grid) + (~np.isfinite(grid.filled(0.0))).sum())
                 raise DemProblem(f"{name}: {holes} cells have no data (NaN or nodata); "
                                  "fill them before planning")
             dst_crs = frame.crs
@@ -122,7 +150,7 @@ def _read_geotiff(path: Path, name: str, frame) -> Dem:
             if width * height > MAX_DEM_CELLS:
                 raise DemProblem(f"{name}: more than {MAX_DEM_CELLS} cells in the local frame")
             out = np.full((height, width), np.nan)
-            reproject(data.filled(np.nan), out, src_transform=src.transform, src_crs=src.crs,
+            reproject(grid.filled(np.nan), out, src_transform=src.transform, src_crs=src.crs,
                       dst_transform=transform, dst_crs=dst_crs, src_nodata=np.nan,
                       dst_nodata=np.nan, resampling=Resampling.bilinear)
     except DemProblem:

@@ -9,8 +9,6 @@ same folder fails on; a folder holding anything radarplan did not write is never
 from __future__ import annotations
 
 import csv
-import hashlib
-import json
 import os
 import platform
 import re
@@ -25,7 +23,9 @@ import yaml
 
 from radarplan import __version__, objective
 from radarplan.dem_file import write_ascii_grid
+from radarplan.files import json_text
 from radarplan.planner.pipeline import Plan
+from radarplan.result_folder import sha256_file
 from radarplan.scenario import Scenario, TableRcsSpec
 from radarplan.verify import Track
 
@@ -153,15 +153,15 @@ def resolved_scenario(scenario: Scenario) -> dict:
         data["world"]["terrain"] = {"file": TERRAIN_FILE}
     data["radar_files"] = []   # their radars are in radars, read once
     # Places given as lat/lon are kept as the x/y they became (exact; the origin stays).
-    for item in [*data["radars"], data["route"]["start"], *data["route"]["waypoints"],
-                 data["route"]["end"]]:
+    for item in [*data["radars"], *data["threats"], data["route"]["start"],
+                 *data["route"]["waypoints"], data["route"]["end"]]:
         for key in ("lat_deg", "lon_deg"):
             item.pop(key, None)
     return data
 
 
 def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
+    return sha256_file(path)
 
 
 def versions() -> dict:
@@ -253,7 +253,7 @@ def write_outputs(plan: Plan, out_dir: Path, summary_data: dict, extra=None) -> 
                  for name in ("trajectory.csv", "scenario.resolved.yaml", TERRAIN_FILE)
                  if (new / name).exists()}
         summary_data = {**summary_data, "files": files}
-        (new / "summary.json").write_text(json.dumps(summary_data, indent=2, default=float))
+        (new / "summary.json").write_text(json_text(summary_data))
         if extra is not None:
             extra(new)
         if out_dir.exists():

@@ -31,7 +31,7 @@ from radarplan.scenario import (
     route_locs,
 )
 from radarplan.text import literal
-from radarplan.yaml_reader import YamlProblem, compose, non_text_keys, read_limited
+from radarplan.yaml_reader import MERGE_TAG, YamlProblem, compose, non_text_keys, read_limited
 
 
 @dataclass(frozen=True)
@@ -62,21 +62,19 @@ def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Scena
     (list items by index, values in YAML syntax) applied before validation."""
     path = Path(path)
     file = str(path)
+    early: list[Problem] = []
     try:
-        data, root = compose(read_limited(path))
+        data, root = compose(read_limited(path),
+                             inspect=lambda root: early.extend(key_problems(root, file)))
     except YamlProblem as exc:
         raise ScenarioError([Problem(file, exc.line, exc.column, "", exc.message)]) from None
+    if early:
+        raise ScenarioError(early)
     if data is None:
         raise ScenarioError([Problem(file, None, None, "", "file is empty")])
     if not isinstance(data, dict):
         raise ScenarioError([Problem(file, 1, 1, "", "the top level must be a mapping "
                                      f"of fields (got a {type(data).__name__})")])
-    early = [Problem(file, k.start_mark.line + 1, k.start_mark.column + 1, "",
-                     f"field names must be text (got {_show(k.value)})")
-             for k in non_text_keys(root)]
-    early += _duplicate_keys(root, file)
-    if early:
-        raise ScenarioError(early)
     where = _Locator(root, file)
     for item in overrides or ():
         where.overrides.append(_apply_override(data, item, file))
@@ -87,6 +85,7 @@ def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Scena
                              for err in _without_typo_twins(exc.errors())]) from None
     except RecursionError:
         raise ScenarioError([Problem(file, None, None, "", "nested too deeply")]) from None
+    inline = len(scenario.radars)
     if scenario.radar_files:
         sites = _load_radar_files(scenario, path.parent, where)
         if sites:
@@ -98,6 +97,8 @@ def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Scena
         issues += _load_terrain(scenario, path.parent)
     if issues:
         raise ScenarioError([where.problem(loc, msg) for loc, msg in issues])
+    if len(scenario.radars) > inline:
+        _prune_sites(scenario, inline, where)
     for radar in [*scenario.radars, *scenario.threats]:
         if radar.altitude_m is None:   # no terrain: sites at sea level
             radar.altitude_m = 0.0
@@ -162,6 +163,14 @@ def _apply_override(data: dict, item: str, file: str) -> tuple[Loc, str]:
     return tuple(parts), item
 
 
+def key_problems(root: yaml.Node, file: str) -> list[Problem]:
+    """Keys that are not text, and keys given twice, in the tree as written."""
+    out = [Problem(file, k.start_mark.line + 1, k.start_mark.column + 1, "",
+                   f"field names must be text (got {_show(k.value)})")
+           for k in non_text_keys(root)]
+    return out + _duplicate_keys(root, file)
+
+
 def _duplicate_keys(root: yaml.Node, file: str) -> list[Problem]:
     """PyYAML keeps the last of repeated keys silently; a repeated key is almost always a
     typo.  Each mapping is walked once, however many aliases share it."""
@@ -177,6 +186,9 @@ def _duplicate_keys(root: yaml.Node, file: str) -> list[Problem]:
             keys = set()
             for key, value in node.value:
                 k = key.value
+                if key.tag == MERGE_TAG:   # ``<<: *base``: its keys may be overridden
+                    stack.append((value, prefix))
+                    continue
                 if k in keys:
                     out.append(Problem(file, key.start_mark.line + 1, key.start_mark.column + 1,
                                        _format_loc((*prefix, k)), "key given twice"))
@@ -449,12 +461,12 @@ def _load_terrain(scenario: Scenario, base_dir: Path) -> list[tuple[Loc, str]]:
 
 def _load_radar_files(scenario: Scenario, base_dir: Path, where: _Locator) -> list[Problem]:
     """Append the radars of every ``radar_files`` entry; problems name file and row."""
-    from radarplan.radar_sites import SiteProblem, read_sites
+    from radarplan.radar_sites import MAX_SITE_FILE_BYTES, SiteProblem, read_sites
 
     problems = []
     for i, entry in enumerate(scenario.radar_files):
         loc: Loc = ("radar_files", i, "file")
-        path = confined_file(base_dir, entry.file)
+        path = confined_file(base_dir, entry.file, MAX_SITE_FILE_BYTES)
         if isinstance(path, str):
             problems.append(where.problem(loc, f"radar sites {path}"))
             continue
@@ -470,7 +482,56 @@ def _load_radar_files(scenario: Scenario, base_dir: Path, where: _Locator) -> li
         for line, radar in sites:
             where.sites[len(scenario.radars)] = (entry.file, line)
             scenario.radars.append(radar)
-    if not problems and len(scenario.radars) > MAX_RADARS:
-        problems.append(where.problem(("radar_files",), f"{len(scenario.radars)} radars in "
-                                      f"all; at most {MAX_RADARS}"))
     return problems
+
+
+def _prune_sites(scenario: Scenario, first: int, where: _Locator) -> None:
+    """Keep the file-read sites that can reach where the aircraft may fly; say how many."""
+    from radarplan.radar_sites import prune_sites
+
+    read = len(scenario.radars) - first
+    dropped = prune_sites(scenario, first)
+    scenario.notes.append(f"radar_files: kept {read - dropped} of {read} sites; the other "
+                          f"{dropped} cannot reach the area the route may use (range at the "
+                          "loudest aspect, and the horizon)")
+    if len(scenario.radars) > MAX_RADARS:
+        raise ScenarioError([where.problem(("radar_files",), f"{len(scenario.radars)} radars "
+                                           f"within reach of the route; at most {MAX_RADARS}")])
+
+
+MAX_THREAT_BYTES = 64 << 10
+
+
+def load_threat(text: str, label: str, appears_at_s: float):
+    """One threat given on the command line: a YAML mapping written inline, or the name
+    of a YAML file holding one; validated as a scenario's threat would be, appearing at
+    ``appears_at_s`` unless it says otherwise.  ScenarioError names ``label``."""
+    from radarplan.files import FileProblem, read_text
+    from radarplan.scenario import ThreatSpec
+
+    stripped = text.strip()
+    inline = stripped.startswith("{") or "\n" in stripped or ": " in stripped
+    file = label if inline else f"{label} ({text})"
+    if not inline:
+        try:
+            stripped = read_text(Path(text), MAX_THREAT_BYTES, file)
+        except FileProblem as exc:
+            raise ScenarioError([Problem(file, None, None, "", exc.message)]) from None
+    early: list[Problem] = []
+    try:
+        data, root = compose(stripped, inspect=lambda r: early.extend(key_problems(r, file)))
+    except YamlProblem as exc:
+        raise ScenarioError([Problem(file, exc.line, exc.column, "", exc.message)]) from None
+    if early:
+        raise ScenarioError(early)
+    if not isinstance(data, dict):
+        raise ScenarioError([Problem(file, None, None, "", "give a mapping of the threat's "
+                                     "fields (a radar's, and appears_at_s)")])
+    data.setdefault("appears_at_s", appears_at_s)
+    where = _Locator(root, file)
+    try:
+        spec = ThreatSpec.model_validate(data)
+    except ValidationError as exc:
+        raise ScenarioError([_problem_from_pydantic(err, where)
+                             for err in _without_typo_twins(exc.errors())]) from None
+    return spec

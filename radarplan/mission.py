@@ -47,7 +47,15 @@ LEAD_MARGIN_S = 1.0        # a running track is ended this long before t_exposur
 TAKEOVER_S = 5.0           # the rest of the route is flown from this long before a manoeuvre ends
 MAX_HORIZONS = 5           # manoeuvres flown one after another for one threat at most
 FALLBACK_MARGIN_S = 30.0   # the fallback is flown this far past the re-plan it waits for
-LEVELLING_S = 5.0          # the fallback levels off over this long
+# The fallback's holds: a speed error closes in about 10 s, a flight-path error in 2 s,
+# an altitude error in 20 s at most HOLD_MAX_GAMMA_DEG of climb: gentle, well inside any
+# load-factor envelope, and fast against a fallback of a minute or more.
+HOLD_SPEED_S = 10.0
+HOLD_GAMMA_S = 2.0
+HOLD_ALTITUDE_S = 20.0
+HOLD_MAX_GAMMA_DEG = 5.0
+HOLD_SAMPLE_S = 0.25       # the closed loop's control history is kept this finely
+HOLD_SEGMENT_S = 10.0      # and re-flown in pieces this long
 
 
 @dataclass
@@ -368,6 +376,10 @@ def _fall_back(scenario: Scenario, flown: list[Flown], threat: ThreatSpec, faile
         failed.note = _join(failed.note, "the current plan still wins: flown on")
         return []
     turn = fallback(known, world, flown[-1], failed.from_s, threat)
+    if turn is None:
+        failed.note = _join(failed.note, "no fallback turn flown: it would leave the "
+                                         "aircraft's envelope")
+        return []
     flown.append(turn)
     span = scenario.replan.fallback_s
     failed.note = _join(failed.note, f"fallback turn flown for {span:g} s")
@@ -382,13 +394,15 @@ def _fall_back(scenario: Scenario, flown: list[Flown], threat: ThreatSpec, faile
 
 
 def fallback(scenario: Scenario, world: World, current: Flown, start_s: float,
-             threat: ThreatSpec) -> Flown:
+             threat: ThreatSpec) -> Flown | None:
     """A level turn at 80 % of the lateral load limit, then straight on, for
     ``replan.fallback_s`` seconds from where ``current`` is at ``start_s``: to the heading
     whose straight flight the known radars see least (time above p_low first, then the
-    highest network Pd; ties to the one that opens the range from ``threat`` most)."""
+    highest network Pd; ties to the one that opens the range from ``threat`` most).
+    Speed and altitude are held by feedback, so a long fallback does not drift out of
+    the envelope; one that would leave it anyway (None) is not flown."""
     from radarplan.models.aircraft import G0
-    from radarplan.verify import resimulate
+    from radarplan.verify import envelope_problems, resimulate
 
     p = current.plan
     rel = start_s - current.start_s
@@ -398,27 +412,68 @@ def fallback(scenario: Scenario, world: World, current: Flown, start_s: float,
     n_y = 0.8 * (u.n_y_max if turn > 0 else u.n_y_min)
     rate = G0 * n_y / (x0[3] * math.cos(x0[5]))
     turning = abs(turn / rate)
-    # Levels off over LEVELLING_S first: n_h below cos(gamma) bends the path down.
-    pull = float(np.clip(math.cos(x0[5]) - x0[5] * x0[3] / (G0 * LEVELLING_S), u.n_h_min,
-                         u.n_h_max))
-
-    def controls(t):
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        early = t < LEVELLING_S
-        return np.vstack([np.where(early, math.sin(x0[5]), 0.0),
-                          np.where(t < turning, n_y, 0.0), np.where(early, pull, 1.0)])
-
     # Flown on a little past the re-plan's start, which lies inside it.
     span = scenario.replan.fallback_s + FALLBACK_MARGIN_S
+    controls = _holding_controls(scenario, x0, n_y, turning, span)
     k = int(np.clip(np.searchsorted([ph.t0 for ph in p.phases], rel, side="right") - 1, 0,
                     len(p.phases) - 1))
     leg = current.first_leg + p.phases[k].leg
-    phases = [FlightPhase(PhaseKind.STEALTH, 0, 0.0, span, (turning,) if turning < span
-                          else ())]
+    # Short control segments keep the re-flight's polynomial fit of the feedback exact.
+    breaks = sorted({*np.arange(HOLD_SEGMENT_S, span, HOLD_SEGMENT_S).tolist(),
+                     *([turning] if turning < span else [])})
+    phases = [FlightPhase(PhaseKind.STEALTH, 0, 0.0, span, tuple(breaks))]
     track = resimulate(scenario, world, x0, controls, phases)
+    if envelope_problems(scenario, track):
+        return None
     schedule = Schedule([PhasePlan(PhaseKind.STEALTH, 0, span)])
     turned = Plan(scenario, world, schedule, None, None, track, phases, p.weights)
     return Flown(turned, start_s, leg, "fallback")
+
+
+def _holding_controls(scenario: Scenario, x0: np.ndarray, n_y: float, turning: float,
+                      span: float):
+    """controls(t) of the fallback: ``n_y`` until ``turning``, then none; n_x and n_h from
+    a speed and altitude hold (first-order loops of HOLD_SPEED_S, HOLD_GAMMA_S and
+    HOLD_ALTITUDE_S), flown once here in closed loop and handed on as a time history."""
+    from scipy.integrate import solve_ivp
+
+    from radarplan.models.aircraft import G0
+
+    u = scenario.uav
+    margin = 0.1 * (u.altitude_max_m - u.altitude_min_m)
+    h_ref = float(np.clip(x0[2], u.altitude_min_m + margin, u.altitude_max_m - margin))
+    v_ref = float(np.clip(x0[3], u.speed_min_mps + 0.1 * (u.speed_max_mps - u.speed_min_mps),
+                          u.speed_max_mps - 0.1 * (u.speed_max_mps - u.speed_min_mps)))
+    lo = np.array([u.n_x_min, u.n_y_min, u.n_h_min])
+    hi = np.array([u.n_x_max, u.n_y_max, u.n_h_max])
+    climb = math.radians(HOLD_MAX_GAMMA_DEG)
+
+    def law(t, x):
+        gamma_cmd = float(np.clip((h_ref - x[2]) / (x[3] * HOLD_ALTITUDE_S), -climb, climb))
+        cmd = np.array([math.sin(x[5]) + (v_ref - x[3]) / (G0 * HOLD_SPEED_S),
+                        n_y if t < turning else 0.0,
+                        math.cos(x[5]) + x[3] * (gamma_cmd - x[5]) / (G0 * HOLD_GAMMA_S)])
+        return np.clip(cmd, lo, hi)
+
+    def rates(t, x):
+        n_x, n_yy, n_h = law(t, x)
+        v, chi, gam = x[3], x[4], x[5]
+        return [v * math.cos(gam) * math.cos(chi), v * math.cos(gam) * math.sin(chi),
+                v * math.sin(gam), G0 * (n_x - math.sin(gam)),
+                G0 * n_yy / (v * math.cos(gam)), G0 * (n_h - math.cos(gam)) / v]
+
+    times = np.arange(0.0, span + HOLD_SAMPLE_S, HOLD_SAMPLE_S)
+    flown = solve_ivp(rates, (0.0, times[-1]), x0, t_eval=times, max_step=HOLD_SAMPLE_S,
+                      rtol=1e-8, atol=1e-6)
+    samples = np.column_stack([law(t, x) for t, x in zip(flown.t, flown.y.T, strict=True)])
+
+    def controls(t):
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        out = np.vstack([np.interp(t, flown.t, row) for row in samples])
+        out[1] = np.where(t < turning, n_y, 0.0)   # the turn's edge stays sharp
+        return out
+
+    return controls
 
 
 def _quietest_heading(scenario: Scenario, world: World, x0: np.ndarray,

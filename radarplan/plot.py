@@ -6,10 +6,7 @@ fixed (``plan_view.png`` ...) so reruns overwrite rather than accumulate.
 
 from __future__ import annotations
 
-import csv
 import functools
-import hashlib
-from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
@@ -21,6 +18,7 @@ from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
 from radarplan.models.radar import db_to_linear  # noqa: E402
+from radarplan.result_folder import Trajectory  # noqa: E402
 from radarplan.scenario import PhaseKind, Scenario  # noqa: E402
 from radarplan.verify import exposure_intervals, radar_tracks  # noqa: E402
 from radarplan.world import World  # noqa: E402
@@ -32,109 +30,15 @@ class PlotError(Exception):
     """The result cannot be plotted (missing or malformed file)."""
 
 
-@dataclass
-class Trajectory:
-    columns: dict[str, np.ndarray]
-    radars: list[str]
-
-    def __getitem__(self, key: str) -> np.ndarray:
-        return self.columns[key]
-
-    @property
-    def t(self) -> np.ndarray:
-        return self.columns["time_s"]
-
-
-REQUIRED = ("time_s", "phase_kind", "x_km", "y_km", "h_m", "v_mps", "heading_deg", "n_x_g",
-            "n_y_g", "n_h_g", "pd_network")
-TEXT_COLUMNS = ("phase", "phase_kind")
-
-
 def read_trajectory(path: Path) -> Trajectory:
-    """A trajectory.csv, checked whole: every row complete, every number a number."""
+    """A trajectory.csv this tool wrote (a fresh result folder's), checked whole."""
+    from radarplan.files import FileProblem, read_bytes
+    from radarplan.result_folder import MAX_TRAJECTORY_BYTES, ResultProblem, parse_trajectory
+
     try:
-        with path.open(newline="", encoding="utf-8") as fh:
-            return parse_trajectory(fh, path)
-    except OSError as exc:
-        raise PlotError(f"{path}: cannot be read ({exc.strerror})") from None
-
-
-def parse_trajectory(fh, path) -> Trajectory:
-    """The trajectory in an open text stream; ``path`` names it in errors."""
-    try:
-        reader = csv.DictReader(fh)
-        header = list(reader.fieldnames or [])
-        rows = list(reader)
-    except UnicodeDecodeError:
-        raise PlotError(f"{path}: not a text CSV file") from None
-    except csv.Error as exc:
-        raise PlotError(f"{path}: not a readable CSV ({exc})") from None
-    missing = [c for c in REQUIRED if c not in header]
-    if missing or not rows:
-        raise PlotError(f"{path}: not a radarplan trajectory (missing "
-                        f"{', '.join(missing) or 'rows'})")
-    radars = [c[len("pd_"):] for c in header if c.startswith("pd_") and c != "pd_network"]
-    for name in radars:
-        absent = [c for c in (f"rcs_dbsm_{name}", f"azimuth_deg_{name}") if c not in header]
-        if absent:
-            raise PlotError(f"{path}: radar {name!r} has no column {absent[0]}")
-    for n, row in enumerate(rows, start=2):
-        if None in row or any(v is None for v in row.values()):
-            raise PlotError(f"{path}:{n}: row incomplete (is the file truncated?)")
-    cols = {}
-    for name in header:
-        values = [r[name] for r in rows]
-        if name in TEXT_COLUMNS:
-            cols[name] = np.array(values)
-            continue
-        try:
-            cols[name] = np.array(values, dtype=float)
-        except ValueError:
-            bad = next(i for i, v in enumerate(values) if not _is_number(v))
-            raise PlotError(f"{path}:{bad + 2}: column {name}: not a number") from None
-    if np.any(np.diff(cols["time_s"]) < 0):
-        raise PlotError(f"{path}: time_s goes backwards")
-    return Trajectory(cols, radars)
-
-
-def check_result(tr: Trajectory, csv_path: Path, summary: dict | None, scenario: Scenario,
-                 scenario_path: Path | None = None) -> None:
-    """The trajectory is the one its summary describes, and belongs to ``scenario``; with
-    ``scenario_path`` (the scenario the summary names), that file is unchanged since."""
-    names = [r.name for r in scenario.radars]
-    if sorted(tr.radars) != sorted(names):
-        raise PlotError(f"{csv_path}: its radars ({', '.join(tr.radars) or 'none'}) are not "
-                        f"the scenario's ({', '.join(names) or 'none'}); is it another "
-                        "scenario's result?")
-    if not summary:
-        return
-    files = summary.get("files") or {}
-    for name, path in (("trajectory.csv", csv_path),
-                       ("scenario.resolved.yaml", csv_path.parent / "scenario.resolved.yaml")):
-        recorded = (files.get(name) or {}).get("sha256")
-        if recorded and path.is_file() and recorded != sha256_of(path):
-            raise PlotError(f"{path}: its content differs from what summary.json recorded "
-                            "(truncated or edited?)")
-    recorded = (summary.get("scenario") or {}).get("sha256")
-    if scenario_path is not None and recorded and recorded != sha256_of(scenario_path):
-        raise PlotError(f"{scenario_path}: changed since the result was planned (its "
-                        "sha256 differs from summary.json); pass --scenario to plot anyway")
-
-
-def sha256_of(path: Path) -> str:
-    digest = hashlib.sha256()
-    with path.open("rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
-def _is_number(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
+        return parse_trajectory(read_bytes(path, MAX_TRAJECTORY_BYTES), path)
+    except (FileProblem, ResultProblem) as exc:
+        raise PlotError(str(exc)) from None
 
 
 def _literal_text(figure):

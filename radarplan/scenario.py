@@ -420,6 +420,12 @@ class Scenario(Strict):
     game: GameSpec = Field(default_factory=GameSpec)
     objective: ObjectiveSpec = Field(default_factory=ObjectiveSpec)
     solver: SolverSpec = Field(default_factory=SolverSpec)
+    _notes: list[str] = PrivateAttr(default_factory=list)
+
+    @property
+    def notes(self) -> list[str]:
+        """What loading did that the user should hear of (sites pruned, ...)."""
+        return self._notes
 
 
 Loc = tuple[str | int, ...]
@@ -548,6 +554,16 @@ def _check_bounds(s: Scenario) -> list[tuple[Loc, str]]:
     return out
 
 
+def flight_box_m(s: Scenario) -> tuple[float, float, float, float]:
+    """(x_lo, x_hi, y_lo, y_hi) of the area the planner may fly in: the route points' box
+    widened by its own span, at least 100 km, on every side."""
+    xs = [p.x_km * 1e3 for p in s.route.points()]
+    ys = [p.y_km * 1e3 for p in s.route.points()]
+    span = max(max(xs) - min(xs), max(ys) - min(ys), 1e4)
+    margin = max(1e5, span)
+    return min(xs) - margin, max(xs) + margin, min(ys) - margin, max(ys) + margin
+
+
 def route_locs(s: Scenario):
     yield ("route", "start"), s.route.start
     for i, w in enumerate(s.route.waypoints):
@@ -586,12 +602,13 @@ def _check_route(s: Scenario) -> list[tuple[Loc, str]]:
                         f"{b.name!r} is at the same place as the previous route point "
                         f"{a.name!r}; consecutive route points must be distinct"))
     for k, (loc, point) in enumerate(located):
-        for radar in s.radars:
+        for kind, radar in [*(("radar", r) for r in s.radars),
+                            *(("threat", r) for r in s.threats)]:
             d = math.hypot(point.x_km - radar.x_km, point.y_km - radar.y_km)
             if d < ON_RADAR_SITE_KM:
                 leg = "" if k == 0 else f"leg {k} ({located[k - 1][1].name} -> {point.name}): "
                 out.append(((*loc, "x_km"),
-                            f"{leg}{point.name!r} lies on the site of radar {radar.name!r} "
+                            f"{leg}{point.name!r} lies on the site of {kind} {radar.name!r} "
                             f"({d * 1000:.0f} m away): no plan can pass it, and the aspect "
                             f"to it is undefined"))
     return out

@@ -293,7 +293,7 @@ def judge(scenario: Scenario, track: Track, phases: Sequence[FlightPhase],
     reasons += [f"the controls cannot be flown between t = {a:.1f} s and {b:.1f} s (the "
                 "re-flight's integrator gave up there)" for a, b in track.unflown]
     reasons += _unflyable_seams(scenario, track, phases, waypoint_tolerance_m)
-    reasons += _bound_problems(scenario, track)
+    reasons += envelope_problems(scenario, track)
     overshoot = 0.0
     if planned_controls is not None:
         lo, hi = _control_limits(scenario)
@@ -349,7 +349,9 @@ def _waypoint_misses(scenario: Scenario, track: Track, phases) -> list[float]:
     return misses
 
 
-def _bound_problems(scenario: Scenario, track: Track) -> list[str]:
+def envelope_problems(scenario: Scenario, track: Track) -> list[str]:
+    """Where a flown track leaves the aircraft's speed, altitude, flight-path angle or
+    terrain-clearance limits, or its controls the load-factor limits."""
     u = scenario.uav
     out = []
     checks = [("speed", track.x[3], u.speed_min_mps, u.speed_max_mps, "m/s"),
@@ -368,4 +370,8 @@ def _bound_problems(scenario: Scenario, track: Track) -> list[str]:
         if agl[k] < (1.0 - AGL_SLACK) * u.min_agl_m:
             out.append(f"terrain clearance {agl[k]:.0f} m at t = {track.t[k]:.1f} s, below "
                        f"min_agl_m {u.min_agl_m:g} m")
+    lo, hi = _control_limits(scenario)
+    slack = BOUND_SLACK * (hi - lo)
+    if np.any(track.u < (lo - slack)[:, None]) or np.any(track.u > (hi + slack)[:, None]):
+        out.append("load factors leave their limits")
     return out

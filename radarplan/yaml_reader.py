@@ -23,6 +23,7 @@ MAX_ALIASES = 1000
 MAX_EXPANDED_NODES = 200_000
 MAX_INT_DIGITS = 30
 STR_TAG = "tag:yaml.org,2002:str"
+MERGE_TAG = "tag:yaml.org,2002:merge"
 
 
 class YamlProblem(Exception):
@@ -144,7 +145,7 @@ def non_text_keys(root: yaml.Node):
         seen.add(id(node.value))
         if isinstance(node, yaml.MappingNode):
             for k, v in node.value:
-                if k.tag != STR_TAG:
+                if k.tag not in (STR_TAG, MERGE_TAG):
                     yield k
                 stack.append(v)
         else:
@@ -172,8 +173,10 @@ def read_limited(path: Path) -> str:
         raise YamlProblem(None, None, f"not a UTF-8 text file (byte {exc.start})") from None
 
 
-def compose(text: str) -> tuple[object, yaml.Node | None]:
-    """(data, root node) of one YAML document, with the bounds above enforced."""
+def compose(text: str, inspect=None) -> tuple[object, yaml.Node | None]:
+    """(data, root node) of one YAML document, with the bounds above enforced;
+    ``inspect(root)`` sees the tree as written, before merge keys (``<<``) are merged
+    into it."""
     loader = None
     try:
         loader = _BoundedLoader(text)
@@ -181,6 +184,8 @@ def compose(text: str) -> tuple[object, yaml.Node | None]:
         if root is None:
             return None, None
         _check_expansion(root)
+        if inspect is not None:
+            inspect(root)
         return loader.construct_document(root), root
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)

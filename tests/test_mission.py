@@ -311,3 +311,40 @@ def test_no_fallback_while_the_current_plan_still_wins(tmp_path):
     replans = read_columns(flown / "replans.csv")
     assert "the current plan still wins: flown on" in replans["note"][0]
     assert replans["adopted"][0] == "false" and len(replans["event"]) == 1
+
+
+@pytest.mark.parametrize("span_s", [1200.0, 3600.0])
+def test_a_long_fallback_holds_speed_and_altitude_inside_the_envelope(tmp_path, span_s):
+    # A fallback of 20 min or an hour: the turn's flight is held level at its speed, so
+    # the flown mission never leaves the aircraft's limits (checked from the CSV, against
+    # the scenario's own uav bounds).
+    path = _small_with(tmp_path, {"x_km": 12, "y_km": 0, "appears_at_s": 60.0,
+                                  "detection": {"range_km": 6, "rcs_dbsm": -20, "pd": 0.2}},
+                       horizon_s=0.0, deadline_s=0.001, fallback_s=span_s)
+    result, flown = _simulate(path, tmp_path / "flown")
+    assert result.exit_code in (0, 3), result.output
+    uav = yaml.safe_load(SMALL.read_text()).get("uav", {})
+    c = read_columns(flown / "trajectory.csv")
+    v, h = c["v_mps"].astype(float), c["h_m"].astype(float)
+    v_max, h_min = uav.get("speed_max_mps", 232.0), uav.get("altitude_min_m", 100.0)
+    assert v.max() <= v_max * 1.005 and h.min() >= h_min * 0.995, (v.max(), h.min())
+
+
+def test_a_fallback_that_would_leave_the_envelope_is_not_flown(tmp_path):
+    # The same fallback on an aircraft whose speed floor lies above the speed it flies
+    # at: no hold can keep it inside, so the turn is refused and says why.
+    from radarplan.loader import load_scenario
+    from radarplan.mission import Flown, fallback
+    from radarplan.planner.pipeline import plan
+    from radarplan.world import build_world
+
+    s = load_scenario(SMALL)
+    world = build_world(s)
+    current = Flown(plan(s, world), 0.0, 0)
+    threat = load_scenario(_small_with(tmp_path, {"x_km": 12, "y_km": 0,
+                                                  "appears_at_s": 60.0})).threats[0]
+    assert fallback(s, world, current, 60.0, threat) is not None
+    v60 = float(np.interp(60.0, current.plan.track.t, current.plan.track.x[3]))
+    tight = s.model_copy(update={"uav": s.uav.model_copy(update={
+        "speed_min_mps": v60 + 5.0, "speed_max_mps": v60 + 6.0})})
+    assert fallback(tight, world, current, 60.0, threat) is None

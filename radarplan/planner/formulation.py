@@ -29,7 +29,7 @@ from radarplan.models.aircraft import G0, STATE_NAMES, dynamics
 from radarplan.models.numeric import evaluate
 from radarplan.models.rcs import RcsModel
 from radarplan.planner.types import PhasePlan, Schedule, Sector
-from radarplan.scenario import MIN_EXPOSURE_S, PhaseKind, Scenario
+from radarplan.scenario import MIN_EXPOSURE_S, PhaseKind, Scenario, flight_box_m
 from radarplan.world import RADAR_FIELDS, World
 
 STEALTH_PD = "stealth_pd"
@@ -84,16 +84,12 @@ def state_bounds(scenario: Scenario) -> dict[str, tuple[float, float]]:
     """State bounds of the NLP: the aircraft's, pulled in by BOUND_MARGIN of each range,
     since collocation holds them only at the nodes and the flown path strays a little."""
     u = scenario.uav
-    pts = np.array(scenario.route.points_m())
-    span = max(np.ptp(pts[:, 0]), np.ptp(pts[:, 1]), 1e4)
-    margin = max(1e5, span)
 
     def inner(lo, hi):
         d = BOUND_MARGIN * (hi - lo)
         return lo + d, hi - d
 
-    x_lo, x_hi = pts[:, 0].min() - margin, pts[:, 0].max() + margin
-    y_lo, y_hi = pts[:, 1].min() - margin, pts[:, 1].max() + margin
+    x_lo, x_hi, y_lo, y_hi = flight_box_m(scenario)
     terrain = scenario.world.terrain
     if terrain is not None and terrain._dem is not None:
         x_lo, x_hi, y_lo, y_hi = terrain._dem.clip_inside(x_lo, x_hi, y_lo, y_hi)
