@@ -17,6 +17,7 @@ from radarplan import __version__
 from radarplan.exit_codes import ExitCode
 from radarplan.interrupt import STOP, Interrupted, critical, exit_code, interruptible
 from radarplan.objective import PRESETS, TERMS
+from radarplan.quiet import casadi_warnings_kept
 from radarplan.text import count, literal
 
 app = typer.Typer(no_args_is_help=True, pretty_exceptions_enable=False, rich_markup_mode=None,
@@ -32,6 +33,27 @@ err = Console(stderr=True, markup=False, emoji=False, highlight=False, soft_wrap
 
 EXIT_WON, EXIT_BAD_INPUT, EXIT_LOST, EXIT_NO_PLAN = (ExitCode.WON, ExitCode.BAD_INPUT,
                                                      ExitCode.LOST, ExitCode.NO_PLAN)
+
+
+def internal_error(exc: BaseException) -> str:
+    """The one line a failure of the tool itself (not of the input) prints."""
+    return (f"internal error: {type(exc).__name__}: {literal(str(exc))[:300]} (this is a "
+            "radarplan bug: please report it with the command, the scenario and "
+            "`radarplan --version`)")
+
+
+def entry() -> None:
+    """The console script: the CLI, with any uncaught failure as one line, exit 70."""
+    import sys
+
+    try:
+        app()
+    except MemoryError:
+        _say(err, "radarplan: out of memory (an input too large for this machine?)")
+        sys.exit(70)
+    except Exception as exc:  # noqa: BLE001 - a line, never a traceback
+        _say(err, f"radarplan: {internal_error(exc)}")
+        sys.exit(70)
 
 
 def _version(value: bool):
@@ -120,7 +142,36 @@ def validate(scenario: Path = typer.Argument(..., help="Scenario YAML file."),
     g = s.game
     out.print(f"game: t_exposure {g.t_exposure_s:g} s, t_loss {g.t_loss_s:g} s, "
               f"p_low {g.p_low:g}, p_high {g.p_high:g}")
+    _warn_loading(scenario, s)
+    _prove_or_exit(scenario, s, world)
     out.print("scenario is valid", style="green")
+
+
+def _warn_loading(path: Path, s) -> None:
+    """What loading did (sites pruned), and radars that cannot reach the route at all."""
+    from radarplan.radar_sites import SITE_PRUNE_FRACTION, reach_excess
+
+    for note in s.notes:
+        _say(err, f"{path}: note: {note}")
+    if not s.radars:
+        return
+    excess = reach_excess(s, s.radars)
+    for spec, e in zip(s.radars, excess, strict=True):
+        if e <= SITE_PRUNE_FRACTION * s.game.p_low:
+            _say(err, f"{path}: warning: radar {spec.name!r} cannot see anywhere the route "
+                      "may fly (too far, or below the horizon); are its coordinates right "
+                      "(lat and lon swapped)?")
+
+
+def _prove_or_exit(path: Path, s, world) -> None:
+    """The proofs ``solve`` runs before planning; exit 4 with the proof when one holds."""
+    from radarplan.planner.feasibility import InfeasibleScenario, check
+
+    try:
+        check(s, world)
+    except InfeasibleScenario as exc:
+        _say(err, f"{path}: infeasible, no plan can win: {exc}")
+        raise typer.Exit(EXIT_NO_PLAN) from None
 
 
 @app.command()
@@ -493,6 +544,8 @@ def simulate(
     output: Path = typer.Option(None, "-o", "--output",
                                 help="Result folder, replaced whole (default: out/NAME-flown)."),
     quiet: bool = typer.Option(False, "-q", "--quiet", help="Print only the verdict line."),
+    verbose: bool = typer.Option(False, "-v", "--verbose",
+                                 help="Also show IPOPT's progress and CasADi's warnings."),
     no_plots: bool = typer.Option(False, "--no-plots", help="Do not draw the figure."),
     overrides: list[str] = typer.Option(None, "--set", help="Override a scenario field, "
                                         "key.path=value (repeatable)."),
@@ -506,7 +559,7 @@ def simulate(
     s = load_or_exit(scenario, overrides)
     output = output or Path("out") / f"{s.name}-flown"
     _mission_command(scenario, s, output, quiet, no_plots, overrides,
-                     lambda reporter: fly(s, reporter), "no plan at take-off")
+                     lambda reporter: fly(s, reporter), "no plan at take-off", verbose)
 
 
 @app.command()
@@ -521,6 +574,8 @@ def replan(
     output: Path = typer.Option(None, "-o", "--output",
                                 help="Result folder, replaced whole (default: RESULT-replan)."),
     quiet: bool = typer.Option(False, "-q", "--quiet", help="Print only the verdict line."),
+    verbose: bool = typer.Option(False, "-v", "--verbose",
+                                 help="Also show IPOPT's progress and CasADi's warnings."),
     no_plots: bool = typer.Option(False, "--no-plots", help="Do not draw the figure."),
 ):
     """Re-plan a stored plan once, from its state at --at-s, against the radars known then
@@ -544,7 +599,7 @@ def replan(
     output = output or result.parent / f"{result.name}-replan"
     _mission_command(scenario_path, s, output, quiet, no_plots, None,
                      lambda reporter: replan_stored(s, columns, at_s, threats, reporter),
-                     "no re-plan")
+                     "no re-plan", verbose)
 
 
 def _threat_or_exit(text: str, at_s: float, k: int):
@@ -583,7 +638,7 @@ def _threats_fit_or_exit(s, threats) -> None:
 
 
 def _mission_command(scenario_path: Path, s, output: Path, quiet: bool, no_plots: bool,
-                     overrides, run, failure: str):
+                     overrides, run, failure: str, verbose: bool = False):
     """Run ``run(reporter)`` -> Mission, write its result folder, print, exit."""
     from radarplan.io import OutputError, claim, summary, write_outputs
     from radarplan.planner.pipeline import PlanningError
@@ -595,9 +650,9 @@ def _mission_command(scenario_path: Path, s, output: Path, quiet: bool, no_plots
         _say(err, str(exc))
         raise typer.Exit(EXIT_BAD_INPUT) from None
     try:
-        reporter = QuietReporter() if quiet else LiveReporter(err)
+        reporter = QuietReporter() if quiet else LiveReporter(err, verbose)
         try:
-            with interruptible(), reporter:
+            with interruptible(), reporter, casadi_warnings_kept([], show=verbose):
                 mission = run(reporter)
         except Interrupted:
             _say(err, f"{scenario_path}: interrupted; nothing written")
@@ -606,7 +661,7 @@ def _mission_command(scenario_path: Path, s, output: Path, quiet: bool, no_plots
             _say(err, f"{scenario_path}: {failure}: {exc}")
             raise typer.Exit(EXIT_NO_PLAN) from None
         except Exception as exc:  # noqa: BLE001 - one line, not a traceback, for any failure
-            _say(err, f"{scenario_path}: solver failed: {type(exc).__name__}: {exc}")
+            _say(err, f"{scenario_path}: {internal_error(exc)}")
             raise typer.Exit(EXIT_NO_PLAN) from None
         data = summary(mission.as_plan(), scenario_path, overrides)
         data["mission"] = {"replans": [vars(r) for r in mission.replans],
@@ -700,7 +755,7 @@ def solve(
         try:
             check(s, world)
             reporter = QuietReporter() if quiet or as_json else LiveReporter(err, verbose)
-            with interruptible(), reporter:
+            with interruptible(), reporter, casadi_warnings_kept([], show=verbose):
                 result = plan(s, world, Options(rules=not no_radar_rules, weights=weights,
                                                 candidate_budget=candidates, reporter=reporter))
         except Interrupted:
@@ -710,7 +765,7 @@ def solve(
         except PlanningError as exc:
             fail(EXIT_NO_PLAN, f"{scenario}: {exc}")
         except Exception as exc:  # noqa: BLE001 - one line, not a traceback, for any failure
-            fail(EXIT_NO_PLAN, f"{scenario}: solver failed: {type(exc).__name__}: {exc}")
+            fail(EXIT_NO_PLAN, f"{scenario}: {internal_error(exc)}")
         data = summary(result, scenario, overrides)
         problems = _write_result(result, output, data, not no_plots, fail)
     finally:

@@ -67,7 +67,9 @@ def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Scena
         data, root = compose(read_limited(path),
                              inspect=lambda root: early.extend(key_problems(root, file)))
     except YamlProblem as exc:
-        raise ScenarioError([Problem(file, exc.line, exc.column, "", exc.message)]) from None
+        # A key problem found first explains what construction then tripped on.
+        raise ScenarioError(early or [Problem(file, exc.line, exc.column, "",
+                                              exc.message)]) from None
     if early:
         raise ScenarioError(early)
     if data is None:
@@ -189,6 +191,8 @@ def _duplicate_keys(root: yaml.Node, file: str) -> list[Problem]:
                 if key.tag == MERGE_TAG:   # ``<<: *base``: its keys may be overridden
                     stack.append((value, prefix))
                     continue
+                if not isinstance(key, yaml.ScalarNode):
+                    continue   # reported as a key that is not text
                 if k in keys:
                     out.append(Problem(file, key.start_mark.line + 1, key.start_mark.column + 1,
                                        _format_loc((*prefix, k)), "key given twice"))
@@ -521,7 +525,8 @@ def load_threat(text: str, label: str, appears_at_s: float):
     try:
         data, root = compose(stripped, inspect=lambda r: early.extend(key_problems(r, file)))
     except YamlProblem as exc:
-        raise ScenarioError([Problem(file, exc.line, exc.column, "", exc.message)]) from None
+        raise ScenarioError(early or [Problem(file, exc.line, exc.column, "",
+                                              exc.message)]) from None
     if early:
         raise ScenarioError(early)
     if not isinstance(data, dict):

@@ -152,9 +152,14 @@ def _check_terrain(folder: Path, seals: dict | None, read: list[Path]) -> None:
 
 
 def expected_columns(scenario, radars: list[str]) -> list[str]:
+    return expected_columns_of(scenario.origin is not None, scenario.world.terrain is not None,
+                               radars)
+
+
+def expected_columns_of(geodetic: bool, terrain: bool, radars: list[str]) -> list[str]:
     from radarplan.io import csv_columns
 
-    return csv_columns(radars, scenario.origin is not None, scenario.world.terrain is not None)
+    return csv_columns(radars, geodetic, terrain)
 
 
 def parse_trajectory(data: bytes, path: Path, scenario=None) -> Trajectory:
@@ -172,6 +177,9 @@ def parse_trajectory(data: bytes, path: Path, scenario=None) -> Trajectory:
     except csv.Error as exc:
         raise ResultProblem(f"{path}: not a readable CSV ({exc})") from None
     radars = [c[len("pd_"):] for c in header if c.startswith("pd_") and c != "pd_network"]
+    base = [c for c in expected_columns_of(False, False, []) if c not in header]
+    if base:
+        raise ResultProblem(f"{path}: not a radarplan trajectory (no column {base[0]})")
     if scenario is not None:
         names = [r.name for r in scenario.radars]
         with_threats = names + [t.name for t in scenario.threats]
@@ -186,8 +194,6 @@ def parse_trajectory(data: bytes, path: Path, scenario=None) -> Trajectory:
             raise ResultProblem(f"{path}: not a radarplan trajectory of this scenario ("
                                 + (f"no column {missing[0]}" if missing else
                                    "its columns are not the writer's") + ")")
-    elif "time_s" not in header:
-        raise ResultProblem(f"{path}: not a radarplan trajectory (no time_s column)")
     if len(rows) < 2:
         raise ResultProblem(f"{path}: not a radarplan trajectory (fewer than 2 rows)")
     for n, row in enumerate(rows, start=2):
@@ -208,8 +214,9 @@ def parse_trajectory(data: bytes, path: Path, scenario=None) -> Trajectory:
             bad = int(np.flatnonzero(~np.isfinite(column))[0])
             raise ResultProblem(f"{path}:{bad + 2}: column {name}: not a finite number")
         cols[name] = column
-    if np.any(np.diff(cols["time_s"]) <= 0):
-        raise ResultProblem(f"{path}: time_s does not run forwards")
+    # Equal times occur where a phase ends and the next begins on the same 0.1 s tick.
+    if np.any(np.diff(cols["time_s"]) < 0):
+        raise ResultProblem(f"{path}: time_s goes backwards")
     return Trajectory(cols, radars)
 
 

@@ -48,7 +48,10 @@ def test_plot_refuses_a_csv_missing_a_radar_column(result_dir, tmp_path):
     rows = [ln.split(",") for ln in csv.read_text().splitlines()]
     drop = rows[0].index("rcs_dbsm_R1")
     csv.write_text("\n".join(",".join(r[:drop] + r[drop + 1:]) for r in rows) + "\n")
-    _one_line_error(_plot(d, "--scenario", SMALL), "has no column rcs_dbsm_R1")
+    _one_line_error(_plot(d), "differs from what summary.json recorded")
+    # A bare trajectory (no summary to vouch for it) is read against the writer's columns.
+    (d / "summary.json").unlink()
+    _one_line_error(_plot(d, "--scenario", SMALL), "no column rcs_dbsm_R1")
 
 
 def test_plot_of_a_missing_result_names_it(tmp_path):
@@ -65,7 +68,9 @@ def test_plot_refuses_another_scenarios_result(result_dir, tmp_path):
 def test_plot_refuses_a_binary_csv(result_dir, tmp_path):
     d = _copy(result_dir, tmp_path)
     (d / "trajectory.csv").write_bytes(bytes(range(256)) * 10)
-    _one_line_error(_plot(d), "not a text CSV")
+    _one_line_error(_plot(d), "differs from what summary.json recorded")
+    (d / "summary.json").unlink()
+    _one_line_error(_plot(d, "--scenario", SMALL), "not a text CSV")
 
 
 def test_plot_refuses_a_truncated_csv(result_dir, tmp_path):
@@ -73,10 +78,13 @@ def test_plot_refuses_a_truncated_csv(result_dir, tmp_path):
     csv = d / "trajectory.csv"
     text = csv.read_text()
     csv.write_text(text[: len(text) // 2])          # cut inside a row
-    _one_line_error(_plot(d), "incomplete")
+    _one_line_error(_plot(d), "differs from what summary.json recorded")
     lines = text.splitlines(keepends=True)
     csv.write_text("".join(lines[: len(lines) // 2]))   # cut between rows
     _one_line_error(_plot(d), "differs from what summary.json recorded")
+    csv.write_text(text[: len(text) // 2])
+    (d / "summary.json").unlink()
+    _one_line_error(_plot(d, "--scenario", SMALL), "incomplete")
 
 
 def test_a_result_folder_plots_on_its_own_anywhere(result_dir, tmp_path):
@@ -97,16 +105,19 @@ def test_plot_refuses_an_edited_resolved_scenario(result_dir, tmp_path):
     _one_line_error(_plot(d), "differs from what summary.json recorded")
 
 
-def test_plot_refuses_a_scenario_changed_since(result_dir, tmp_path):
-    # A result without its resolved scenario names the original: it must be unchanged.
+def test_plot_never_follows_the_scenario_a_summary_names(result_dir, tmp_path):
+    # Without its resolved scenario the folder is incomplete; the file its summary names
+    # (here one outside the folder holding a secret) is never opened.
     d = _copy(result_dir, tmp_path)
     (d / "scenario.resolved.yaml").unlink()
-    changed = tmp_path / "small.yaml"
-    changed.write_text(SMALL.read_text().replace("y_km: 15", "y_km: 16"))
+    elsewhere = tmp_path / "elsewhere.yaml"
+    elsewhere.write_text("s3cret: line\n")
     summary = json.loads((d / "summary.json").read_text())
-    summary["scenario"]["file"] = str(changed)
+    summary["scenario"]["file"] = str(elsewhere)
     (d / "summary.json").write_text(json.dumps(summary))
-    _one_line_error(_plot(d), "changed since the result was planned")
+    result = _plot(d)
+    _one_line_error(result, "scenario.resolved.yaml: no such file")
+    assert "s3cret" not in result.output
 
 
 def test_plot_into_a_file_is_refused(result_dir, tmp_path):

@@ -94,7 +94,7 @@ CASES = {
     "int_key": (MINIMAL + "1: one\n", {}, [], 2, "field names must be text"),
     "bool_key": (MINIMAL + "yes: 1\n", {}, [], 2, "field names must be text"),
     "null_key": (MINIMAL + "~: 1\n", {}, [], 2, "field names must be text"),
-    "list_key": (MINIMAL + "? [a, b]\n: 1\n", {}, [], 2, "unhashable key"),
+    "list_key": (MINIMAL + "? [a, b]\n: 1\n", {}, [], 2, "field names must be text"),
     "two_documents": (MINIMAL + "---\nname: other\n", {}, [], 2, "YAML syntax error"),
     "empty": ("", {}, [], 2, "file is empty"),
     "only_comment": ("# nothing here\n", {}, [], 2, "file is empty"),

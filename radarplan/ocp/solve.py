@@ -486,7 +486,9 @@ def _transcription(problem, guess, run: _Run, reuse):
 def _build_solver(tr: Transcription, run: _Run) -> None:
     build = run.build
     a = tr.build_derivatives()
+    # NaN warnings from trial points IPOPT then rejects are no news for the user.
     opts = {"expand": build.expand, "print_time": False, "record_time": True,
+            "show_eval_warnings": False,
             "ipopt": dict(run.options)}
     if build.derivatives == "assembled" and a.hess_lag is not None:
         functions = {"grad_f": a.grad_f, "jac_g": a.jac_g, "hess_lag": a.hess_lag}

@@ -84,10 +84,17 @@ def state_bounds(scenario: Scenario) -> dict[str, tuple[float, float]]:
     """State bounds of the NLP: the aircraft's, pulled in by BOUND_MARGIN of each range,
     since collocation holds them only at the nodes and the flown path strays a little."""
     u = scenario.uav
+    start = scenario.route.start
+    # Values the scenario fixes (a route point's altitude, the start's speed and angle)
+    # lie within the aircraft's limits but may lie inside the margin: the pulled-in bound
+    # stops at them, or the NLP would have no feasible start.
+    fixed = {"h": [p.altitude_m for p in scenario.route.points() if p.altitude_m is not None],
+             "v": [start.speed_mps] if start.speed_mps is not None else [],
+             "gamma": [math.radians(start.gamma_deg)] if start.gamma_deg is not None else []}
 
-    def inner(lo, hi):
+    def inner(lo, hi, name):
         d = BOUND_MARGIN * (hi - lo)
-        return lo + d, hi - d
+        return min([lo + d, *fixed[name]]), max([hi - d, *fixed[name]])
 
     x_lo, x_hi, y_lo, y_hi = flight_box_m(scenario)
     terrain = scenario.world.terrain
@@ -96,9 +103,9 @@ def state_bounds(scenario: Scenario) -> dict[str, tuple[float, float]]:
     return {
         "x": (x_lo, x_hi),
         "y": (y_lo, y_hi),
-        "h": inner(u.altitude_min_m, u.altitude_max_m),
-        "v": inner(u.speed_min_mps, u.speed_max_mps),
-        "gamma": inner(math.radians(u.gamma_min_deg), math.radians(u.gamma_max_deg)),
+        "h": inner(u.altitude_min_m, u.altitude_max_m, "h"),
+        "v": inner(u.speed_min_mps, u.speed_max_mps, "v"),
+        "gamma": inner(math.radians(u.gamma_min_deg), math.radians(u.gamma_max_deg), "gamma"),
     }
 
 

@@ -1,0 +1,44 @@
+"""CasADi's own warnings kept off the user's terminal.
+
+CasADi prints its warnings (``CasADi - <time> WARNING("...NaN detected...")``) through
+Python's ``sys.stderr``.  During planning they are the solver exploring, not news for
+the user: the stream is wrapped so that they are kept aside (shown with ``-v``) while
+everything else passes through unchanged.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import sys
+
+CASADI_PREFIXES = ("CasADi - ", "NaN detected")
+
+
+class _Filtered:
+    def __init__(self, stream, kept: list[str]):
+        self._stream, self._kept = stream, kept
+        self._inside = False   # within a CasADi message that has not ended its line
+
+    def write(self, text: str) -> int:
+        if self._inside or text.lstrip().startswith(CASADI_PREFIXES):
+            self._kept.append(text)
+            self._inside = not text.endswith("\n")
+            return len(text)
+        return self._stream.write(text)
+
+    def __getattr__(self, name):
+        return getattr(self._stream, name)
+
+
+@contextlib.contextmanager
+def casadi_warnings_kept(kept: list[str], show: bool = False):
+    """Within the block, CasADi's warnings go to ``kept`` (and on, with ``show``)."""
+    if show:
+        yield kept
+        return
+    old = sys.stderr
+    sys.stderr = _Filtered(old, kept)
+    try:
+        yield kept
+    finally:
+        sys.stderr = old
