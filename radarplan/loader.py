@@ -67,9 +67,8 @@ def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Scena
         data, root = compose(read_limited(path),
                              inspect=lambda root: early.extend(key_problems(root, file)))
     except YamlProblem as exc:
-        # A key problem found first explains what construction then tripped on.
-        raise ScenarioError(early or [Problem(file, exc.line, exc.column, "",
-                                              exc.message)]) from None
+        raise ScenarioError(early + [Problem(file, exc.line, exc.column, "",
+                                             exc.message)]) from None
     if early:
         raise ScenarioError(early)
     if data is None:
@@ -525,8 +524,8 @@ def load_threat(text: str, label: str, appears_at_s: float):
     try:
         data, root = compose(stripped, inspect=lambda r: early.extend(key_problems(r, file)))
     except YamlProblem as exc:
-        raise ScenarioError(early or [Problem(file, exc.line, exc.column, "",
-                                              exc.message)]) from None
+        raise ScenarioError(early + [Problem(file, exc.line, exc.column, "",
+                                             exc.message)]) from None
     if early:
         raise ScenarioError(early)
     if not isinstance(data, dict):
