@@ -156,8 +156,10 @@ def _warn_loading(path: Path, s) -> None:
     if not s.radars:
         return
     excess = reach_excess(s, s.radars)
+    # A thousandth of what pruning drops: a radar this weak everywhere is no threat at all.
+    blind = 1e-3 * SITE_PRUNE_FRACTION * s.game.p_low
     for spec, e in zip(s.radars, excess, strict=True):
-        if e <= SITE_PRUNE_FRACTION * s.game.p_low:
+        if e <= blind:
             _say(err, f"{path}: warning: radar {spec.name!r} cannot see anywhere the route "
                       "may fly (too far, or below the horizon); are its coordinates right "
                       "(lat and lon swapped)?")

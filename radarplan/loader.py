@@ -253,7 +253,8 @@ def _without_typo_twins(errors: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return [e for e in errors if not is_twin(e)]
 
 
-def _problem_from_pydantic(err: dict[str, Any], where: _Locator) -> Problem:
+def _problem_from_pydantic(err: dict[str, Any], where: _Locator,
+                           model: type[BaseModel] = Scenario) -> Problem:
     raw_loc = tuple(err["loc"])
     loc = _strip_tags(raw_loc)
     kind = err["type"]
@@ -261,7 +262,7 @@ def _problem_from_pydantic(err: dict[str, Any], where: _Locator) -> Problem:
     if kind == "missing":
         message = "required field is missing"
     elif kind == "extra_forbidden":
-        allowed = _allowed_fields(raw_loc[:-1])
+        allowed = _allowed_fields(raw_loc[:-1], model)
         hint = difflib.get_close_matches(str(loc[-1]), allowed, n=1)
         message = "unknown field" + (f" (did you mean {hint[0]!r}?)" if hint else
                                      f" (allowed: {', '.join(allowed)})" if allowed else "")
@@ -301,9 +302,8 @@ def _show(value: Any) -> str:
     return text if len(text) <= 40 else text[:37] + "..."
 
 
-def _allowed_fields(loc: Loc) -> list[str]:
+def _allowed_fields(loc: Loc, model: Any = Scenario) -> list[str]:
     """Field names of the model at ``loc`` (best effort, for typo hints)."""
-    model: Any = Scenario
     for part in loc:
         if isinstance(part, int):
             continue
@@ -513,7 +513,7 @@ def load_threat(text: str, label: str, appears_at_s: float):
     from radarplan.scenario import ThreatSpec
 
     stripped = text.strip()
-    inline = stripped.startswith("{") or "\n" in stripped or ": " in stripped
+    inline = stripped.startswith(("{", "[")) or "\n" in stripped or ": " in stripped
     file = label if inline else f"{label} ({text})"
     if not inline:
         try:
@@ -536,6 +536,6 @@ def load_threat(text: str, label: str, appears_at_s: float):
     try:
         spec = ThreatSpec.model_validate(data)
     except ValidationError as exc:
-        raise ScenarioError([_problem_from_pydantic(err, where)
+        raise ScenarioError([_problem_from_pydantic(err, where, ThreatSpec)
                              for err in _without_typo_twins(exc.errors())]) from None
     return spec

@@ -145,7 +145,7 @@ def _check_terrain(folder: Path, seals: dict | None, read: list[Path]) -> None:
     from radarplan.io import TERRAIN_FILE
 
     path = folder / TERRAIN_FILE
-    if seals is not None and TERRAIN_FILE in seals:
+    if seals is not None and (TERRAIN_FILE in seals or path.exists() or path.is_symlink()):
         from radarplan.dem_file import MAX_DEM_BYTES
         _sealed(path, MAX_DEM_BYTES, folder, seals)
         read.append(path)
