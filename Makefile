@@ -31,6 +31,7 @@ bench: venv
 	$(BIN)/python benchmarks/corridors.py
 	$(BIN)/python benchmarks/exposures.py
 	$(BIN)/python benchmarks/peak_free_source.py
+	$(BIN)/python benchmarks/sites.py
 
 bench-quick: venv
 	$(BIN)/python benchmarks/run.py --quick

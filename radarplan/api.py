@@ -67,9 +67,11 @@ class PlanResult:
 
     def plot(self, out_dir: str | Path, fmt: str = "png", dpi: int = 150) -> list[Path]:
         """Draw the figures (png, svg, pdf; html for one interactive page) into out_dir."""
-        from radarplan.plot import all_figures, parse_trajectory
+        from radarplan.plot import all_figures
+        from radarplan.result_folder import parse_trajectory
 
-        trajectory = parse_trajectory(text_io.StringIO(self._csv_text()), "trajectory")
+        trajectory = parse_trajectory(self._csv_text().encode(), Path("trajectory.csv"),
+                                      self.plan.scenario)
         return all_figures(trajectory, self.plan.scenario, self.plan.world, Path(out_dir),
                            fmt, dpi)
 

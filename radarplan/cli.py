@@ -596,12 +596,33 @@ def replan(
     if not 0.0 <= at_s < end:
         _say(err, f"--at-s: {at_s:g} s is not within the stored flight (0 to {end:.1f} s)")
         raise typer.Exit(EXIT_BAD_INPUT)
+    _state_in_envelope_or_exit(opened, at_s)
     threats = [_threat_or_exit(text, at_s, k) for k, text in enumerate(threat)]
     _threats_fit_or_exit(s, threats)
     output = output or result.parent / f"{result.name}-replan"
     _mission_command(scenario_path, s, output, quiet, no_plots, None,
                      lambda reporter: replan_stored(s, columns, at_s, threats, reporter),
                      "no re-plan", verbose)
+
+
+def _state_in_envelope_or_exit(opened, at_s: float) -> None:
+    """A re-plan starts from the stored state at ``at_s``: it must be one the aircraft
+    can be in (speed, altitude, flight-path angle within its limits)."""
+    import numpy as np
+
+    from radarplan.verify import BOUND_SLACK
+
+    c, u = opened.trajectory.columns, opened.scenario.uav
+    t = c["time_s"]
+    for column, lo, hi in (("v_mps", u.speed_min_mps, u.speed_max_mps),
+                           ("h_m", u.altitude_min_m, u.altitude_max_m),
+                           ("gamma_deg", u.gamma_min_deg, u.gamma_max_deg)):
+        value = float(np.interp(at_s, t, c[column]))
+        slack = BOUND_SLACK * (hi - lo)
+        if not lo - slack <= value <= hi + slack:
+            _say(err, f"{opened.csv_path}: {column} {value:g} at --at-s {at_s:g} s lies "
+                      f"outside the aircraft's limits {lo:g}..{hi:g}; cannot re-plan from it")
+            raise typer.Exit(EXIT_BAD_INPUT)
 
 
 def _threat_or_exit(text: str, at_s: float, k: int):
@@ -822,4 +843,4 @@ def _print_outcome(result, data: dict, output: Path, as_json: bool, quiet: bool,
 
 
 if __name__ == "__main__":  # pragma: no cover
-    app()
+    entry()

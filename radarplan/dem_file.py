@@ -34,13 +34,21 @@ class DemProblem(Exception):
 def read_dem(path: Path, name: str, frame=None) -> Dem:
     """The DEM in ``path`` (shown to the user as ``name``); ``frame`` is the scenario's
     LocalFrame, needed for a GeoTIFF."""
-    suffix = path.suffix.lower()
-    if suffix not in (".tif", ".tiff", ".asc"):
-        raise DemProblem(f"{name}: unknown DEM format (expected .asc or .tif)")
+    return parse_dem(read_dem_bytes(path, name), path.suffix, name, frame)
+
+
+def read_dem_bytes(path: Path, name: str) -> bytes:
     try:
-        data = read_bytes(path, MAX_DEM_BYTES, name)
+        return read_bytes(path, MAX_DEM_BYTES, name)
     except FileProblem as exc:
         raise DemProblem(str(exc)) from None
+
+
+def parse_dem(data: bytes, suffix: str, name: str, frame=None) -> Dem:
+    """The DEM in ``data``, read from a file named ``*suffix``."""
+    suffix = suffix.lower()
+    if suffix not in (".tif", ".tiff", ".asc"):
+        raise DemProblem(f"{name}: unknown DEM format (expected .asc or .tif)")
     # The format is judged by content, not by the name: a text file named .tif is no
     # GeoTIFF, and only GDAL's GTiff driver is let near the bytes (no VRT or other
     # format that could name files elsewhere).
@@ -210,4 +218,4 @@ def write_ascii_grid(dem: Dem, path: Path) -> None:
     path.write_text("\n".join(lines) + "\n")
 
 
-__all__ = ["DemProblem", "read_dem", "write_ascii_grid"]
+__all__ = ["DemProblem", "parse_dem", "read_dem", "read_dem_bytes", "write_ascii_grid"]

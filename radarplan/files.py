@@ -10,6 +10,7 @@ over it, and any failure removes that file, so nothing is half-written.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
@@ -78,6 +79,19 @@ def read_bytes(path: Path, max_bytes: int, name: str | None = None,
         raise FileProblem(name, f"cannot be read ({exc.strerror})") from None
     finally:
         os.close(fd)
+
+
+def sha256_hex(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def sha256_file(path: Path) -> str:
+    """The SHA-256 of a file this tool wrote (read in blocks: results can be large)."""
+    digest = hashlib.sha256()
+    with path.open("rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
 
 
 def read_text(path: Path, max_bytes: int, name: str | None = None,

@@ -23,9 +23,8 @@ import yaml
 
 from radarplan import __version__, objective
 from radarplan.dem_file import write_ascii_grid
-from radarplan.files import json_text
+from radarplan.files import json_text, sha256_file
 from radarplan.planner.pipeline import Plan
-from radarplan.result_folder import sha256_file
 from radarplan.scenario import Scenario, TableRcsSpec
 from radarplan.verify import Track
 
@@ -95,16 +94,22 @@ def _csv_samples(t: np.ndarray) -> np.ndarray:
     return np.flatnonzero(np.isclose(np.round(ticks), ticks, atol=1e-6))
 
 
+def inputs_record(scenario_path: Path, scenario: Scenario) -> dict:
+    """Every input file by name with the SHA-256 of the bytes the loader read."""
+    inputs = {"scenario": {"file": str(scenario_path), "sha256": _sha256(scenario_path)}}
+    rcs = scenario.uav.rcs
+    if isinstance(rcs, TableRcsSpec) and rcs.file is not None:
+        inputs["rcs_table"] = {"file": rcs.file, "sha256": rcs._sha256}
+    terrain = scenario.world.terrain
+    if terrain is not None:
+        inputs["terrain"] = {"file": terrain.file, "sha256": terrain._sha256}
+    return inputs
+
+
 def summary(plan: Plan, scenario_path: Path, overrides: list[str] | None = None) -> dict:
     track = plan.track
     names = plan.schedule.names()
-    inputs = {"scenario": {"file": str(scenario_path), "sha256": _sha256(scenario_path)}}
-    rcs = plan.scenario.uav.rcs
-    if isinstance(rcs, TableRcsSpec) and rcs.file is not None:
-        inputs["rcs_table"] = {"file": rcs.file, "sha256": rcs._sha256}
-    terrain = plan.scenario.world.terrain
-    if terrain is not None:
-        inputs["terrain"] = {"file": terrain.file, "sha256": terrain._sha256}
+    inputs = inputs_record(scenario_path, plan.scenario)
     return {
         "schema_version": SCHEMA_VERSION,
         "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import csv
 import difflib
-import hashlib
+import io
 import math
 import reprlib
 from dataclasses import dataclass
@@ -18,7 +18,8 @@ from typing import Any
 import yaml
 from pydantic import BaseModel, ValidationError
 
-from radarplan.dem_file import MAX_DEM_BYTES, DemProblem, read_dem
+from radarplan.dem_file import MAX_DEM_BYTES, DemProblem, parse_dem, read_dem_bytes
+from radarplan.files import FileProblem, read_bytes, sha256_hex
 from radarplan.scenario import (
     DBSM_MAX,
     DBSM_MIN,
@@ -373,17 +374,17 @@ def _load_rcs_table(spec: TableRcsSpec, base_dir: Path) -> list[tuple[Loc, str]]
     name = spec.file
     rows: list[list[str]] = []
     try:
-        with path.open(newline="", encoding="utf-8") as fh:
-            for row in csv.reader(fh):
-                rows.append(row)
-                if len(rows) > MAX_TABLE_ROWS + 1:
-                    return [(loc, f"{name}: more than {MAX_TABLE_ROWS} rows")]
+        data = read_bytes(path, MAX_TABLE_BYTES, name)
+        for row in csv.reader(io.StringIO(data.decode("utf-8-sig"), newline="")):
+            rows.append(row)
+            if len(rows) > MAX_TABLE_ROWS + 1:
+                return [(loc, f"{name}: more than {MAX_TABLE_ROWS} rows")]
+    except FileProblem as exc:
+        return [(loc, str(exc))]
     except UnicodeDecodeError:
         return [(loc, f"{name}: not a UTF-8 text file")]
     except csv.Error as exc:
         return [(loc, f"{name}:{len(rows) + 1}: not a readable CSV row ({exc})")]
-    except OSError as exc:
-        return [(loc, f"{name}: cannot be read ({exc.strerror})")]
     header = [c.strip() for c in rows[0]] if rows else []
     if header != ["azimuth_deg", "rcs_dbsm"]:
         return [(loc, f"{name}:1: the header must be 'azimuth_deg,rcs_dbsm'")]
@@ -391,7 +392,7 @@ def _load_rcs_table(spec: TableRcsSpec, base_dir: Path) -> list[tuple[Loc, str]]
             if row and any(c.strip() for c in row)]
     problems = _check_table(spec, loc, name, body)
     if not problems:
-        spec._sha256 = hashlib.sha256(path.read_bytes()).hexdigest()
+        spec._sha256 = sha256_hex(data)   # of the bytes read, not of the file read again
     return problems
 
 
@@ -436,7 +437,8 @@ def _load_terrain(scenario: Scenario, base_dir: Path) -> list[tuple[Loc, str]]:
         return [(loc, f"DEM {path}")]
     frame = scenario.origin.frame() if scenario.origin is not None else None
     try:
-        dem = read_dem(path, spec.file, frame)
+        data = read_dem_bytes(path, spec.file)
+        dem = parse_dem(data, path.suffix, spec.file, frame)
     except DemProblem as exc:
         return [(loc, str(exc))]
     out = []
@@ -458,7 +460,7 @@ def _load_terrain(scenario: Scenario, base_dir: Path) -> list[tuple[Loc, str]]:
                 if inside else 0.0
     if not out:
         spec._dem = dem
-        spec._sha256 = hashlib.sha256(path.read_bytes()).hexdigest()
+        spec._sha256 = sha256_hex(data)
     return out
 
 
@@ -510,7 +512,6 @@ def load_threat(text: str, label: str, appears_at_s: float):
     of a YAML file holding one; validated as a scenario's threat would be, appearing at
     ``appears_at_s`` unless it says otherwise.  ScenarioError names ``label``."""
     from radarplan.files import FileProblem, read_text
-    from radarplan.scenario import ThreatSpec
 
     stripped = text.strip()
     inline = stripped.startswith(("{", "[")) or "\n" in stripped or ": " in stripped
@@ -520,9 +521,22 @@ def load_threat(text: str, label: str, appears_at_s: float):
             stripped = read_text(Path(text), MAX_THREAT_BYTES, file)
         except FileProblem as exc:
             raise ScenarioError([Problem(file, None, None, "", exc.message)]) from None
+    try:
+        return _threat_spec(stripped, file, appears_at_s)
+    except ScenarioError as exc:
+        if "\n" in stripped:
+            raise
+        # Written on one line of the command line: a line and column say nothing more.
+        raise ScenarioError([Problem(p.file, None, None, p.field, p.message)
+                             for p in exc.problems]) from None
+
+
+def _threat_spec(text: str, file: str, appears_at_s: float):
+    from radarplan.scenario import ThreatSpec
+
     early: list[Problem] = []
     try:
-        data, root = compose(stripped, inspect=lambda r: early.extend(key_problems(r, file)))
+        data, root = compose(text, inspect=lambda r: early.extend(key_problems(r, file)))
     except YamlProblem as exc:
         raise ScenarioError(early + [Problem(file, exc.line, exc.column, "",
                                              exc.message)]) from None
@@ -534,8 +548,7 @@ def load_threat(text: str, label: str, appears_at_s: float):
     data.setdefault("appears_at_s", appears_at_s)
     where = _Locator(root, file)
     try:
-        spec = ThreatSpec.model_validate(data)
+        return ThreatSpec.model_validate(data)
     except ValidationError as exc:
         raise ScenarioError([_problem_from_pydantic(err, where, ThreatSpec)
                              for err in _without_typo_twins(exc.errors())]) from None
-    return spec

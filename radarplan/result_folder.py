@@ -10,14 +10,13 @@ writer gives it, every number finite.
 from __future__ import annotations
 
 import csv
-import hashlib
 import io
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from radarplan.files import FileProblem, read_bytes, read_json
+from radarplan.files import FileProblem, read_bytes, read_json, sha256_hex
 
 MAX_TRAJECTORY_BYTES = 512 << 20
 MAX_SUMMARY_BYTES = 16 << 20
@@ -53,18 +52,6 @@ class OpenedResult:
     trajectory: Trajectory
     summary: dict | None
     files: list[Path] = field(default_factory=list)   # every file read: not to be written
-
-
-def sha256_hex(data: bytes) -> str:
-    return hashlib.sha256(data).hexdigest()
-
-
-def sha256_file(path: Path) -> str:
-    digest = hashlib.sha256()
-    with path.open("rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 def _bytes(path: Path, cap: int, folder: Path) -> bytes:
@@ -217,7 +204,37 @@ def parse_trajectory(data: bytes, path: Path, scenario=None) -> Trajectory:
     # Equal times occur where a phase ends and the next begins on the same 0.1 s tick.
     if np.any(np.diff(cols["time_s"]) < 0):
         raise ResultProblem(f"{path}: time_s goes backwards")
+    if scenario is not None:
+        _check_meaning(cols, path, len(scenario.route.points()) - 1)
     return Trajectory(cols, radars)
+
+
+# What any flight of any aircraft the schema admits stays within: values past these are
+# no trajectory this tool wrote, whatever its verdict said of it.
+PLAUSIBLE = {"x_km": (-2e4, 2e4), "y_km": (-2e4, 2e4), "h_m": (-1e3, 1e5),
+             "v_mps": (1e-3, 1e4), "gamma_deg": (-90.0, 90.0), "n_x_g": (-100.0, 100.0),
+             "n_y_g": (-100.0, 100.0), "n_h_g": (-100.0, 100.0), "pd_network": (0.0, 1.0),
+             "fuel_kg": (0.0, 1e9), "distance_km": (0.0, 1e9)}
+
+
+def _check_meaning(cols: dict, path: Path, legs: int) -> None:
+    from radarplan.scenario import PhaseKind
+
+    kinds = {k.value for k in PhaseKind}
+    bad = np.flatnonzero(~np.isin(cols["phase_kind"], list(kinds)))
+    if bad.size:
+        raise ResultProblem(f"{path}:{bad[0] + 2}: column phase_kind: not one of "
+                            f"{', '.join(sorted(kinds))}")
+    leg = cols["leg"]
+    bad = np.flatnonzero((leg != np.round(leg)) | (leg < 1) | (leg > legs))
+    if bad.size:
+        raise ResultProblem(f"{path}:{bad[0] + 2}: column leg: not a leg of the route "
+                            f"(1 to {legs})")
+    for name, (lo, hi) in PLAUSIBLE.items():
+        bad = np.flatnonzero((cols[name] < lo) | (cols[name] > hi))
+        if bad.size:
+            raise ResultProblem(f"{path}:{bad[0] + 2}: column {name}: {cols[name][bad[0]]:g} "
+                                f"lies outside {lo:g}..{hi:g}")
 
 
 def _is_number(text: str) -> bool:
@@ -246,4 +263,4 @@ def start_time(summary: dict | None, given: str | None):
 
 
 __all__ = ["OpenedResult", "ResultProblem", "Trajectory", "open_result", "parse_trajectory",
-           "read_summary", "sha256_file", "sha256_hex", "start_time"]
+           "read_summary", "start_time"]

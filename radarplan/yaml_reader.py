@@ -16,6 +16,8 @@ from pathlib import Path
 
 import yaml
 
+from radarplan.files import FileProblem, read_text
+
 MAX_FILE_BYTES = 1 << 20
 MAX_DEPTH = 40            # nesting as written
 MAX_EXPANDED_DEPTH = 60   # nesting once aliases are expanded
@@ -154,23 +156,12 @@ def non_text_keys(root: yaml.Node):
 
 def read_limited(path: Path) -> str:
     """The file's text; YamlProblem (no line) when it is not a small regular UTF-8 file."""
-    if not path.exists():
-        raise YamlProblem(None, None, "no such file")
-    if path.is_dir():
-        raise YamlProblem(None, None, "is a directory, not a scenario file")
-    if not path.is_file():
-        raise YamlProblem(None, None, "is not a regular file")
     try:
-        with path.open("rb") as fh:
-            data = fh.read(MAX_FILE_BYTES + 1)
-    except OSError as exc:
-        raise YamlProblem(None, None, f"cannot be read ({exc.strerror})") from None
-    if len(data) > MAX_FILE_BYTES:
-        raise YamlProblem(None, None, f"is too large (more than {MAX_FILE_BYTES} bytes)")
-    try:
-        return data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise YamlProblem(None, None, f"not a UTF-8 text file (byte {exc.start})") from None
+        return read_text(path, MAX_FILE_BYTES)
+    except FileProblem as exc:
+        if exc.message == "is a directory, not a file":
+            raise YamlProblem(None, None, "is a directory, not a scenario file") from None
+        raise YamlProblem(None, None, exc.message) from None
 
 
 def compose(text: str, inspect=None) -> tuple[object, yaml.Node | None]:

@@ -45,3 +45,14 @@ def test_a_plan_is_handed_on_with_its_legs_ending_at_the_route_points():
         here = [np.interp(end, path.t, row) for row in path.x[:2]]
         assert np.hypot(*(np.array(here) - point[:2])) <= tolerance
     assert np.all(np.diff(path.t) > 0) and path.u.shape == (4, path.t.size)
+
+
+def test_site_benchmark_keeps_the_sites_near_the_route_and_drops_those_beyond_the_horizon(
+        tmp_path):
+    # Far sites lie 700 km or more from the origin: over 430 km beyond the flight box,
+    # past the 4/3-Earth horizon (about 320 km) of the highest allowed altitude (6000 m).
+    bench = runpy.run_path(str(ROOT / "benchmarks" / "sites.py"))
+    (row,) = bench["main"](["--sizes", "300", "--out", str(tmp_path / "sites.json")])
+    assert row["validate_exit"] == 0
+    assert row["radars_kept"] == 2 + row["near_route"] == 22
+    assert "kept 20 of 300 sites" in row["notes"][0]

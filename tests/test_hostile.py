@@ -7,19 +7,15 @@ fragment that names the cause.  A SIGALRM guard turns a hang into a failure.
 """
 
 import os
-import re
-import signal
 
 import pytest
-from conftest import SCENARIOS
+from conftest import SCENARIOS, SECRET, handled, place, within_s
 from typer.testing import CliRunner
 
 from radarplan.cli import app
 
 runner = CliRunner()
-LINE = re.compile(r"^[^\n]+?(:\d+:\d+)?: ([^:\n]+: )?.+$")
 BASE = (SCENARIOS / "paper_scenario1.yaml").read_text()
-SECRET = "s3cret-password-line"
 MINIMAL = """name: tiny
 radars:
   - {name: R1, x_km: 0, y_km: 40, detection: {range_km: 35.82, rcs_dbsm: -20, pd: 0.2}}
@@ -181,17 +177,7 @@ CASES = {
 def _write_case(tmp_path, name, content, extra):
     folder = tmp_path / "case"
     folder.mkdir()
-    for fname, data in extra.items():
-        target = folder / fname
-        target.parent.mkdir(parents=True, exist_ok=True)
-        if data == "dir":
-            target.mkdir()
-        elif isinstance(data, tuple):
-            target.symlink_to(data[1])
-        elif isinstance(data, bytes):
-            target.write_bytes(data)
-        else:
-            target.write_text(data)
+    place(folder, extra)
     path = folder / f"{name}.yaml"
     if isinstance(content, bytes):
         path.write_bytes(content)
@@ -200,18 +186,9 @@ def _write_case(tmp_path, name, content, extra):
     return path
 
 
-def _alarm(*_):
-    raise TimeoutError("validation hung")
-
-
 def _validate(args):
-    old = signal.signal(signal.SIGALRM, _alarm)
-    signal.alarm(30)
-    try:
+    with within_s(30, "validation"):
         return runner.invoke(app, ["validate", *args])
-    finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, old)
 
 
 def test_the_corpus_is_large_enough():
@@ -223,18 +200,7 @@ def test_hostile_case(tmp_path, name):
     content, extra, sets, code, fragment = CASES[name]
     path = _write_case(tmp_path, name, content, extra)
     args = [str(path), *(a for s in sets for a in ("--set", s))]
-    result = _validate(args)
-    output = result.output
-    assert not isinstance(result.exception, (TimeoutError, RecursionError, MemoryError)), \
-        result.exception
-    assert result.exit_code == code, output
-    assert "Traceback" not in output
-    assert fragment in output, output
-    assert SECRET not in output
-    assert not re.search(r"[\x00-\x08\x0b-\x1f\x7f]", output), repr(output)
-    if code == 2:
-        lines = [ln for ln in output.splitlines() if ln.strip()]
-        assert lines and all(LINE.match(ln) for ln in lines), lines
+    handled(_validate(args), code, fragment, located=code == 2)
 
 
 def test_alias_errors_point_at_the_alias(tmp_path):

@@ -10,21 +10,17 @@ what was there before is still there, unchanged.
 import hashlib
 import json
 import os
-import re
 import shutil
-import signal
 import stat
 
 import numpy as np
 import pytest
-from conftest import ROOT
+from conftest import ROOT, SECRET, handled, place, within_s
 from typer.testing import CliRunner
 
 from radarplan.cli import app
 
 runner = CliRunner()
-LINE = re.compile(r"^[^\n]+?(:\d+(:\d+)?)?: ([^:\n]+: )?.+$")
-SECRET = "s3cret-password-line"
 SMALL = ROOT / "tests" / "data" / "small_crossing.yaml"
 RADAR = "  - {name: R1, x_km: 0, y_km: 15, detection: {range_km: 10, rcs_dbsm: -20, pd: 0.2}}\n"
 ROUTE = """route:
@@ -192,48 +188,13 @@ VALIDATE = {
 }
 
 
-def _alarm(*_):
-    raise TimeoutError("the command hung")
-
-
 def _run(args):
-    old = signal.signal(signal.SIGALRM, _alarm)
-    signal.alarm(60)
-    try:
+    with within_s(60, "the command"):
         return runner.invoke(app, [str(a) for a in args])
-    finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, old)
-
-
-def _place(folder, extra):
-    for fname, data in extra.items():
-        target = folder / fname
-        target.parent.mkdir(parents=True, exist_ok=True)
-        if data == "dir":
-            target.mkdir()
-        elif data == "fifo":
-            os.mkfifo(target)
-        elif isinstance(data, tuple):
-            target.symlink_to(data[1])
-        elif isinstance(data, bytes):
-            target.write_bytes(data)
-        else:
-            target.write_text(data)
 
 
 def _check(result, code, fragment, lines_only_errors=True):
-    output = result.output
-    assert not isinstance(result.exception, (TimeoutError, RecursionError, MemoryError)), \
-        result.exception
-    assert result.exit_code == code, output
-    assert "Traceback" not in output
-    assert fragment in output, output
-    assert SECRET not in output
-    assert not re.search(r"[\x00-\x08\x0b-\x1f\x7f]", output), repr(output)
-    if code not in (0,) and lines_only_errors:
-        lines = [ln for ln in output.splitlines() if ln.strip()]
-        assert lines and all(LINE.match(ln) for ln in lines), lines
+    handled(result, code, fragment, located=code != 0 and lines_only_errors)
 
 
 @pytest.mark.parametrize("name", sorted(VALIDATE))
@@ -241,7 +202,7 @@ def test_validate_case(tmp_path, name):
     text, extra, code, fragment = VALIDATE[name]
     folder = tmp_path / "case"
     folder.mkdir()
-    _place(folder, extra)
+    place(folder, extra)
     path = folder / "scenario.yaml"
     path.write_text(text)
     _check(_run(["validate", path]), code, fragment, lines_only_errors=code == 2)
@@ -294,7 +255,7 @@ THREATS = {
 @pytest.mark.parametrize("name", sorted(THREATS))
 def test_replan_threat_case(stored, tmp_path, name):
     text, extra, fragment = THREATS[name]
-    _place(tmp_path, extra)
+    place(tmp_path, extra)
     cwd = os.getcwd()
     os.chdir(tmp_path)
     try:
@@ -367,7 +328,7 @@ def _write(name, data):
             shutil.rmtree(target)
         elif target.exists() or target.is_symlink():
             target.unlink()
-        _place(folder, {name: data})
+        place(folder, {name: data})
     return apply
 
 

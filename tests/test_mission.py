@@ -261,7 +261,7 @@ def test_replan_re_plans_a_stored_result_from_its_state_at_t(tmp_path):
 
 
 @pytest.mark.parametrize("args,message", [
-    (["--at-s", "100", "--threat", "{name: T, x_km: 15"], "--threat 1: not a YAML mapping"),
+    (["--at-s", "100", "--threat", "{name: T, x_km: 15"], "--threat 1: YAML syntax error"),
     (["--at-s", "1e6", "--threat", "{name: T, x_km: 1, y_km: 1, detection: {range_km: 4, "
                                    "rcs_dbsm: -20, pd: 0.2}}"], "--at-s: 1e+06 s is not within"),
     (["--at-s", "100", "--threat", "{name: T, x_km: 1, y_km: 1}"], "--threat 1: detection:"),
@@ -313,7 +313,7 @@ def test_no_fallback_while_the_current_plan_still_wins(tmp_path):
     assert replans["adopted"][0] == "false" and len(replans["event"]) == 1
 
 
-@pytest.mark.parametrize("span_s", [1200.0, 3600.0])
+@pytest.mark.parametrize("span_s", [1200.0, pytest.param(3600.0, marks=pytest.mark.slow)])
 def test_a_long_fallback_holds_speed_and_altitude_inside_the_envelope(tmp_path, span_s):
     # A fallback of 20 min or an hour: the turn's flight is held level at its speed, so
     # the flown mission never leaves the aircraft's limits (checked from the CSV, against

@@ -51,6 +51,26 @@ def test_an_inline_table_round_trips(tmp_path):
     assert again.uav.rcs.file is None
 
 
+def test_input_hashes_are_those_of_the_files_as_read(tmp_path):
+    import hashlib
+
+    from radarplan.io import inputs_record
+
+    folder = tmp_path / "t"
+    folder.mkdir()
+    # A byte-order mark, as a spreadsheet writes it: hashed as the bytes on disk.
+    table = b"\xef\xbb\xbfazimuth_deg,rcs_dbsm\r\n0,-25\r\n90,-15\r\n180,-10\r\n360,-25\r\n"
+    (folder / "rcs.csv").write_bytes(table)
+    grid = "ncols 5\nnrows 5\nxllcorner -250000\nyllcorner -250000\ncellsize 100000\n" \
+           + "\n".join(["0 10 20 10 0"] * 5) + "\n"
+    (folder / "dem.asc").write_text(grid)
+    (folder / "s.yaml").write_text(SMALL.read_text() + "uav:\n  rcs: {model: table, file: "
+                                   "rcs.csv}\nworld: {terrain: {file: dem.asc}}\n")
+    record = inputs_record(folder / "s.yaml", load_scenario(folder / "s.yaml"))
+    assert record["rcs_table"]["sha256"] == hashlib.sha256(table).hexdigest()
+    assert record["terrain"]["sha256"] == hashlib.sha256(grid.encode()).hexdigest()
+
+
 def test_versions_name_every_runtime_dependency_and_ipopt(result):
     import casadi
     summary = json.loads((result / "summary.json").read_text())
