@@ -200,7 +200,7 @@ def main(argv=None) -> dict:
     # lend it that run's objective.
     shutil.rmtree(args.out / "runs", ignore_errors=True)
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "radarplan.cli", "batch", str(folder), "-o",
+    subprocess.run([sys.executable, "-m", "radarplan", "batch", str(folder), "-o",
                     str(args.out / "runs"), "--jobs", str(args.jobs), "--timeout-s",
                     str(args.budget_s + 60), "--set", f"solver.planning_budget_s={args.budget_s}"],
                    cwd=ROOT, check=False)

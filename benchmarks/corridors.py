@@ -22,9 +22,9 @@ from pathlib import Path
 
 import yaml
 
-from radarplan.loader import load_scenario
-from radarplan.planner.formulation import references
-from radarplan.world import build_world
+from radarplan.inputs.loader import load_scenario
+from radarplan.physics.world import build_world
+from radarplan.planning.stages.formulation import references
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "scenarios"
@@ -53,7 +53,7 @@ CASES = [
 
 def solve(scenario: Path, args: list[str], out: Path) -> dict:
     t0 = time.perf_counter()
-    run = subprocess.run([sys.executable, "-m", "radarplan.cli", "solve", str(scenario), "-o",
+    run = subprocess.run([sys.executable, "-m", "radarplan", "solve", str(scenario), "-o",
                           str(out), "--quiet", "--no-plots", *args], capture_output=True,
                          text=True)
     wall = time.perf_counter() - t0

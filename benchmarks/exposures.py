@@ -28,11 +28,11 @@ from pathlib import Path
 import numpy as np
 from corpus import _network_pd
 
-from radarplan.loader import load_scenario
-from radarplan.planner.corridor import grid_of, start_node
-from radarplan.planner.route_search import Rules, corridors
-from radarplan.scenario import Scenario
-from radarplan.world import build_world
+from radarplan.inputs.loader import load_scenario
+from radarplan.inputs.scenario import Scenario
+from radarplan.physics.world import build_world
+from radarplan.planning.stages.corridor import grid_of, start_node
+from radarplan.planning.stages.route_search import Rules, corridors
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -19,13 +19,13 @@ from pathlib import Path
 
 import numpy as np
 
-from radarplan import io
-from radarplan.loader import load_scenario
-from radarplan.planner.feasibility import check
-from radarplan.planner.formulation import plan_controls
-from radarplan.planner.pipeline import Options, Plan, PlanningError, plan
-from radarplan.planner.types import Sampled
-from radarplan.world import build_world
+from radarplan.inputs.loader import load_scenario
+from radarplan.physics.world import build_world
+from radarplan.planning.stages.feasibility import check
+from radarplan.planning.stages.formulation import plan_controls
+from radarplan.planning.stages.pipeline import Options, Plan, PlanningError, plan
+from radarplan.planning.stages.types import Sampled
+from radarplan.results import writer as io
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -2,7 +2,7 @@
 
 Each draw adds one short-range radar 20-30 km ahead of the aircraft (along its planned
 track, a few km to either side) that switches on at a random time mid-route, and flies the
-mission with ``radarplan.mission.simulate`` (the take-off plan is planned once and shared).
+mission with ``radarplan.app.simulate.simulate`` (the take-off plan is planned once and shared).
 Whether a winning continuation exists is checked independently of the planner: a
 never-exposed grid route at the quietest aspect from where the re-plan starts to the end
 (the corpus benchmark's grid check).  Run twice: the default (a horizon manoeuvre within
@@ -28,11 +28,11 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from corpus import grid_bound_km  # noqa: E402
 
-from radarplan.loader import load_scenario  # noqa: E402
-from radarplan.mission import MIN_KEEP_S, remainder, simulate  # noqa: E402
-from radarplan.planner.pipeline import Options, plan  # noqa: E402
-from radarplan.scenario import ThreatSpec  # noqa: E402
-from radarplan.world import build_world  # noqa: E402
+from radarplan.app.simulate import MIN_KEEP_S, remainder, simulate  # noqa: E402
+from radarplan.inputs.loader import load_scenario  # noqa: E402
+from radarplan.inputs.scenario import ThreatSpec  # noqa: E402
+from radarplan.physics.world import build_world  # noqa: E402
+from radarplan.planning.stages.pipeline import Options, plan  # noqa: E402
 
 SCENARIO = ROOT / "scenarios" / "paper_scenario1.yaml"
 
@@ -57,7 +57,7 @@ def draws(takeoff, rng, n: int) -> list[dict]:
 
 def winnable(scenario, takeoff, threat) -> bool:
     """A never-exposed grid route at the quietest aspect from the re-plan's start."""
-    from radarplan.mission import Flown, known_at
+    from radarplan.app.simulate import Flown, known_at
     rest, _ = remainder(scenario, Flown(takeoff, 0.0, 0),
                         threat.appears_at_s + scenario.replan.deadline_s,
                         known_at(scenario, threat.appears_at_s))
@@ -78,7 +78,7 @@ CONFIGURATIONS = (("horizon", 1.0, 0.0, 60.0, True),
 
 def run(deadline_s: float, fallback_s: float, horizon_s: float, keep: bool,
         threats: list[dict], base, takeoff) -> list[dict]:
-    import radarplan.mission as mission
+    import radarplan.app.simulate as mission
 
     mission.MIN_KEEP_S = MIN_KEEP_S if keep else math.inf
     rows = []

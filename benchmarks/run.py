@@ -26,13 +26,13 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from radarplan import ocp  # noqa: E402
-from radarplan.loader import load_scenario  # noqa: E402
-from radarplan.planner import guess as guesses  # noqa: E402
-from radarplan.planner.formulation import build_problem, references  # noqa: E402
-from radarplan.planner.types import PhasePlan, Schedule  # noqa: E402
-from radarplan.scenario import PhaseKind, Scenario  # noqa: E402
-from radarplan.world import build_world  # noqa: E402
+from radarplan.inputs.loader import load_scenario  # noqa: E402
+from radarplan.inputs.scenario import PhaseKind, Scenario  # noqa: E402
+from radarplan.physics.world import build_world  # noqa: E402
+from radarplan.planning import ocp  # noqa: E402
+from radarplan.planning.stages import guess as guesses  # noqa: E402
+from radarplan.planning.stages.formulation import build_problem, references  # noqa: E402
+from radarplan.planning.stages.types import PhasePlan, Schedule  # noqa: E402
 
 
 def _spread(values: list[float]) -> dict:
@@ -45,8 +45,8 @@ def end_to_end(path: Path, repeats: int, candidates: int | None,
     """The whole solve command's work, in process: plan, verify, write (no figures)."""
     import tempfile
 
-    from radarplan.io import summary, write_outputs
-    from radarplan.planner.pipeline import Options, PlanningError, plan
+    from radarplan.planning.stages.pipeline import Options, PlanningError, plan
+    from radarplan.results.writer import summary, write_outputs
 
     runs = []
     for _ in range(repeats):
@@ -195,7 +195,7 @@ REUSE_WEIGHTS = [{"time": 1.0, "stealth_pd": 1.0, "fuel": 1.0},
 def reuse(path: Path, shared: bool) -> dict:
     """A weight sweep planned in one process, with one solver cache shared by the plans
     (the weights are NLP parameters) or a new one per plan (every NLP built)."""
-    from radarplan.planner.pipeline import OWN_WEIGHTS, Options, plan
+    from radarplan.planning.stages.pipeline import OWN_WEIGHTS, Options, plan
 
     s = load_scenario(path)
     world = build_world(s)

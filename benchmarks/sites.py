@@ -26,7 +26,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from radarplan.loader import load_scenario  # noqa: E402
+from radarplan.inputs.loader import load_scenario  # noqa: E402
+from radarplan.physics.reach import prune_sites  # noqa: E402
 
 SCENARIO = ROOT / "scenarios" / "paper_scenario1.yaml"
 SIZES = (1_000, 10_000, 100_000)
@@ -56,12 +57,12 @@ def case(folder: Path, n: int, near: int) -> dict:
     load_s = []
     for _ in range(REPEATS):
         t0 = time.perf_counter()
-        loaded = load_scenario(scenario)
+        loaded = load_scenario(scenario, prune_sites=prune_sites)
         load_s.append(time.perf_counter() - t0)
     command_s = []
     for _ in range(REPEATS):
         t0 = time.perf_counter()
-        run = subprocess.run([sys.executable, "-m", "radarplan.cli", "validate", str(scenario)],
+        run = subprocess.run([sys.executable, "-m", "radarplan", "validate", str(scenario)],
                              capture_output=True, text=True)
         command_s.append(time.perf_counter() - t0)
     return {"sites": n, "near_route": near, "radars_kept": len(loaded.radars),

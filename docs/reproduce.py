@@ -62,7 +62,7 @@ def run(name: str, scenario: str, extra: list[str]) -> dict:
     shutil.rmtree(out, ignore_errors=True)
     # Paths relative to the checkout (the command runs there), so the record holds no
     # machine's own directories.
-    cmd = [sys.executable, "-m", "radarplan.cli", "solve", scenario, "-o",
+    cmd = [sys.executable, "-m", "radarplan", "solve", scenario, "-o",
            str(out.relative_to(ROOT)), "--quiet", *extra]
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
@@ -90,8 +90,8 @@ def s2_claims(csv_path: Path) -> dict:
     """Sec. 5.2's qualitative claims measured on a flown Scenario 2 trajectory CSV."""
     import numpy as np
 
-    from radarplan.loader import load_scenario
-    from radarplan.plot import read_trajectory
+    from radarplan.inputs.loader import load_scenario
+    from radarplan.results.figures import read_trajectory
 
     scenario = load_scenario(ROOT / S2)
     sites = {r.name: (r.x_km, r.y_km) for r in scenario.radars}

@@ -7,7 +7,7 @@ import math
 
 import casadi as ca
 
-from radarplan import ocp
+from radarplan.planning import ocp
 
 G = 9.80665
 

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from radarplan import ocp
+from radarplan.planning import ocp
 
 
 def errors(method: str, nodes: int) -> tuple[float, float, float]:

@@ -14,7 +14,7 @@ import math
 
 import casadi as ca
 
-from radarplan import ocp
+from radarplan.planning import ocp
 
 
 def dynamics(x, u, t, p):

@@ -18,10 +18,10 @@ _API = ("solve", "PlanResult", "PlanningError", "InfeasibleScenario")
 
 def __getattr__(name):
     if name in _API:
-        from radarplan import api
+        from radarplan.app import api
         return getattr(api, name)
     if name == "ScenarioError":
-        from radarplan.loader import ScenarioError
+        from radarplan.inputs.loader import ScenarioError
         return ScenarioError
     raise AttributeError(f"module 'radarplan' has no attribute {name!r}")
 

@@ -32,7 +32,7 @@ def solved(scenario: Path, out: Path, *args: str) -> Path:
     """``radarplan solve SCENARIO -o OUT --quiet --no-plots ARGS``, which must succeed."""
     from typer.testing import CliRunner
 
-    from radarplan.cli import app
+    from radarplan.app.cli import app
 
     r = CliRunner().invoke(app, ["solve", str(scenario), "-o", str(out), "--quiet",
                                  "--no-plots", *args])

@@ -6,7 +6,7 @@ import pytest
 from conftest import ROOT
 from typer.testing import CliRunner
 
-from radarplan.cli import app
+from radarplan.app.cli import app
 
 runner = CliRunner()
 
@@ -67,7 +67,7 @@ def test_batch_on_a_dask_cluster(mixed_dir, tmp_path):
 def test_a_long_batch_says_which_scenarios_are_still_at_work(tmp_path):
     # One line per finished scenario can be minutes apart; meanwhile the pool names the
     # scenarios running and for how long.
-    from radarplan.batch import run_batch
+    from radarplan.app.batch import run_batch
 
     path = tmp_path / "good.yaml"
     path.write_text((ROOT / "tests" / "data" / "small_crossing.yaml").read_text())

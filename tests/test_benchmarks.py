@@ -27,9 +27,9 @@ def test_benchmark_smoke_run():
 
 
 def test_a_plan_is_handed_on_with_its_legs_ending_at_the_route_points():
-    from radarplan.loader import load_scenario
-    from radarplan.planner.pipeline import plan
-    from radarplan.world import build_world
+    from radarplan.inputs.loader import load_scenario
+    from radarplan.physics.world import build_world
+    from radarplan.planning.stages.pipeline import plan
 
     path_of = runpy.run_path(str(ROOT / "benchmarks" / "peak_free_source.py"))["path_of"]
     # Exposures on two of its three legs: more phases than legs.

@@ -13,7 +13,7 @@ import pytest
 from conftest import ROOT, SCENARIOS, solved
 from typer.testing import CliRunner
 
-from radarplan.cli import app
+from radarplan.app.cli import app
 
 runner = CliRunner()
 SMALL = ROOT / "tests" / "data" / "small_crossing.yaml"
@@ -176,7 +176,7 @@ def _solves_under(out_dir: str) -> list[int]:
 @pytest.mark.skipif(not os.path.isdir("/proc"), reason="reads /proc")
 def test_sigterm_to_batch_ends_its_solves(tmp_path):
     out = tmp_path / "batch"
-    proc = subprocess.Popen([sys.executable, "-m", "radarplan.cli", "batch",
+    proc = subprocess.Popen([sys.executable, "-m", "radarplan", "batch",
                              str(SCENARIOS / "paper_scenario1.yaml"), "-o", str(out),
                              "--jobs", "1"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     deadline = time.time() + 60
@@ -196,7 +196,7 @@ def test_ctrl_c_stops_a_solve_promptly_and_writes_nothing(tmp_path):
     out = tmp_path / "o"
     # Scenario 2, which plans for minutes: Scenario 1 can be planned and written within
     # the 4 s on an idle machine, and the signal then reaches a finished command.
-    proc = subprocess.Popen([sys.executable, "-m", "radarplan.cli", "solve",
+    proc = subprocess.Popen([sys.executable, "-m", "radarplan", "solve",
                              str(SCENARIOS / "paper_scenario2.yaml"), "-o", str(out), "--quiet"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(4.0)   # past the imports, inside NLP construction or IPOPT
@@ -229,7 +229,7 @@ def test_a_long_silent_step_still_gets_a_progress_line():
 
     from rich.console import Console
 
-    from radarplan.cli import LiveReporter
+    from radarplan.app.cli import LiveReporter
 
     out = io.StringIO()
     reporter = LiveReporter(Console(file=out, force_terminal=False, width=200))

@@ -12,7 +12,7 @@ import corpus  # noqa: E402
 
 
 def test_the_generator_is_deterministic_and_valid(tmp_path):
-    from radarplan.loader import load_scenario
+    from radarplan.inputs.loader import load_scenario
     corpus.main(["--count", "11", "--only-write", "--out", str(tmp_path / "a")])
     corpus.main(["--count", "11", "--only-write", "--out", str(tmp_path / "b")])
     a = sorted((tmp_path / "a" / "scenarios").iterdir())
@@ -65,7 +65,7 @@ def _recomputed_pd(frame, scenario, table):
         az, db = np.array(table).T
         rcs_db = CubicSpline(az, db, bc_type="periodic")
     else:
-        from radarplan.models.rcs import Peak, PeaksRcs
+        from radarplan.physics.models.rcs import Peak, PeaksRcs
         rcs_db = PeaksRcs(-20.0, (Peak(60, 13.01, 2), Peak(180, 10, 2), Peak(300, 13.01, 2))).dbsm_at
     x, y = frame["x_km"].to_numpy() * 1e3, frame["y_km"].to_numpy() * 1e3
     h, heading = frame["h_m"].to_numpy(), np.radians(frame["heading_deg"].to_numpy())
@@ -116,7 +116,7 @@ def _wins_and_keeps_the_rules(path, out):
     import yaml
     from typer.testing import CliRunner
 
-    from radarplan.cli import app
+    from radarplan.app.cli import app
     pd = pytest.importorskip("pandas")
     scenario = yaml.safe_load(path.read_text())
     table = None
@@ -151,12 +151,12 @@ def test_a_loop_planned_leg_by_leg_is_one_flyable_flight_that_keeps_the_rules(tm
     # with no step in heading or speed.
     import yaml
 
-    from radarplan.io import write_trajectory
-    from radarplan.loader import load_scenario
-    from radarplan.planner.legs import plan_by_legs
-    from radarplan.planner.pipeline import Options, _plan
-    from radarplan.planner.session import PlannerSession
-    from radarplan.world import build_world
+    from radarplan.inputs.loader import load_scenario
+    from radarplan.physics.world import build_world
+    from radarplan.planning.stages.legs import plan_by_legs
+    from radarplan.planning.stages.pipeline import Options, _plan
+    from radarplan.planning.stages.session import PlannerSession
+    from radarplan.results.writer import write_trajectory
     pd = pytest.importorskip("pandas")
     corpus.main(["--count", "13", "--only-write", "--out", str(tmp_path)])
     path = tmp_path / "scenarios" / "corpus-12-loop.yaml"
@@ -194,10 +194,10 @@ def test_the_no_rules_plan_from_the_peak_free_optimum_is_a_better_optimum_of_the
     # one, and the solve from straight legs stops among them; from the peak-free optimum
     # it reaches a lower value of the same problem (not the peak-free one's: re-solved on
     # the real RCS from itself, it stays put).
-    from radarplan import ocp
-    from radarplan.loader import load_scenario
-    from radarplan.planner.session import PlannerSession
-    from radarplan.world import build_world
+    from radarplan.inputs.loader import load_scenario
+    from radarplan.physics.world import build_world
+    from radarplan.planning import ocp
+    from radarplan.planning.stages.session import PlannerSession
     corpus.main(["--count", "1", "--only-write", "--out", str(tmp_path)])
     scenario = load_scenario(tmp_path / "scenarios" / "corpus-00-layout.yaml")
     session = PlannerSession(scenario, build_world(scenario), scenario.objective.resolved())

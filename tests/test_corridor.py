@@ -8,11 +8,11 @@ import pytest
 from conftest import ROOT
 from typer.testing import CliRunner
 
-from radarplan.cli import app
-from radarplan.loader import load_scenario
-from radarplan.models.aircraft import N_STATE
-from radarplan.planner.corridor import stealth_path
-from radarplan.world import build_world
+from radarplan.app.cli import app
+from radarplan.inputs.loader import load_scenario
+from radarplan.physics.models.aircraft import N_STATE
+from radarplan.physics.world import build_world
+from radarplan.planning.stages.corridor import stealth_path
 
 BLOCKED = ROOT / "tests" / "data" / "blocked_leg.yaml"
 
@@ -56,7 +56,7 @@ def test_the_stealth_route_solve_takes_a_path_through_coverage_round_it():
     # Minimum time without rules flies straight through R1 (at the origin; 20 km at the
     # quiet aspect, Pd 0.2 there); the stealth-route solve's path keeps out of that slant
     # range.
-    from radarplan.planner.session import PlannerSession
+    from radarplan.planning.stages.session import PlannerSession
     s = load_scenario(BLOCKED)
     session = PlannerSession(s, build_world(s), s.objective.resolved())
     _, no_rules = session.no_rules_solve()

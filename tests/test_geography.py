@@ -16,10 +16,10 @@ from conftest import SCENARIOS, read_columns, solved
 from scipy.interpolate import RegularGridInterpolator
 from typer.testing import CliRunner
 
-from radarplan.cli import app
-from radarplan.loader import ScenarioError, load_scenario
-from radarplan.models.earth import EARTH_RADIUS_M, Earth, visibility_factor
-from radarplan.world import build_world
+from radarplan.app.cli import app
+from radarplan.inputs.loader import ScenarioError, load_scenario
+from radarplan.physics.models.earth import EARTH_RADIUS_M, Earth, visibility_factor
+from radarplan.physics.world import build_world
 
 runner = CliRunner()
 RIDGE = SCENARIOS / "terrain" / "ridge.yaml"
@@ -212,7 +212,7 @@ def test_geotiff_dems_need_a_crs_and_the_origin(tmp_path):
         assert dem in str(exc.value) and fragment in str(exc.value)
     s = load_scenario(_scenario(tmp_path, body.format(
         dem="wgs.tif", extra="origin: {lat_deg: 46.0, lon_deg: 8.0}")))
-    dem = s.world.terrain._dem
+    dem = s.world.terrain.grid
     assert dem.ground(0.0, 0.0) == pytest.approx(300.0, abs=1e-3)
     # 46.6 N to 45.6 N, 7.4 E to 8.6 E: about 111 km north-south, 93 km east-west.
     x_lo, x_hi, y_lo, y_hi = dem.extent
@@ -232,7 +232,7 @@ route:
 
 
 def test_lat_lon_places_round_trip_and_keep_geodesic_distances(tmp_path):
-    from radarplan.models.geodesy import LocalFrame, geodesic_m
+    from radarplan.inputs.geodesy import LocalFrame, geodesic_m
 
     s = load_scenario(_scenario(tmp_path, GEO))
     frame = LocalFrame(46.0, 8.0)
@@ -341,7 +341,7 @@ def test_exported_coverage_is_the_radar_equations_disc(tmp_path):
     # Flat Earth, one radar whose reference point is Pd = p_low at -20 dBsm (the paper
     # RCS's quietest level, its peaks' skirts adding under 0.01 dB): at altitude h its
     # coverage is the disc of radius sqrt(R0^2 - (h - h_radar)^2).
-    from radarplan.models.geodesy import geodesic_m
+    from radarplan.inputs.geodesy import geodesic_m
 
     small = SCENARIOS.parent / "tests" / "data" / "small_crossing.yaml"
     out = tmp_path / "out"
@@ -431,7 +431,7 @@ def _sites(tmp_path, csv_text, features=None):
 
 
 def test_radar_sites_come_from_csv_and_geojson(tmp_path):
-    from radarplan.models.geodesy import geodesic_m
+    from radarplan.inputs.geodesy import geodesic_m
 
     s = load_scenario(_sites(tmp_path, "name,lat_deg,lon_deg,range_km,band\n"
                                        "S1,45.8,8.2,40,S\nS2,46.3,8.4,35,X\n"))

@@ -7,12 +7,12 @@ import pytest
 import yaml
 from conftest import ROOT
 
-from radarplan.loader import load_scenario
-from radarplan.models.radar import Radar
-from radarplan.planner.formulation import plan_controls
-from radarplan.planner.horizon import HorizonPlanner
-from radarplan.planner.types import Sampled
-from radarplan.world import build_world
+from radarplan.inputs.loader import load_scenario
+from radarplan.physics.models.radar import Radar
+from radarplan.physics.world import build_world
+from radarplan.planning.stages.formulation import plan_controls
+from radarplan.planning.stages.horizon import HorizonPlanner
+from radarplan.planning.stages.types import Sampled
 
 SMALL = ROOT / "tests" / "data" / "small_crossing.yaml"
 PFA = 1e-6

@@ -12,7 +12,7 @@ import pytest
 from conftest import SCENARIOS, SECRET, handled, place, within_s
 from typer.testing import CliRunner
 
-from radarplan.cli import app
+from radarplan.app.cli import app
 
 runner = CliRunner()
 BASE = (SCENARIOS / "paper_scenario1.yaml").read_text()

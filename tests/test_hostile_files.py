@@ -18,7 +18,7 @@ import pytest
 from conftest import ROOT, SECRET, handled, place, within_s
 from typer.testing import CliRunner
 
-from radarplan.cli import app
+from radarplan.app.cli import app
 
 runner = CliRunner()
 SMALL = ROOT / "tests" / "data" / "small_crossing.yaml"
@@ -268,7 +268,7 @@ def test_replan_threat_case(stored, tmp_path, name):
 
 
 def test_a_long_inline_threat_is_read_as_a_mapping_not_a_file_name():
-    from radarplan.loader import load_threat
+    from radarplan.inputs.loader import load_threat
 
     text = ("{name: T1, x_km: 40.000000000, y_km: 12.000000000, altitude_m: 0.0, "
             "antenna_height_m: 10.0, band: X, pfa: 1.0e-6, detection: {range_km: 20.0, "
@@ -478,7 +478,7 @@ def test_export_never_replaces_what_it_must_not(geo_result, tmp_path, kind):
 
 
 def test_a_failed_write_leaves_no_partial_file_and_the_old_one_intact(tmp_path):
-    from radarplan.files import write_atomic
+    from radarplan.common.files import write_atomic
 
     target = tmp_path / "map.kml"
     target.write_text("old")
@@ -494,7 +494,7 @@ def test_a_failed_write_leaves_no_partial_file_and_the_old_one_intact(tmp_path):
 
 
 def test_strict_json_has_no_nan(tmp_path):
-    from radarplan.files import json_text
+    from radarplan.common.files import json_text
 
     text = json_text({"a": float("nan"), "b": [1.0, float("inf")], "c": np.float64(2.5)})
     assert json.loads(text) == {"a": None, "b": [1.0, None], "c": 2.5}

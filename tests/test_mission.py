@@ -9,8 +9,8 @@ import yaml
 from conftest import ROOT, SCENARIOS, read_columns, solved
 from typer.testing import CliRunner
 
-from radarplan.cli import app
-from radarplan.models.rcs import Peak, PeaksRcs
+from radarplan.app.cli import app
+from radarplan.physics.models.rcs import Peak, PeaksRcs
 
 SMALL = ROOT / "tests" / "data" / "small_crossing.yaml"
 POPUP = SCENARIOS / "popup_threat.yaml"
@@ -333,10 +333,10 @@ def test_a_long_fallback_holds_speed_and_altitude_inside_the_envelope(tmp_path, 
 def test_a_fallback_that_would_leave_the_envelope_is_not_flown(tmp_path):
     # The same fallback on an aircraft whose speed floor lies above the speed it flies
     # at: no hold can keep it inside, so the turn is refused and says why.
-    from radarplan.loader import load_scenario
-    from radarplan.mission import Flown, fallback
-    from radarplan.planner.pipeline import plan
-    from radarplan.world import build_world
+    from radarplan.app.simulate import Flown, fallback
+    from radarplan.inputs.loader import load_scenario
+    from radarplan.physics.world import build_world
+    from radarplan.planning.stages.pipeline import plan
 
     s = load_scenario(SMALL)
     world = build_world(s)

@@ -8,12 +8,12 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicSpline
 
-from radarplan.models.aircraft import G0, dynamics_function
-from radarplan.models.fuel import FLOW_UNITS_TO_KG_PER_S, FuelModel, smooth_abs
-from radarplan.models.geometry import azimuth_deg, relative_aspect
-from radarplan.models.numeric import evaluate
-from radarplan.models.radar import Radar, network_pd, snr_for_pd, swerling1_pd
-from radarplan.models.rcs import Peak, PeaksRcs, TableRcs
+from radarplan.physics.models.aircraft import G0, dynamics_function
+from radarplan.physics.models.fuel import FLOW_UNITS_TO_KG_PER_S, FuelModel, smooth_abs
+from radarplan.physics.models.geometry import azimuth_deg, relative_aspect
+from radarplan.physics.models.numeric import evaluate
+from radarplan.physics.models.radar import Radar, network_pd, snr_for_pd, swerling1_pd
+from radarplan.physics.models.rcs import Peak, PeaksRcs, TableRcs
 
 PAPER_PEAKS = (Peak(60, 13.01, 2), Peak(180, 10, 2), Peak(300, 13.01, 2))
 
@@ -194,7 +194,7 @@ def test_a_pd_at_or_below_pfa_is_reached_only_at_infinite_range():
 
 
 def test_a_coarse_table_without_its_spike_stays_at_its_floor():
-    from radarplan.models.rcs import TableRcs, quiet_rcs
+    from radarplan.physics.models.rcs import TableRcs, quiet_rcs
 
     # A 5 deg table, flat at -22 dBsm but for a -2 dBsm spike at 30 deg with -20.8 on
     # either side: a cubic spline through it rings below the floor beside the spike.
@@ -212,8 +212,8 @@ def test_a_coarse_table_without_its_spike_stays_at_its_floor():
 
 
 def test_a_table_without_its_peaks_keeps_broad_lobes_and_shaves_narrow_spikes():
-    from radarplan.models.rcs import TableRcs, quiet_rcs
-    from radarplan.planner.profile import quiet_arcs
+    from radarplan.physics.models.rcs import TableRcs, quiet_rcs
+    from radarplan.planning.stages.profile import quiet_arcs
 
     # A broad lobe (sin^2, 10 dB at the beams, 180 deg wide) plus a narrow Gaussian spike
     # of +20 dB at 90 deg: the opening over 30 deg keeps the lobe and drops the spike.  An

@@ -7,11 +7,11 @@ import pytest
 import yaml
 from conftest import SCENARIOS
 
-from radarplan import objective
-from radarplan.loader import ScenarioError, load_scenario
-from radarplan.models.radar import snr_for_pd, swerling1_pd
-from radarplan.objective import PRESETS, TERMS, Term, register
-from radarplan.world import build_world
+from radarplan.inputs import objective
+from radarplan.inputs.loader import ScenarioError, load_scenario
+from radarplan.inputs.objective import PRESETS, TERMS, Term, register
+from radarplan.physics.models.radar import snr_for_pd, swerling1_pd
+from radarplan.physics.world import build_world
 
 
 def _with_objective(tmp_path, block):
@@ -94,13 +94,13 @@ def test_world_answers_with_the_radar_equation():
 
 
 def test_radars_out_of_reach_stay_out_of_the_nlp():
-    from radarplan.planner.formulation import PRUNE_FRACTION, radars_in_reach, state_bounds
+    from radarplan.planning.stages.formulation import PRUNE_FRACTION, radars_in_reach, state_bounds
     s = load_scenario(SCENARIOS / "paper_scenario1.yaml")
     data = s.model_dump()
     # A third radar 3000 km east: its Pd at the loudest aspect, from the nearest corner of
     # the NLP's box, by the radar equation, is far below the floor.
     data["radars"].append({**data["radars"][0], "name": "FAR", "x_km": 3000.0, "y_km": 0.0})
-    from radarplan.scenario import Scenario
+    from radarplan.inputs.scenario import Scenario
     far = Scenario.model_validate(data)
     world = build_world(far)
     x_hi = state_bounds(far)["x"][1]

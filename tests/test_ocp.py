@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from radarplan import ocp
+from radarplan.planning import ocp
 
 G = 9.80665
 
@@ -315,7 +315,7 @@ def test_bounds_naming_an_unknown_phase_is_a_definition_error():
 
 
 def test_default_guess_continues_the_start_time_within_finite_bounds():
-    from radarplan.ocp.guess import DefaultGuess
+    from radarplan.planning.ocp.guess import DefaultGuess
     phase = ocp.Phase("b", ["x"], [], lambda x, u, t, p: x, t0=(0.0, 10.0), tf=(0.0, 20.0))
     assert DefaultGuess(phase, (2.5, {"x": 1.0})).t0 == 2.5
     assert DefaultGuess(phase, (12.0, {"x": 1.0})).t0 == 10.0   # clipped to the bound
@@ -336,7 +336,7 @@ def test_sol_refuses_phases_with_other_control_names():
 
 
 def test_a_repeated_point_is_evaluated_once_and_a_new_one_afresh():
-    from radarplan.ocp.solve import LastValue
+    from radarplan.planning.ocp.solve import LastValue
     x, p = ca.MX.sym("x", 3), ca.MX.sym("p")
     fn = ca.Function("g", [x, p], [ca.sumsqr(x) + p, 2 * x], ["x", "p"], ["f", "grad_f_x"])
     once = LastValue(fn)
@@ -445,9 +445,9 @@ def _coupled_problem(mayer):
 def test_assembled_derivatives_match_casadi_on_the_whole_nlp():
     # The assembly's Jacobian, gradient and Hessian of the Lagrangian against CasADi
     # differentiating the whole NLP graph, at a random point and random multipliers.
-    from radarplan.ocp.collocation import METHODS
-    from radarplan.ocp.solve import _initial_vector
-    from radarplan.ocp.transcription import transcribe
+    from radarplan.planning.ocp.collocation import METHODS
+    from radarplan.planning.ocp.solve import _initial_vector
+    from radarplan.planning.ocp.transcription import transcribe
 
     problem = _coupled_problem(lambda e, p: e.q[0] / (e.tf - e.t0) + e.tf * e.xf[1] ** 2)
     for method in ("lg", "lgr"):

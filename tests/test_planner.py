@@ -9,13 +9,13 @@ import yaml
 from conftest import ROOT, SCENARIOS, read_columns
 from typer.testing import CliRunner
 
-from radarplan.cli import app
-from radarplan.loader import load_scenario
-from radarplan.models.rcs import Peak, PeaksRcs
-from radarplan.planner.formulation import references
-from radarplan.planner.types import PhasePlan, Schedule
-from radarplan.scenario import PhaseKind
-from radarplan.world import build_world
+from radarplan.app.cli import app
+from radarplan.inputs.loader import load_scenario
+from radarplan.inputs.scenario import PhaseKind
+from radarplan.physics.models.rcs import Peak, PeaksRcs
+from radarplan.physics.world import build_world
+from radarplan.planning.stages.formulation import references
+from radarplan.planning.stages.types import PhasePlan, Schedule
 
 runner = CliRunner()
 SMALL = ROOT / "tests" / "data" / "small_crossing.yaml"
@@ -258,7 +258,7 @@ def test_a_run_whose_every_stage_fails_early_says_the_budget_was_not_what_ended_
 
 
 def test_a_corridor_share_is_its_fraction_of_what_is_left_and_never_more():
-    from radarplan.planner.session import PlannerSession
+    from radarplan.planning.stages.session import PlannerSession
 
     scenario = load_scenario(SMALL)
     scenario = scenario.model_copy(update={"solver": scenario.solver.model_copy(
@@ -276,7 +276,7 @@ def test_a_corridor_share_is_its_fraction_of_what_is_left_and_never_more():
 
 
 def test_a_stalled_solve_is_stopped_with_its_reason():
-    from radarplan.planner.session import StallWatch
+    from radarplan.planning.stages.session import StallWatch
     watch = StallWatch()
     # Halving a little faster than once a window: progress, never stopped.
     every = 0.8 * StallWatch.WINDOW
@@ -293,7 +293,7 @@ def test_a_stalled_solve_is_stopped_with_its_reason():
 
 
 def test_a_solve_whose_iterations_slow_to_seconds_is_stopped():
-    from radarplan.planner.session import StallWatch
+    from radarplan.planning.stages.session import StallWatch
     now = [0.0]
 
     def clock():
@@ -326,7 +326,7 @@ def test_a_solve_whose_iterations_slow_to_seconds_is_stopped():
 
 
 def test_the_next_iteration_is_expected_to_take_as_long_as_the_longest_recent_one():
-    from radarplan.planner.session import StallWatch
+    from radarplan.planning.stages.session import StallWatch
     now = [0.0]
     watch = StallWatch(lambda: now[0])
     assert watch.next_step_s() == 0.0
@@ -357,10 +357,10 @@ def test_search_stops_at_the_first_won_candidate_unless_asked_for_all(tmp_path):
 def test_relaxed_p_low_reuses_the_full_solves_nlp_with_the_bound_moved():
     # The continuation's relaxed level 0.5 keeps the 2 % margin: Pd <= 0.49 on every
     # stealth node, set on the NLP already built (nothing is built again).
-    from radarplan import ocp
-    from radarplan.ocp.bounds import scaled_bounds
-    from radarplan.planner import guess as guesses
-    from radarplan.planner.formulation import (
+    from radarplan.planning import ocp
+    from radarplan.planning.ocp.bounds import scaled_bounds
+    from radarplan.planning.stages import guess as guesses
+    from radarplan.planning.stages.formulation import (
         STEALTH_PD,
         build_problem,
         stealth_pd_bound,
@@ -404,7 +404,7 @@ def test_nothing_to_avoid_skips_the_radar_stages_at_the_same_optimum(tmp_path):
 def test_a_sectors_plan_that_meets_the_rules_is_the_full_optimum(monkeypatch):
     # On the small crossing the sectors step already keeps every Pd limit with no end
     # window binding, so the full step is skipped; forcing it must not find better.
-    from radarplan.planner import pipeline, session
+    from radarplan.planning.stages import pipeline, session
     scenario = load_scenario(SMALL)
     world = build_world(scenario)
     skipped = pipeline.plan(scenario, world)
@@ -419,7 +419,7 @@ def test_a_sectors_plan_that_meets_the_rules_is_the_full_optimum(monkeypatch):
 def test_a_candidate_whose_sectors_step_fails_goes_no_further():
     from types import SimpleNamespace
 
-    from radarplan.planner.continuation import continue_to_full_rules
+    from radarplan.planning.stages.continuation import continue_to_full_rules
     tried = []
 
     def solve(problem, guess, label, **kwargs):
@@ -433,8 +433,8 @@ def test_a_candidate_whose_sectors_step_fails_goes_no_further():
 def test_the_full_rules_are_tried_again_only_from_a_relaxed_plan_that_converged():
     from types import SimpleNamespace
 
-    from radarplan.planner.continuation import continue_to_full_rules
-    from radarplan.planner.formulation import STEALTH_PD
+    from radarplan.planning.stages.continuation import continue_to_full_rules
+    from radarplan.planning.stages.formulation import STEALTH_PD
 
     def run(converges):
         tried = []
@@ -456,7 +456,7 @@ def test_the_full_rules_are_tried_again_only_from_a_relaxed_plan_that_converged(
 
 
 def test_a_solve_that_is_feasible_and_only_optimising_is_not_called_stalled():
-    from radarplan.planner.session import StallWatch
+    from radarplan.planning.stages.session import StallWatch
     # Feasible to 1e-5 from early on, the violation wobbling as the objective improves:
     # no window can "halve the best before", yet nothing is stuck.
     watch = StallWatch()
@@ -465,7 +465,7 @@ def test_a_solve_that_is_feasible_and_only_optimising_is_not_called_stalled():
 
 
 def test_a_feasible_solve_whose_objective_has_settled_is_stopped_as_acceptable():
-    from radarplan.planner.session import StallWatch
+    from radarplan.planning.stages.session import StallWatch
     # As a fence's full solve did: feasible to 6e-5 with a spike to 7e-3 every 25
     # iterations, the objective still to 1e-8 of its size.
     def info(k, objective):
@@ -485,7 +485,7 @@ def test_a_feasible_solve_whose_objective_has_settled_is_stopped_as_acceptable()
 
 
 def test_a_rough_step_is_called_settled_sooner_and_looser():
-    from radarplan.planner.session import StallWatch
+    from radarplan.planning.stages.session import StallWatch
     # Feasible to 5e-4, the objective wobbling by 0.1 % of its size: the sectors step's
     # plan, which only starts the full solve.  Settled once ROUGH.iterations are in;
     # never for a final step, whose objective must be still to 1e-6 of its size.
@@ -503,14 +503,14 @@ def test_a_rough_step_is_called_settled_sooner_and_looser():
 
 
 def _planned(overrides, cache=None):
-    from radarplan.planner.pipeline import Options, plan
+    from radarplan.planning.stages.pipeline import Options, plan
 
     s = load_scenario(SMALL, overrides)
     return plan(s, build_world(s), Options(cache=cache))
 
 
 def test_a_shared_solver_cache_gives_the_fresh_plans_and_rebuilds_on_a_new_structure():
-    from radarplan import ocp
+    from radarplan.planning import ocp
 
     cache = ocp.SolverCache()
     first = _planned([], cache)
@@ -556,8 +556,8 @@ def test_a_failed_plan_names_the_radar_it_broke_most(tmp_path):
     # end: 45 deg outside a nose sector of +-45 deg, while far too far for its Pd to count.
     from types import SimpleNamespace
 
-    from radarplan.planner.session import PlannerSession
-    from radarplan.planner.types import Sector
+    from radarplan.planning.stages.session import PlannerSession
+    from radarplan.planning.stages.types import Sector
 
     data = yaml.safe_load((SCENARIOS / "paper_scenario1.yaml").read_text())
     data["radars"] = [{**data["radars"][0], "name": "Far", "x_km": 40.0, "y_km": 200.0}]
@@ -576,7 +576,7 @@ def test_a_failed_plan_names_the_radar_it_broke_most(tmp_path):
 
 
 def test_a_pd_weight_lighter_than_another_terms_leads_with_every_term_at_the_heaviest():
-    from radarplan.planner.pipeline import lead_weights
+    from radarplan.planning.stages.pipeline import lead_weights
     assert lead_weights({"time": 1.0, "stealth_pd": 0.0, "fuel": 0.0}) == \
         {"time": 1.0, "stealth_pd": 1.0, "fuel": 1.0}
     assert lead_weights({"time": 1.0, "stealth_pd": 0.5, "fuel": 2.0}) == \
@@ -599,7 +599,7 @@ def test_minimum_time_is_planned_on_the_lead_weights_then_flown_no_slower_than_t
 
 
 def test_what_is_kept_back_of_the_budget_is_not_left_to_the_stages_before():
-    from radarplan.planner.session import PlannerSession
+    from radarplan.planning.stages.session import PlannerSession
     s = load_scenario(SMALL)
     session = PlannerSession(s, build_world(s), s.objective.resolved())
     budget = s.solver.planning_budget_s
@@ -611,7 +611,7 @@ def test_what_is_kept_back_of_the_budget_is_not_left_to_the_stages_before():
 def test_a_worker_counts_the_time_it_waited_for_a_process_against_the_budget():
     import time
 
-    from radarplan.planner.processes import Handout, worker_session
+    from radarplan.planning.stages.processes import Handout, worker_session
     s = load_scenario(SMALL)
     budget = s.solver.planning_budget_s
     # Handed out 100 s into the run, started 30 s later: 130 s of the budget are gone,
@@ -633,8 +633,8 @@ def _fraction_and_value(handout, value):
 
 
 def test_corridors_in_workers_share_what_is_left_evenly_among_those_not_finished():
-    from radarplan.planner.processes import in_order
-    from radarplan.planner.session import PlannerSession
+    from radarplan.planning.stages.processes import in_order
+    from radarplan.planning.stages.session import PlannerSession
     s = load_scenario(SMALL)
     session = PlannerSession(s, build_world(s), s.objective.resolved())
     # 3 corridors on 2 workers: the first two start together, each with 2 of the 3 that
@@ -648,8 +648,8 @@ def test_each_solve_of_a_batch_gets_its_share_of_the_cores_and_a_side_worker_hol
         monkeypatch):
     import os
 
-    from radarplan.cores import CORES_VAR, environment_for
-    from radarplan.planner.processes import workers
+    from radarplan.common.cores import CORES_VAR, environment_for
+    from radarplan.planning.stages.processes import workers
     monkeypatch.setenv(CORES_VAR, "4")
     # Two solves side by side on 4 cores get 2 each; more solves than cores, 1 each.
     assert [environment_for(j)[CORES_VAR] for j in (1, 2, 3, 8)] == ["4", "2", "1", "1"]
@@ -666,8 +666,8 @@ def _echo(handout, value):
 
 
 def test_a_side_worker_holds_a_core_until_it_is_collected():
-    from radarplan.planner.processes import Background
-    from radarplan.planner.session import PlannerSession
+    from radarplan.planning.stages.processes import Background
+    from radarplan.planning.stages.session import PlannerSession
     s = load_scenario(SMALL)
     session = PlannerSession(s, build_world(s), s.objective.resolved())
     side = Background(session, _echo, ("legs",))
@@ -678,8 +678,8 @@ def test_a_side_worker_holds_a_core_until_it_is_collected():
 
 
 def _speaks(handout, scenario):
-    from radarplan.planner.processes import worker_session
-    from radarplan.planner.session import StageRecord
+    from radarplan.planning.stages.processes import worker_session
+    from radarplan.planning.stages.session import StageRecord
     session = worker_session(scenario, scenario.objective.resolved(), handout)
     session.reporter.stage("mend round 1")
     session.reporter.iteration({"iteration": 7, "objective": 2.5, "infeasibility": 0.1,
@@ -709,8 +709,8 @@ class _Heard:
 
 
 def test_what_workers_do_is_shown_by_the_parent_as_they_do_it_named_by_their_work():
-    from radarplan.planner.processes import in_order
-    from radarplan.planner.session import PlannerSession
+    from radarplan.planning.stages.processes import in_order
+    from radarplan.planning.stages.session import PlannerSession
     s = load_scenario(SMALL)
     heard = _Heard()
     session = PlannerSession(s, build_world(s), s.objective.resolved(), heard)
@@ -728,7 +728,7 @@ def test_what_workers_do_is_shown_by_the_parent_as_they_do_it_named_by_their_wor
 def test_a_leg_hands_on_the_time_since_its_last_detection_and_refuses_to_end_in_one():
     from types import SimpleNamespace
 
-    from radarplan.planner.legs import lead_in_after
+    from radarplan.planning.stages.legs import lead_in_after
     scenario = load_scenario(SCENARIOS / "paper_scenario1.yaml")
     t_loss, p_low = scenario.game.t_loss_s, scenario.game.p_low
     t = np.arange(0.0, 80.0 + 0.5 * t_loss + 1e-9, 0.1)
@@ -746,7 +746,7 @@ def test_a_leg_hands_on_the_time_since_its_last_detection_and_refuses_to_end_in_
 
 
 def test_a_leg_alone_starts_where_the_last_ended_with_its_limits_moved_on():
-    from radarplan.planner.legs import leg_scenario, start_at
+    from radarplan.planning.stages.legs import leg_scenario, start_at
     base = load_scenario(SCENARIOS / "paper_scenario2.yaml")
     route = base.route.model_copy(update={"max_duration_s": 9000.0, "waypoints": [
         base.route.waypoints[0].model_copy(update={"arrival_max_s": 3000.0}),

@@ -5,8 +5,8 @@ import pytest
 from conftest import ROOT
 from typer.testing import CliRunner
 
-from radarplan.cli import app
-from radarplan.plot import FIGURES, kind_segments, read_trajectory
+from radarplan.app.cli import app
+from radarplan.results.figures import FIGURES, kind_segments, read_trajectory
 
 runner = CliRunner()
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -69,7 +69,7 @@ def test_labels_beside_close_points_do_not_overlap():
     # Two points 300 m apart (as T1 and R5 of Scenario 2): their labels must not overlap.
     import matplotlib.pyplot as plt
 
-    from radarplan.plot import _Labels
+    from radarplan.results.figures import _Labels
     fig, ax = plt.subplots()
     ax.set_xlim(-50, 50)
     ax.set_ylim(-50, 50)
@@ -88,9 +88,9 @@ def test_the_plan_view_draws_the_quiet_coverage_at_p_low(solved):
     # sqrt(10^2 - 1^2) km round the site (the loudest aspect's lies beyond the figure).
     import matplotlib.pyplot as plt
 
-    from radarplan.loader import load_scenario
-    from radarplan.plot import _coverage
-    from radarplan.world import build_world
+    from radarplan.inputs.loader import load_scenario
+    from radarplan.physics.world import build_world
+    from radarplan.results.figures import _coverage
     s = load_scenario(ROOT / "tests" / "data" / "small_crossing.yaml")
     fig, ax = plt.subplots()
     _coverage(ax, build_world(s), s, (-30.0, 30.0, -10.0, 20.0), 1000.0)

@@ -11,8 +11,8 @@ import pytest
 from conftest import SCENARIOS, read_columns
 from typer.testing import CliRunner
 
-from radarplan.cli import app
-from radarplan.models.rcs import Peak, PeaksRcs
+from radarplan.app.cli import app
+from radarplan.physics.models.rcs import Peak, PeaksRcs
 
 pytestmark = pytest.mark.slow
 runner = CliRunner()

@@ -21,7 +21,7 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
-from radarplan.cli import app
+from radarplan.app.cli import app
 
 FAST_EXAMPLES = 150
 FULL_EXAMPLES = 2000
@@ -179,9 +179,9 @@ def _apply(folder: Path, mutation) -> None:
 
 def _read_back(folder: Path) -> None:
     """What plot, export and replan read, each either fine or a ResultProblem."""
-    from radarplan.mission import stored_flight
-    from radarplan.result_folder import ResultProblem, open_result, start_time
-    from radarplan.world import build_world
+    from radarplan.app.simulate import stored_flight
+    from radarplan.physics.world import build_world
+    from radarplan.results.reader import ResultProblem, open_result, start_time
 
     try:
         opened = open_result(folder)

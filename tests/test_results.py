@@ -8,9 +8,9 @@ import pytest
 from conftest import ROOT
 from typer.testing import CliRunner
 
-from radarplan.cli import app
-from radarplan.io import OutputError, claim
-from radarplan.loader import load_scenario
+from radarplan.app.cli import app
+from radarplan.inputs.loader import load_scenario
+from radarplan.results.writer import OutputError, claim
 
 runner = CliRunner()
 SMALL = ROOT / "tests" / "data" / "small_crossing.yaml"
@@ -43,18 +43,18 @@ def test_an_inline_table_round_trips(tmp_path):
                                    "rcs.csv}\n")
     import yaml
 
-    from radarplan.io import resolved_scenario
+    from radarplan.results.writer import resolved_scenario
     s = load_scenario(folder / "s.yaml")
     (folder / "r.yaml").write_text(yaml.safe_dump(resolved_scenario(s)))
     again = load_scenario(folder / "r.yaml")
-    assert again.uav.rcs._rcs_dbsm == [-25.0, -15.0, -10.0, -15.0, -25.0]
+    assert again.uav.rcs.table[1] == [-25.0, -15.0, -10.0, -15.0, -25.0]
     assert again.uav.rcs.file is None
 
 
 def test_input_hashes_are_those_of_the_files_as_read(tmp_path):
     import hashlib
 
-    from radarplan.io import inputs_record
+    from radarplan.results.writer import inputs_record
 
     folder = tmp_path / "t"
     folder.mkdir()

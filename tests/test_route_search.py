@@ -8,12 +8,12 @@ import pytest
 from conftest import SCENARIOS, read_columns, solved
 from test_reproduction import exposures, network_pd
 
-from radarplan.defaults import PAPER_K1, PAPER_K2, PAPER_K3
-from radarplan.loader import load_scenario
-from radarplan.planner.corridor import Grid, grid_of
-from radarplan.planner.pipeline import PLANNED_OVER_ESTIMATE_MIN
-from radarplan.planner.route_search import Rules, corridors, objective_rate
-from radarplan.world import build_world
+from radarplan.inputs.loader import load_scenario
+from radarplan.inputs.paper import PAPER_K1, PAPER_K2, PAPER_K3
+from radarplan.physics.world import build_world
+from radarplan.planning.stages.corridor import Grid, grid_of
+from radarplan.planning.stages.pipeline import PLANNED_OVER_ESTIMATE_MIN
+from radarplan.planning.stages.route_search import Rules, corridors, objective_rate
 
 V_MAX, CRUISE = 232.0, 200.0
 GRID_ERROR = 0.03   # 16-direction grid paths run at most a few per cent long

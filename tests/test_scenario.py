@@ -9,9 +9,9 @@ import yaml
 from conftest import SCENARIOS
 from typer.testing import CliRunner
 
-from radarplan.cli import app
-from radarplan.loader import ScenarioError, load_scenario
-from radarplan.world import build_world, pd_half_ranges_km
+from radarplan.app.cli import app
+from radarplan.inputs.loader import ScenarioError, load_scenario
+from radarplan.physics.world import build_world, pd_half_ranges_km
 
 LINE = re.compile(r"^(?P<file>[^:\n]+):(?P<line>\d+):(?P<col>\d+): (?P<field>[^:\n]+): (?P<msg>.+)$")
 FILE_LINE = re.compile(r"^[^:\n]+: .+$")
@@ -147,7 +147,7 @@ def test_directory_is_rejected(tmp_path):
 
 def test_exit_code_and_stderr_from_a_real_process(tmp_path):
     path = _write(tmp_path, "name: x\n")
-    proc = subprocess.run([sys.executable, "-m", "radarplan.cli", "validate", str(path)],
+    proc = subprocess.run([sys.executable, "-m", "radarplan", "validate", str(path)],
                           capture_output=True, text=True)
     assert proc.returncode == 2
     assert proc.stdout == "" and "Traceback" not in proc.stderr
@@ -201,7 +201,7 @@ def test_problem_list_collects_every_cross_field_error(tmp_path, scenario1_text)
 
 def test_loaded_yaml_round_trips_through_the_schema(scenario1_text):
     data = yaml.safe_load(scenario1_text)
-    from radarplan.scenario import Scenario
+    from radarplan.inputs.scenario import Scenario
     s = Scenario.model_validate(data)
     again = Scenario.model_validate(s.model_dump())
     assert again == s

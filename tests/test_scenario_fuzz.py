@@ -10,8 +10,8 @@ from conftest import SCENARIOS
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from radarplan.loader import ScenarioError, load_scenario
-from radarplan.world import build_world, leg_lengths_km, pd_half_ranges_km
+from radarplan.inputs.loader import ScenarioError, load_scenario
+from radarplan.physics.world import build_world, leg_lengths_km, pd_half_ranges_km
 
 BASE = yaml.safe_load((SCENARIOS / "paper_scenario2.yaml").read_text())
 LINE = re.compile(r"^[^:\n]+(:\d+:\d+)?: ([^:\n]+: )?.+$")

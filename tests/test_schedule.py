@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from radarplan.planner.profile import Profile
-from radarplan.planner.schedule import Crossing, propose
+from radarplan.planning.stages.profile import Profile
+from radarplan.planning.stages.schedule import Crossing, propose
 
 T_EXPOSURE, T_LOSS, P_LOW = 15.0, 60.0, 0.2
 
@@ -76,8 +76,8 @@ def test_heavy_tailed_peaks_still_leave_three_quiet_arcs():
     # Lorentzian peaks of 2 deg FWHM, 30-33 dB over the base, fall off as 1/x^2: 60 deg from
     # two peaks they still add about 0.009 m^2 to the 0.01 m^2 base, nearly 3 dB, so no
     # azimuth is within 1 dB of the base; the arcs are where the skirts are lowest.
-    from radarplan.models.rcs import Peak, PeaksRcs
-    from radarplan.planner.profile import quiet_arcs
+    from radarplan.physics.models.rcs import Peak, PeaksRcs
+    from radarplan.planning.stages.profile import quiet_arcs
 
     rcs = PeaksRcs(-20.0, (Peak(60, 13.01, 2), Peak(180, 10, 2), Peak(300, 13.01, 2)),
                    shape="lorentzian")
@@ -96,7 +96,7 @@ ARCS = [(0.0, np.radians(56.0)), (np.radians(120.0), np.radians(56.0)),
 
 def aspect_profile(segments: list[tuple[float, float, float]], t_end: float = 600.0) -> Profile:
     """One radar whose aspect is ``deg`` over each (start, end, deg) segment, 40 deg elsewhere."""
-    from radarplan.planner.profile import arc_index
+    from radarplan.planning.stages.profile import arc_index
 
     t = np.arange(0.0, t_end, 0.1)
     deg = np.full_like(t, 40.0)
@@ -108,7 +108,7 @@ def aspect_profile(segments: list[tuple[float, float, float]], t_end: float = 60
 
 
 def test_a_skim_over_a_peak_is_held_and_a_real_crossing_kept():
-    from radarplan.planner.schedule import find_crossings, hold_shallow_excursions
+    from radarplan.planning.stages.schedule import find_crossings, hold_shallow_excursions
 
     # 100-200 s at 100 deg: 44 deg into arc 1, a real visit.  300-350 s at 70 deg: 14 deg
     # past arc 0's edge (56 deg), under the 20 deg a held skim may go.
@@ -120,7 +120,7 @@ def test_a_skim_over_a_peak_is_held_and_a_real_crossing_kept():
 
 
 def test_nested_skims_go_shallowest_first():
-    from radarplan.planner.schedule import find_crossings, hold_shallow_excursions
+    from radarplan.planning.stages.schedule import find_crossings, hold_shallow_excursions
 
     # Two skims 14 and 19 deg deep: the 110-300 s stay in arc 0 between them is 24 deg
     # short of arc 1's edge, but once either skim is held the other one's pair is all
@@ -145,13 +145,13 @@ def turning(radar: int, time_s: float, change_deg: float, rate_deg_s: float) -> 
 
 
 def test_one_turn_carries_crossings_that_go_the_same_way():
-    from radarplan.planner.schedule import one_window
+    from radarplan.planning.stages.schedule import one_window
 
     assert one_window([turning(0, 0, 8.0, 0.1), turning(1, 0, 8.0, -0.1)], 12.0)
 
 
 def test_crossings_going_opposite_ways_share_a_window_only_when_the_sight_lines_carry_them():
-    from radarplan.planner.schedule import one_window
+    from radarplan.planning.stages.schedule import one_window
 
     # 12 s at 0.1 deg/s moves each aspect 1.2 deg: +8 needs a turn of at least +6.8 deg,
     # -8 one of at most -6.8 deg, so no one turn does both.  At 1 deg/s the sight lines
@@ -177,9 +177,9 @@ def test_the_sight_rate_is_speed_over_range_abeam(tmp_path):
     import yaml
     from conftest import SCENARIOS
 
-    from radarplan.loader import load_scenario
-    from radarplan.planner.profile import profile_of
-    from radarplan.world import build_world
+    from radarplan.inputs.loader import load_scenario
+    from radarplan.physics.world import build_world
+    from radarplan.planning.stages.profile import profile_of
 
     data = yaml.safe_load((SCENARIOS / "paper_scenario1.yaml").read_text())
     data["radars"] = [{**data["radars"][0], "x_km": 0.0, "y_km": 50.0}]
@@ -198,8 +198,8 @@ def _stray(detected_s: float):
     at 50 deg until ``detected_s``, on the 60 deg peak (Pd 0.5) for 2 s, then at 65 deg;
     radar 1 held in a sector in the middle phase and swept there too; radar 2 changes arc
     in the first phase, never detected."""
-    from radarplan.planner.types import PhasePlan, Schedule, Sector
-    from radarplan.scenario import PhaseKind
+    from radarplan.inputs.scenario import PhaseKind
+    from radarplan.planning.stages.types import PhasePlan, Schedule, Sector
     held = Sector(1, np.radians(240.0), np.radians(57.5))
     kinds = [PhaseKind.STEALTH, PhaseKind.EXPOSURE] * 2 + [PhaseKind.STEALTH]
     schedule = Schedule([PhasePlan(k, 0, sectors=(held,) if i == 2 else ())
@@ -221,7 +221,7 @@ STRAY_ARCS = [(0.0, np.radians(58.0)), (np.radians(120.0), np.radians(58.0)),
 
 
 def test_a_stray_peak_crossing_with_t_loss_either_side_becomes_an_exposure():
-    from radarplan.planner.schedule import mend_stray_crossings
+    from radarplan.planning.stages.schedule import mend_stray_crossings
     schedule, ends, flown, held = _stray(200.0)
     out, new_ends = mend_stray_crossings(schedule, ends, flown, STRAY_ARCS, P_LOW,
                                          T_LOSS, T_EXPOSURE)
@@ -235,7 +235,7 @@ def test_a_stray_peak_crossing_with_t_loss_either_side_becomes_an_exposure():
 
 
 def test_a_stray_peak_crossing_too_near_an_exposure_is_held_in_its_arc_around_it():
-    from radarplan.planner.schedule import mend_stray_crossings
+    from radarplan.planning.stages.schedule import mend_stray_crossings
     schedule, ends, (t, phase, pd, az), held = _stray(150.0)
     az[0, t >= 158] = 50.0   # back from 65 deg after 5 s
     out, new_ends = mend_stray_crossings(schedule, ends, (t, phase, pd, az), STRAY_ARCS,
@@ -253,7 +253,7 @@ def test_a_stray_peak_crossing_too_near_an_exposure_is_held_in_its_arc_around_it
 
 
 def test_detections_in_a_quiet_arc_are_no_stray_crossing():
-    from radarplan.planner.schedule import mend_stray_crossings
+    from radarplan.planning.stages.schedule import mend_stray_crossings
     schedule, ends, (t, phase, pd, az), _ = _stray(200.0)
     # Radar 0 detected at 50 deg (the base curve, not a peak): the mesh's business.
     quiet = np.where((t >= 120) & (t <= 122), 0.5, 0.0)
@@ -275,7 +275,7 @@ def _two_strays(first_s: float, second_s: float):
 
 
 def test_stray_crossings_close_together_share_one_exposure():
-    from radarplan.planner.schedule import mend_stray_crossings
+    from radarplan.planning.stages.schedule import mend_stray_crossings
     schedule, ends, flown = _two_strays(200.0, 205.0)
     _, new_ends = mend_stray_crossings(schedule, ends, flown, STRAY_ARCS, P_LOW, T_LOSS,
                                        T_EXPOSURE)
@@ -284,7 +284,7 @@ def test_stray_crossings_close_together_share_one_exposure():
 
 
 def test_of_two_stray_crossings_under_t_loss_apart_only_one_gets_an_exposure():
-    from radarplan.planner.schedule import mend_stray_crossings
+    from radarplan.planning.stages.schedule import mend_stray_crossings
     schedule, ends, (t, phase, pd, az) = _two_strays(170.0, 200.0)
     az[0, t >= 178] = 50.0   # back from 65 deg after 5 s
     out, new_ends = mend_stray_crossings(schedule, ends, (t, phase, pd, az), STRAY_ARCS,
@@ -303,7 +303,7 @@ def test_of_two_stray_crossings_under_t_loss_apart_only_one_gets_an_exposure():
 
 @pytest.mark.parametrize(("quiet_pd", "mended"), [(0.08, True), (0.02, False)])
 def test_a_peak_under_p_low_alone_is_stray_where_the_network_goes_over(quiet_pd, mended):
-    from radarplan.planner.schedule import mend_stray_crossings
+    from radarplan.planning.stages.schedule import mend_stray_crossings
     schedule, ends, (t, phase, pd, az), _ = _stray(200.0)
     on = (t >= 200.0) & (t <= 202.0)
     # Radar 0 on its 60 deg peak at Pd 0.15, radar 2 at a quiet aspect throughout:

@@ -5,8 +5,8 @@ import csv
 from conftest import ROOT
 from typer.testing import CliRunner
 
-from radarplan.cli import app
-from radarplan.sweep import SweepPoint, grid, mark_dominated
+from radarplan.app.cli import app
+from radarplan.app.sweep import SweepPoint, grid, mark_dominated
 
 runner = CliRunner()
 

@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from radarplan.planner import turns
-from radarplan.planner.profile import Profile, arc_index
-from radarplan.planner.schedule import (
+from radarplan.planning.stages import turns
+from radarplan.planning.stages.profile import Profile, arc_index
+from radarplan.planning.stages.schedule import (
     Candidate,
     Exposure,
     build_schedule,

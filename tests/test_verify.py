@@ -2,7 +2,7 @@
 
 import pytest
 
-from radarplan.verify import radar_tracks
+from radarplan.planning.verify import radar_tracks
 
 
 def test_detections_under_t_loss_apart_are_one_track():
@@ -23,9 +23,9 @@ def test_resimulation_across_mesh_breaks_closer_than_one_check_step():
     import numpy as np
     from conftest import SCENARIOS
 
-    from radarplan.loader import load_scenario
-    from radarplan.verify import FlightPhase, resimulate
-    from radarplan.world import build_world
+    from radarplan.inputs.loader import load_scenario
+    from radarplan.physics.world import build_world
+    from radarplan.planning.verify import FlightPhase, resimulate
 
     scenario = load_scenario(SCENARIOS / "paper_scenario1.yaml")
     phases = [FlightPhase("stealth", 0, 0.0, 3.0, breaks=(1.001, 1.005))]
@@ -43,9 +43,9 @@ def test_each_phase_is_flown_from_the_plans_own_start_and_the_seam_is_measured()
     import numpy as np
     from conftest import SCENARIOS
 
-    from radarplan.loader import load_scenario
-    from radarplan.verify import FlightPhase, resimulate
-    from radarplan.world import build_world
+    from radarplan.inputs.loader import load_scenario
+    from radarplan.physics.world import build_world
+    from radarplan.planning.verify import FlightPhase, resimulate
 
     scenario = load_scenario(SCENARIOS / "paper_scenario1.yaml")
     phases = [FlightPhase("stealth", 0, 0.0, 1.5), FlightPhase("exposure", 0, 1.5, 3.0)]
@@ -74,9 +74,9 @@ def test_a_seam_that_turns_the_aircraft_faster_than_it_can_is_a_lost_plan(jump_d
     import numpy as np
     from conftest import SCENARIOS
 
-    from radarplan.loader import load_scenario
-    from radarplan.verify import FlightPhase, judge, resimulate
-    from radarplan.world import build_world
+    from radarplan.inputs.loader import load_scenario
+    from radarplan.physics.world import build_world
+    from radarplan.planning.verify import FlightPhase, judge, resimulate
 
     scenario = load_scenario(SCENARIOS / "paper_scenario1.yaml")
     u = scenario.uav
@@ -105,9 +105,9 @@ def _stalling_flight(restart):
     import numpy as np
     from conftest import SCENARIOS
 
-    from radarplan.loader import load_scenario
-    from radarplan.verify import FlightPhase, judge, resimulate
-    from radarplan.world import build_world
+    from radarplan.inputs.loader import load_scenario
+    from radarplan.physics.world import build_world
+    from radarplan.planning.verify import FlightPhase, judge, resimulate
 
     scenario = load_scenario(SCENARIOS / "paper_scenario1.yaml")
     n_x = scenario.uav.n_x_min
@@ -126,7 +126,7 @@ def _stalling_flight(restart):
 def test_controls_that_stall_the_aircraft_stop_an_open_flight_with_the_segment_named():
     import re
 
-    from radarplan.verify import FlightStopped
+    from radarplan.planning.verify import FlightStopped
 
     with pytest.raises(FlightStopped) as caught:
         _stalling_flight(None)

@@ -12,7 +12,7 @@ from conftest import SCENARIOS
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from radarplan.loader import ScenarioError, load_scenario
+from radarplan.inputs.loader import ScenarioError, load_scenario
 
 BASE = (SCENARIOS / "paper_scenario1.yaml").read_text()
 LINES = BASE.splitlines()

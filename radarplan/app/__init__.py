@@ -1,0 +1,1 @@
+"""Front ends: the command line, the Python API, batch runs, sweeps, simulate."""

@@ -1,0 +1,1 @@
+"""Services every layer may use: files, text, exit codes, interrupts, cores."""

@@ -1,0 +1,1 @@
+"""Inputs: the scenario schema and the loaders of every file a scenario names."""

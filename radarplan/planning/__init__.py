@@ -1,0 +1,1 @@
+"""Planning: the generic OCP layer, the planner's stages and the verifier."""

@@ -1,0 +1,1 @@
+"""Results: the result folder written and read back, figures, map exports."""

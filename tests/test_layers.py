@@ -1,0 +1,54 @@
+"""The package's layers run one way: each module imports only from its own layer and those
+below it (read from the source with ast, imports inside functions included)."""
+
+import ast
+
+from conftest import ROOT
+
+LAYERS = ["common", "inputs", "physics", "planning", "results", "app"]
+PACKAGE = ROOT / "radarplan"
+
+
+def _layer(module: str) -> int | None:
+    parts = module.split(".")
+    if parts[0] != "radarplan" or len(parts) < 2:
+        return None
+    return LAYERS.index(parts[1]) if parts[1] in LAYERS else None
+
+
+def _imports(path):
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            yield node.lineno, node.module
+            if node.module == "radarplan":
+                for alias in node.names:
+                    yield node.lineno, f"radarplan.{alias.name}"
+        elif isinstance(node, ast.Import):
+            for alias in node.names:
+                yield node.lineno, alias.name
+
+
+def test_every_module_lives_in_a_layer():
+    loose = [p.name for p in PACKAGE.glob("*.py") if p.name not in ("__init__.py", "__main__.py")]
+    assert not loose, loose
+
+
+def test_no_module_imports_from_a_layer_above_its_own():
+    upward = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        own = _layer(".".join(path.relative_to(ROOT).with_suffix("").parts))
+        if own is None:
+            continue
+        for line, module in _imports(path):
+            theirs = _layer(module)
+            if theirs is not None and theirs > own:
+                upward.append(f"{path.relative_to(ROOT)}:{line}: {module}")
+    assert not upward, "\n".join(upward)
+
+
+def test_the_ocp_layer_knows_nothing_of_radars():
+    for path in (PACKAGE / "planning" / "ocp").rglob("*.py"):
+        for line, module in _imports(path):
+            assert not module.startswith("radarplan.") or \
+                module.startswith("radarplan.planning.ocp") or \
+                module.startswith("radarplan.common"), f"{path.name}:{line}: {module}"
