@@ -763,3 +763,15 @@ def test_a_leg_alone_starts_where_the_last_ended_with_its_limits_moved_on():
     assert second.route.end.name == "T2" and second.route.waypoints == []
     assert second.route.max_duration_s == 9000.0 - 1200.0
     assert len(second.route.points()) == 2
+
+
+def test_the_scenario_chooses_the_collocation_and_every_plan_is_verified():
+    # The transcription is the one asked for. Radau's plans chatter in their controls on
+    # this problem (docs/scenario.md): the verifier, not the solver's word, decides.
+    from radarplan.planning.stages.pipeline import plan
+
+    for method, must_win in (("lg", True), ("lgr", False)):
+        s = load_scenario(SMALL, [f"solver.method={method}"])
+        planned = plan(s, build_world(s))
+        assert planned.result.transcription.method == method
+        assert planned.verdict.won or (not must_win and planned.verdict.reasons)

@@ -131,3 +131,10 @@ def test_claim_refuses_a_file(tmp_path):
     target.write_text("x")
     with pytest.raises(OutputError, match="not a directory"):
         claim(target)
+
+
+def test_every_map_format_the_command_line_offers_has_a_writer():
+    from radarplan.results.export import WRITERS
+    from radarplan.results.formats import MAP_FORMATS
+
+    assert set(WRITERS) == set(MAP_FORMATS)

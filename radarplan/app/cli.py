@@ -19,13 +19,14 @@ from radarplan.common.interrupt import STOP, Interrupted, critical, exit_code, i
 from radarplan.common.quiet import casadi_warnings_kept
 from radarplan.common.text import count, literal
 from radarplan.inputs.objective import PRESETS, TERMS
+from radarplan.results.formats import FIGURE_FORMATS, MAP_FORMATS, choices_help
 
 app = typer.Typer(no_args_is_help=True, pretty_exceptions_enable=False, rich_markup_mode=None,
                   context_settings={"help_option_names": ["-h", "--help"]},
                   help="Plan trajectories that win the radar game.")
 Preset = enum.Enum("Preset", {name: name for name in PRESETS}, type=str)
-FigureFormat = enum.Enum("FigureFormat", {f: f for f in ("png", "svg", "pdf", "html")}, type=str)
-MapFormat = enum.Enum("MapFormat", {f: f for f in ("kml", "geojson", "czml")}, type=str)
+FigureFormat = enum.Enum("FigureFormat", {f: f for f in FIGURE_FORMATS}, type=str)
+MapFormat = enum.Enum("MapFormat", {f: f for f in MAP_FORMATS}, type=str)
 # Neither console interprets markup, emoji codes or highlighting: what they print includes
 # user text (names, descriptions, file names), which must appear as written.
 out = Console(markup=False, emoji=False, highlight=False, soft_wrap=True)
@@ -185,9 +186,7 @@ def plot(
                                        "scenario.resolved.yaml)."),
     output: Path = typer.Option(None, "-o", "--output", help="Where to write (default: beside "
                                                              "the trajectory)."),
-    fmt: FigureFormat = typer.Option("png", "--format",
-                                     help="png, svg or pdf figures, or one interactive html "
-                                          "page (needs radarplan[html])."),
+    fmt: FigureFormat = typer.Option("png", "--format", help=choices_help(FIGURE_FORMATS)),
     dpi: int = typer.Option(150, "--dpi", min=20, max=1200),
 ):
     """Draw the plan view, detection, profile, 3-D and RCS figures of a result."""
@@ -224,8 +223,7 @@ def _open_result(result: Path, scenario: Path | None):
 @app.command()
 def export(
     result: Path = typer.Argument(..., help="A solve output directory (or its trajectory.csv)."),
-    fmt: MapFormat = typer.Option(..., "--format", help="kml (Google Earth), geojson (QGIS) "
-                                                        "or czml (Cesium)."),
+    fmt: MapFormat = typer.Option(..., "--format", help=choices_help(MAP_FORMATS)),
     output: Path = typer.Option(..., "-o", "--output", help="The file to write."),
     start_utc: str = typer.Option(None, "--start-utc",
                                   help="UTC time of take-off, ISO 8601 (default: when the "

@@ -377,6 +377,8 @@ class ObjectiveSpec(Strict):
 
 
 class SolverSpec(Strict):
+    # The collocation: lg, Gauss (the paper's GPM), or lgr, Radau (docs/ocp.md).
+    method: Literal["lg", "lgr"] = "lg"
     nodes_per_phase: Annotated[Whole, Field(ge=3, le=200)] = 12
     intervals_per_phase: Annotated[Whole, Field(ge=1, le=50)] = 1
     tolerance: Annotated[Number, Field(gt=0.0, lt=1.0)] = 1e-6

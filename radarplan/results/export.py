@@ -24,7 +24,6 @@ from radarplan.physics.world import World
 from radarplan.planning.verify import exposure_intervals
 from radarplan.results.figures import Trajectory
 
-FORMATS = ("kml", "geojson", "czml")
 RED, BLUE, GREY = (220, 20, 20), (30, 100, 220), (120, 120, 120)
 
 
@@ -115,7 +114,7 @@ def _coverage(world: World, scenario: Scenario, frame: LocalFrame, x, y,
 
 
 def write(mission: Mission, fmt: str, path: Path) -> None:
-    {"kml": _kml, "geojson": _geojson, "czml": _czml}[fmt](mission, path)
+    WRITERS[fmt](mission, path)
 
 
 def _iso(when: datetime) -> str:
@@ -257,4 +256,7 @@ def _czml(m: Mission, path: Path) -> None:
     path.write_text(Document(packets=packets).dumps())
 
 
-__all__ = ["FORMATS", "ExportError", "Mission", "mission_of", "write"]
+# One writer for each of formats.MAP_FORMATS.
+WRITERS = {"kml": _kml, "geojson": _geojson, "czml": _czml}
+
+__all__ = ["ExportError", "Mission", "WRITERS", "mission_of", "write"]

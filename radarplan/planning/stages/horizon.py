@@ -312,7 +312,8 @@ class HorizonPlanner:
                 for h, arcs in enumerate(sectors) for k in range(self.n_radars)})
             problem = self.problem(x0, lead_max, hold_min, cross,
                                    AFTER_SWEEP_S if sweep else 0.0)
-            r = ocp.solve(problem, guess=_guess(x0, lead_max, t_guess, xg, ug, hold_min),
+            r = ocp.solve(problem, solver.method,
+                          guess=_guess(x0, lead_max, t_guess, xg, ug, hold_min),
                           tolerance=solver.tolerance,
                           max_iterations=MAX_ITERATIONS if sweep else MAX_STEALTHY_ITERATIONS,
                           max_wall_time_s=left, values=self.values(radars, sectors, ref),

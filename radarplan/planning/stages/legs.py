@@ -162,7 +162,8 @@ def join(session: PlannerSession, legs: list[Plan]) -> Plan:
     steps = [f"planned leg by leg ({len(legs)} legs), then joined"]
     session.reporter.stage("legs joined")
     t0 = time.perf_counter()
-    stitched = session.verify(schedule, ocp.laid_out(problem, guess), steps)
+    method = session.scenario.solver.method
+    stitched = session.verify(schedule, ocp.laid_out(problem, guess, method), steps)
     # Never solved as one, it has the value its flight measures (its control effort left
     # out), so that it compares with the solved plans.
     stitched.result.objective = objective.flown_value(session.weights, stitched.track,

@@ -311,7 +311,7 @@ class PlannerSession:
                 return ocp.ACCEPT   # verified like any plan, as every plan is
             return self.reporter.stopped() or stalled
 
-        r = ocp.solve(problem, guess=guess, tolerance=solver.tolerance,
+        r = ocp.solve(problem, solver.method, guess=guess, tolerance=solver.tolerance,
                       max_iterations=solver.max_iterations,
                       max_wall_time_s=min(solver.max_wall_time_s, self.remaining_s()),
                       on_iteration=on_iteration, cache=self.cache, **kwargs)
