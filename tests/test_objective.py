@@ -131,3 +131,24 @@ def test_the_objective_measured_on_a_flight_is_each_term_over_its_normaliser():
     value = objective.flown_value({"time": 2.0, "stealth_pd": 1.0, "fuel": 3.0}, Flight(), Refs())
     assert value == pytest.approx(4.0 + 0.5 + 1.5)
     assert objective.flown_value({"time": 0.0, "fuel": 1.0}, Flight(), Refs()) == 0.5
+
+
+def test_each_terms_rate_per_second_adds_up_to_its_measure_on_a_steady_flight():
+    # T seconds at a steady fuel flow and stealthy Pd, with the Pd averaged over T: the
+    # corridor search's rate times T must be what the summary measures (normalised).
+    from types import SimpleNamespace
+
+    T, flow, pd = 640.0, 0.21, 0.07
+    refs = SimpleNamespace(time_s=500.0, fuel_kg=90.0, p=0.2)
+    t = np.linspace(0.0, T, 65)
+    flight = SimpleNamespace(t=t, pd_network=np.full_like(t, pd), fuel_kg=flow * t,
+                             phase_index=np.zeros(t.size, dtype=int), kinds=["stealth"])
+    here = SimpleNamespace(fuel_flow_kgps=flow, pd=pd)
+    by_hand = {"time": T / 500.0, "fuel": flow * T / 90.0, "stealth_pd": pd / 0.2}
+    for name, term in TERMS.items():
+        if term.rate is None:
+            continue
+        weights = {n: float(n == name) for n in TERMS}
+        assert objective.rate_per_second(weights, here, refs, T) * T == \
+            pytest.approx(objective.flown_value(weights, flight, refs), rel=1e-12)
+        assert objective.flown_value(weights, flight, refs) == pytest.approx(by_hand[name])

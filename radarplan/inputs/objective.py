@@ -9,7 +9,9 @@ term: one ``register(Term(...))`` here, plus its tests.
 The callables receive duck-typed helpers, so this module stays below the planner:
 ``models.pd(x)`` (network Pd) and ``models.fuel_rate(x, u)`` (kg/s) for integrands;
 ``refs`` with ``time_s``, ``fuel_kg`` and ``p`` for normalisers; ``flight`` with ``t``,
-``pd_network``, ``fuel_kg``, ``phase_index`` and ``kinds`` (per phase) for measures.
+``pd_network``, ``fuel_kg``, ``phase_index`` and ``kinds`` (per phase) for measures;
+``here`` with ``fuel_flow_kgps`` and ``pd`` (stealthy Pd, 0 in coverage) for the corridor
+search's rate per second flown.
 """
 
 from __future__ import annotations
@@ -40,6 +42,9 @@ class Term:
     measure: Callable                 # (flight) -> value in ``unit``
     integrand: Callable | None = None  # (x, u, models) -> CasADi scalar
     reference: str = ""   # the ``refs`` field the measure is normalised by (none: 1)
+    # (here, refs, mission_s) -> normalised cost of one second flown at a place, in the
+    # units of ``cost`` (the mean stealth Pd as a time average over ``mission_s``).
+    rate: Callable | None = None
 
     @property
     def key(self) -> str:
@@ -90,12 +95,15 @@ def _fuel_cost(e, q, role, refs):
 
 register(Term("fuel", "kg", "fuel burnt, over the straight route's at mid speed",
               _fuel_cost, lambda flight: float(flight.fuel_kg[-1]),
-              integrand=lambda x, u, models: models.fuel_rate(x, u), reference="fuel_kg"))
+              integrand=lambda x, u, models: models.fuel_rate(x, u), reference="fuel_kg",
+              rate=lambda here, refs, mission_s: here.fuel_flow_kgps / refs.fuel_kg))
 
 register(Term("stealth_pd", "", "mean stealth-phase network Pd, over p_low", _pd_cost,
-              mean_stealth_pd, integrand=lambda x, u, models: models.pd(x), reference="p"))
+              mean_stealth_pd, integrand=lambda x, u, models: models.pd(x), reference="p",
+              rate=lambda here, refs, mission_s: here.pd / (refs.p * mission_s)))
 register(Term("time", "s", "flight time, over the straight route's at mid speed",
-              _time_cost, _flight_time, reference="time_s"))
+              _time_cost, _flight_time, reference="time_s",
+              rate=lambda here, refs, mission_s: 1.0 / refs.time_s))
 
 PRESETS: dict[str, dict[str, float]] = {
     "integrated": {"time": 1.0, "stealth_pd": 1.0, "fuel": 1.0},
@@ -138,6 +146,16 @@ def flown_value(weights: dict[str, float], flight, refs) -> float:
         return getattr(refs, term.reference) if term.reference else 1.0
     return sum(w * TERMS[name].measure(flight) / scale(TERMS[name])
                for name, w in weights.items() if w)
+
+
+def rate_per_second(weights: dict[str, float], here, refs, mission_s: float):
+    """The weighted objective of one second flown at ``here`` (the corridor search's
+    edge cost); terms without a rate add nothing."""
+    total = 0.0
+    for name, w in weights.items():
+        if w and TERMS[name].rate is not None:
+            total = total + w * TERMS[name].rate(here, refs, mission_s)
+    return total
 
 
 def measure_all(flight) -> dict[str, float]:

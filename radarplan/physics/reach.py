@@ -7,7 +7,7 @@ import numpy as np
 
 from radarplan.inputs.scenario import flight_box_m
 from radarplan.physics.models.earth import Earth
-from radarplan.physics.models.radar import db_to_linear, snr_for_pd
+from radarplan.physics.models.radar import db_to_linear, snr_for_pd, snr_from_strength, swerling1_pd
 from radarplan.physics.models.rcs import loudest_rcs_m2
 from radarplan.physics.world import build_rcs
 
@@ -15,7 +15,8 @@ from radarplan.physics.world import build_rcs
 # fraction of p_low everywhere the planner may fly is dropped, as long as all the dropped
 # sites together stay under it: then no verdict can change by more than 0.1 % of p_low.
 # The same fraction below which the NLP leaves a radar out of its model.
-SITE_PRUNE_FRACTION = 1e-3
+NEGLIGIBLE_PD_FRACTION = 1e-3
+SITE_PRUNE_FRACTION = NEGLIGIBLE_PD_FRACTION
 
 
 def reach_excess(scenario, radars) -> np.ndarray:
@@ -36,10 +37,9 @@ def reach_excess(scenario, radars) -> np.ndarray:
     ground = np.hypot(np.maximum.reduce([x_lo - x, np.zeros_like(x), x - x_hi]),
                       np.maximum.reduce([y_lo - y, np.zeros_like(y), y - y_hi]))
     dh = np.maximum.reduce([u.altitude_min_m - h, np.zeros_like(h), h - u.altitude_max_m])
+    strength = snr_for_pd(ref_pd, pfa) * ref_range**4 / ref_rcs
     # The flat slant range is the shortest the sphere allows: an upper bound on Pd.
-    r_sq = ground**2 + dh**2 + 1.0
-    snr = snr_for_pd(ref_pd, pfa) * ref_range**4 / ref_rcs * loud / (r_sq * r_sq)
-    excess = np.exp(np.log(pfa) / (1.0 + snr)) - pfa
+    excess = swerling1_pd(snr_from_strength(strength, ground**2 + dh**2, loud), pfa) - pfa
     if scenario.world.earth != "flat":
         earth = Earth.sphere(scenario.world.earth_k)
         sight = earth.horizon_m(np.maximum(h, 0.0)) + earth.horizon_m(u.altitude_max_m)
@@ -63,4 +63,4 @@ def prune_sites(scenario, first: int) -> int:
     return len(gone)
 
 
-__all__ = ["SITE_PRUNE_FRACTION", "prune_sites", "reach_excess"]
+__all__ = ["NEGLIGIBLE_PD_FRACTION", "SITE_PRUNE_FRACTION", "prune_sites", "reach_excess"]

@@ -86,12 +86,17 @@ class Radar:
         return float(self.ref_range_m * ratio**0.25)
 
 
+def snr_from_strength(strength, slant_range_sq_m2, rcs_m2):
+    """The radar equation from its constant: ``SNR = strength sigma / R^4`` (values,
+    arrays or symbols)."""
+    r_sq = slant_range_sq_m2 + _RANGE_FLOOR_M2
+    return strength * rcs_m2 / (r_sq * r_sq)
+
+
 def pd_from_constants(strength, log_pfa, slant_range_sq_m2, rcs_m2):
     """``Radar.pd`` from its constants as values or symbols (the NLP's parameters):
     ``Pfa ** (1 / (1 + strength sigma / R^4))``."""
-    r_sq = slant_range_sq_m2 + _RANGE_FLOOR_M2
-    snr = strength * rcs_m2 / (r_sq * r_sq)
-    return ca.exp(log_pfa / (1.0 + snr))
+    return ca.exp(log_pfa / (1.0 + snr_from_strength(strength, slant_range_sq_m2, rcs_m2)))
 
 
 def _is_numeric(value) -> bool:

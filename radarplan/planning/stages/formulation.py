@@ -29,6 +29,7 @@ from radarplan.inputs.scenario import MIN_EXPOSURE_S, PhaseKind, Scenario, fligh
 from radarplan.physics.models.aircraft import G0, STATE_NAMES, dynamics
 from radarplan.physics.models.numeric import evaluate
 from radarplan.physics.models.rcs import RcsModel
+from radarplan.physics.reach import NEGLIGIBLE_PD_FRACTION
 from radarplan.physics.world import RADAR_FIELDS, World
 from radarplan.planning import ocp
 from radarplan.planning.stages.types import PhasePlan, Schedule, Sector
@@ -43,7 +44,9 @@ BOUND_MARGIN = 0.01
 # such blip is an exposure breaking the t_loss rule: stealth phases aim 2 % lower.
 PD_MARGIN = 0.02
 MAX_STRETCH = 2.0  # a stealth phase may last up to this many times its mesh's interval_s
-PRUNE_FRACTION = 1e-3  # a radar that never reaches this fraction of p_low stays out of the NLP
+# A radar that never reaches this fraction of p_low stays out of the NLP (the fraction of
+# p_low by which dropped radars may move the network Pd, as site pruning uses it).
+PRUNE_FRACTION = NEGLIGIBLE_PD_FRACTION
 
 
 def aircraft_controls(u):

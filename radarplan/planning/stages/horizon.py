@@ -37,6 +37,7 @@ from radarplan.planning.stages.formulation import (
     state_bounds,
 )
 from radarplan.planning.stages.profile import arc_index, quiet_arcs
+from radarplan.planning.stages.schedule import RELEVANT_FRACTION, SECTOR_MARGIN_RAD
 from radarplan.planning.stages.session import planned_controls
 from radarplan.planning.stages.types import Sampled
 from radarplan.planning.verify import FlightPhase, Track, resimulate
@@ -44,9 +45,6 @@ from radarplan.planning.verify import FlightPhase, Track, resimulate
 # A dormant slot: far beyond any range and with no strength, so it sees nothing.
 DORMANT_SITE_M = 1.0e7
 NO_SECTOR = -2.0          # a sector row's lower bound that always holds (cos >= -2)
-SECTOR_MARGIN_RAD = math.radians(0.5)
-# A radar whose loudest aspect stays under this fraction of p_low needs no sector.
-RELEVANT_FRACTION = 0.5
 HOLD_INTERVAL_S = 15.0
 HOLD_NODES = 5
 LEAD_NODES = 4
@@ -59,9 +57,10 @@ SMOOTH_DISTANCE_M = 100.0   # keeps the distance cost smooth when the end is on 
 AFTER_SWEEP_S = 20.0
 # No refinement round fits in a second: the manoeuvre keeps wider margins than a plan
 # (whose mesh is refined where the verifier finds a blip): Pd 10 % under p_low at the
-# nodes, and a sweep's exposure phase at most 60 % of t_exposure, for the detections
-# that spill over its ends between nodes.
-PD_MARGIN = 0.1
+# nodes (a plan's stealth phases keep formulation.PD_MARGIN), and a sweep's exposure
+# phase at most 60 % of t_exposure, for the detections that spill over its ends between
+# nodes.
+MANOEUVRE_PD_MARGIN = 0.1
 SWEEP_FRACTION = 0.6
 MIN_PHASE_S = 1e-3   # a phase the solve left shorter is not flown
 KINDS = (PhaseKind.EXPOSURE, PhaseKind.STEALTH, PhaseKind.EXPOSURE, PhaseKind.STEALTH)
@@ -170,7 +169,7 @@ class HorizonPlanner:
             return gap / (v_mid * horizon) + END_PD_WEIGHT * pd(e.xf, None, None, p) / game.p_low
 
         def stealthy(hold):
-            return [ocp.PathConstraint(pd, -np.inf, (1.0 - PD_MARGIN) * game.p_low,
+            return [ocp.PathConstraint(pd, -np.inf, (1.0 - MANOEUVRE_PD_MARGIN) * game.p_low,
                                        "stealth_pd"),
                     *(ocp.PathConstraint(sector(hold, k), NO_SECTOR, np.inf,
                                          f"sector{hold + 1}_r{k + 1}") for k in range(n))]
@@ -293,7 +292,7 @@ class HorizonPlanner:
         first = self._sectors(start)
         # The stealthy try starts from whichever path the radars see less of.
         stealthiest = min(guesses, key=lambda g: float(np.sum(
-            world.detect(g[0]).pd_network > (1.0 - PD_MARGIN) * game.p_low)))
+            world.detect(g[0]).pd_network > (1.0 - MANOEUVRE_PD_MARGIN) * game.p_low)))
         solver = self.scenario.solver
         iterations, last, built = 0, None, False
         self.last_status = ""

@@ -25,10 +25,12 @@ from __future__ import annotations
 import heapq
 import math
 from dataclasses import dataclass, field
+from types import SimpleNamespace
 
 import numpy as np
 from scipy.sparse.csgraph import dijkstra
 
+from radarplan.inputs import objective
 from radarplan.inputs.scenario import Scenario
 from radarplan.physics.models.aircraft import N_STATE
 from radarplan.physics.models.numeric import evaluate
@@ -245,9 +247,8 @@ def objective_rate(scenario: Scenario, world: World, grid: Grid, weights: dict[s
     state[2], state[3] = heights, cruise_mps
     flow = evaluate(world.fuel.function(), state, [0.0, 0.0, 1.0])[0]
     pd = np.where(grid.pd.ravel() > scenario.game.p_low, 0.0, grid.pd.ravel())
-    return (weights.get("time", 0.0) / refs.time_s
-            + weights.get("fuel", 0.0) * flow / refs.fuel_kg
-            + weights.get("stealth_pd", 0.0) * pd / (refs.p * mission_s))
+    here = SimpleNamespace(fuel_flow_kgps=flow, pd=pd)
+    return objective.rate_per_second(weights, here, refs, mission_s) + np.zeros_like(pd)
 
 
 def find(scenario: Scenario, world: World, count: int,
