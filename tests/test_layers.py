@@ -52,3 +52,35 @@ def test_the_ocp_layer_knows_nothing_of_radars():
             assert not module.startswith("radarplan.") or \
                 module.startswith("radarplan.planning.ocp") or \
                 module.startswith("radarplan.common"), f"{path.name}:{line}: {module}"
+
+
+def _private(name: str) -> bool:
+    return name.startswith("_") and not name.startswith("__")
+
+
+def test_no_module_reads_another_modules_private_names():
+    # A name is private to the module that defines it (as a function, class attribute,
+    # field or ``self._x``); the standard library's ``os._exit`` and namedtuple's
+    # ``_fields`` are their public API.
+    public_api = {"_exit", "_fields", "_replace", "_asdict"}
+    found = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        tree = ast.parse(path.read_text())
+        own = set()
+        for node in ast.walk(tree):
+            if isinstance(node, (ast.FunctionDef, ast.ClassDef)):
+                own.add(node.name)
+            elif isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name):
+                own.add(node.target.id)
+            elif isinstance(node, ast.Attribute) and isinstance(node.ctx, ast.Store):
+                own.add(node.attr)
+            elif isinstance(node, ast.Assign):
+                own.update(t.id for t in node.targets if isinstance(t, ast.Name))
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("radarplan"):
+                found += [f"{path.name}:{node.lineno}: {node.module}.{a.name}"
+                          for a in node.names if _private(a.name)]
+            elif isinstance(node, ast.Attribute) and _private(node.attr) and \
+                    node.attr not in own | public_api:
+                found.append(f"{path.name}:{node.lineno}: .{node.attr}")
+    assert not found, "\n".join(found)
