@@ -264,11 +264,11 @@ def test_a_corridor_share_is_its_fraction_of_what_is_left_and_never_more():
     scenario = scenario.model_copy(update={"solver": scenario.solver.model_copy(
         update={"planning_budget_s": 100.0})})
     session = PlannerSession(scenario, build_world(scenario), scenario.objective.resolved())
-    session.started -= 20.0                      # 80 s left of the run's 100 s
+    session.budget.started -= 20.0                      # 80 s left of the run's 100 s
     session.share(0.25)                          # a quarter of that: 20 s
     assert session.remaining_s() == pytest.approx(20.0, abs=0.5)
     assert "share" in session.budget_name()
-    session.share_ends -= 30.0                   # the share spent 10 s ago
+    session.budget.share_ends -= 30.0                   # the share spent 10 s ago
     assert session.remaining_s() == pytest.approx(-10.0, abs=0.5)
     session.share(1.0)                           # the whole rest again
     assert session.remaining_s() == pytest.approx(80.0, abs=0.5)
@@ -276,7 +276,7 @@ def test_a_corridor_share_is_its_fraction_of_what_is_left_and_never_more():
 
 
 def test_a_stalled_solve_is_stopped_with_its_reason():
-    from radarplan.planning.stages.session import StallWatch
+    from radarplan.planning.stages.budget import StallWatch
     watch = StallWatch()
     # Halving a little faster than once a window: progress, never stopped.
     every = 0.8 * StallWatch.WINDOW
@@ -293,7 +293,7 @@ def test_a_stalled_solve_is_stopped_with_its_reason():
 
 
 def test_a_solve_whose_iterations_slow_to_seconds_is_stopped():
-    from radarplan.planning.stages.session import StallWatch
+    from radarplan.planning.stages.budget import StallWatch
     now = [0.0]
 
     def clock():
@@ -326,7 +326,7 @@ def test_a_solve_whose_iterations_slow_to_seconds_is_stopped():
 
 
 def test_the_next_iteration_is_expected_to_take_as_long_as_the_longest_recent_one():
-    from radarplan.planning.stages.session import StallWatch
+    from radarplan.planning.stages.budget import StallWatch
     now = [0.0]
     watch = StallWatch(lambda: now[0])
     assert watch.next_step_s() == 0.0
@@ -456,7 +456,7 @@ def test_the_full_rules_are_tried_again_only_from_a_relaxed_plan_that_converged(
 
 
 def test_a_solve_that_is_feasible_and_only_optimising_is_not_called_stalled():
-    from radarplan.planning.stages.session import StallWatch
+    from radarplan.planning.stages.budget import StallWatch
     # Feasible to 1e-5 from early on, the violation wobbling as the objective improves:
     # no window can "halve the best before", yet nothing is stuck.
     watch = StallWatch()
@@ -465,7 +465,7 @@ def test_a_solve_that_is_feasible_and_only_optimising_is_not_called_stalled():
 
 
 def test_a_feasible_solve_whose_objective_has_settled_is_stopped_as_acceptable():
-    from radarplan.planning.stages.session import StallWatch
+    from radarplan.planning.stages.budget import StallWatch
     # As a fence's full solve did: feasible to 6e-5 with a spike to 7e-3 every 25
     # iterations, the objective still to 1e-8 of its size.
     def info(k, objective):
@@ -485,7 +485,7 @@ def test_a_feasible_solve_whose_objective_has_settled_is_stopped_as_acceptable()
 
 
 def test_a_rough_step_is_called_settled_sooner_and_looser():
-    from radarplan.planning.stages.session import StallWatch
+    from radarplan.planning.stages.budget import StallWatch
     # Feasible to 5e-4, the objective wobbling by 0.1 % of its size: the sectors step's
     # plan, which only starts the full solve.  Settled once ROUGH.iterations are in;
     # never for a final step, whose objective must be still to 1e-6 of its size.
@@ -604,7 +604,7 @@ def test_what_is_kept_back_of_the_budget_is_not_left_to_the_stages_before():
     session = PlannerSession(s, build_world(s), s.objective.resolved())
     budget = s.solver.planning_budget_s
     assert budget - 1.0 < session.remaining_s() <= budget
-    session.reserved_s = 0.25 * budget
+    session.budget.reserve(0.25 * budget)
     assert 0.75 * budget - 1.0 < session.remaining_s() <= 0.75 * budget
 
 
@@ -679,7 +679,7 @@ def test_a_side_worker_holds_a_core_until_it_is_collected():
 
 def _speaks(handout, scenario):
     from radarplan.planning.stages.processes import worker_session
-    from radarplan.planning.stages.session import StageRecord
+    from radarplan.planning.stages.records import StageRecord
     session = worker_session(scenario, scenario.objective.resolved(), handout)
     session.reporter.stage("mend round 1")
     session.reporter.iteration({"iteration": 7, "objective": 2.5, "infeasibility": 0.1,

@@ -24,7 +24,8 @@ from radarplan.inputs.scenario import PhaseKind, Scenario, StartPoint
 from radarplan.physics.models.aircraft import STATE_NAMES
 from radarplan.planning import ocp
 from radarplan.planning.stages.formulation import state_bounds
-from radarplan.planning.stages.session import Plan, PlannerSession, PlanningError, Reporter, StageRecord
+from radarplan.planning.stages.records import Plan, PlanningError, Reporter, StageRecord
+from radarplan.planning.stages.session import PlannerSession
 from radarplan.planning.stages.types import Schedule
 from radarplan.planning.verify import exposure_intervals
 

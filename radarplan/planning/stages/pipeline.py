@@ -23,17 +23,16 @@ from radarplan.planning.stages.processes import (
     worker_session,
     workers,
 )
-from radarplan.planning.stages.session import (
+from radarplan.planning.stages.records import (
     BudgetSpent,
     CandidateRecord,
     CorridorRecord,
     Plan,
-    PlannerSession,
     PlanningError,
     Reporter,
     StageRecord,
-    manual_phases,
 )
+from radarplan.planning.stages.session import PlannerSession, manual_phases
 from radarplan.planning.stages.types import Sampled
 
 OWN_WEIGHTS = "objective's own weights"   # the stage re-solving a lead plan on them
@@ -76,9 +75,9 @@ def plan(scenario: Scenario, world: World, options: Options | None = None) -> Pl
         return _plan(session, opts)
     # The re-solve on the objective's own weights gets a corridor's share, kept back from
     # the lead plan (with corridors: 3 on Scenario 2 it found the budget spent).
-    session.reserved_s = scenario.solver.planning_budget_s / (scenario.solver.corridors + 1)
+    session.budget.reserve(scenario.solver.planning_budget_s / (scenario.solver.corridors + 1))
     planned = _plan(session, opts)
-    session.reserved_s = 0.0
+    session.budget.reserve(0.0)
     return _on_own_weights(session, planned, weights)
 
 
@@ -102,7 +101,7 @@ def _on_own_weights(session: PlannerSession, led: Plan, weights: dict[str, float
     (the weights are NLP parameters: no new build where the NLP is at hand) and checked
     again.  If that fails or loses where ``led`` won, ``led`` is kept, and says so."""
     lead = session.weights
-    session.weights = weights
+    session.weigh(weights)
     session.reporter.stage(OWN_WEIGHTS)
     values = {weight_parameter(name): float(w) for name, w in weights.items()}
     why = ""
@@ -122,7 +121,7 @@ def _on_own_weights(session: PlannerSession, led: Plan, weights: dict[str, float
         why = f"its plan {own.verdict.label}"
     elif result is not None:
         why = result.status.value
-    session.weights = lead
+    session.weigh(lead)
     led.continuation.append(f"planned on {_describe(lead)}; the re-solve on the "
                             f"objective's own weights failed ({why}): this plan is kept")
     led.stages = session.stages
@@ -169,7 +168,7 @@ def _stages(session: PlannerSession, opts: Options, legs: Background | None) -> 
         first = _first_plan(session, opts, no_rules, legs)
         failure = None
     except BudgetSpent as exc:
-        if session.share_ends is None:
+        if not session.budget.has_share:
             raise
         first, failure = None, exc
     except PlanningError as exc:

@@ -13,7 +13,8 @@ from radarplan.common.cores import cores
 from radarplan.common.interrupt import Interrupted
 from radarplan.inputs.scenario import Scenario
 from radarplan.physics.world import build_world
-from radarplan.planning.stages.session import PlannerSession, Reporter
+from radarplan.planning.stages.records import Reporter
+from radarplan.planning.stages.session import PlannerSession
 
 POLL_S = 2.0   # how often the parent looks for a stop request while it waits
 RELAY_S = 0.5  # how often it shows what the workers of ``in_order`` said meanwhile
@@ -50,7 +51,7 @@ def in_order(session: PlannerSession, task: Callable, jobs: int, calls: list[tup
     """``task(handout, *args)`` for each ``args`` of ``calls`` in ``jobs`` processes, the
     results yielded in order; the workers are stopped when the caller closes the
     generator.  With ``shared_out`` each call gets its ``even_share`` of what is left."""
-    left = session.left_s()[1]
+    left = session.budget.left_s()[1]
     n = len(calls)
     names = names or [f"{what} {k}" for k in range(1, n + 1)]
     context = multiprocessing.get_context("spawn")
@@ -61,7 +62,7 @@ def in_order(session: PlannerSession, task: Callable, jobs: int, calls: list[tup
     try:
         # The pool hands the calls out in the order they are submitted.
         pending = [pool.apply_async(task, (Handout(
-            time.perf_counter() - session.started, time.time(), session.reserved_s,
+            session.budget.spent_s(), time.time(), session.budget.reserved_s,
             None if left == float("inf") else left,
             even_share(k, n, jobs) if shared_out else 1.0, names[k - 1]), *args))
             for k, args in enumerate(calls, start=1)]
@@ -136,13 +137,9 @@ def worker_session(scenario: Scenario, weights: dict[str, float], handout: Hando
     session = PlannerSession(scenario, build_world(scenario), weights, reporter,
                              lead_in_s=lead_in_s)
     waited = max(time.time() - handout.handed_out, 0.0)
-    session.started -= handout.spent_s + waited
-    session.reserved_s = handout.reserved_s
-    if handout.share_s is not None:
-        session.share_ends = time.perf_counter() + handout.share_s - waited
-    if handout.fraction < 1.0:
-        session.share_ends = time.perf_counter() + handout.fraction * max(
-            session.remaining_s(), 0.0)
+    session.budget.resume(handout.spent_s + waited, handout.reserved_s,
+                          None if handout.share_s is None else handout.share_s - waited,
+                          handout.fraction)
     return session
 
 
@@ -157,7 +154,7 @@ class Background:
         session.side_workers += 1
         self.pool = multiprocessing.get_context("spawn").Pool(1)
         self.job = self.pool.apply_async(task, (Handout(
-            time.perf_counter() - session.started, time.time(), session.reserved_s,
+            session.budget.spent_s(), time.time(), session.budget.reserved_s,
             fraction=fraction), *args))
 
     def done(self) -> bool:

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -20,6 +19,7 @@ from radarplan.inputs.scenario import PhaseKind, Scenario
 from radarplan.physics.world import World
 from radarplan.planning import ocp
 from radarplan.planning.stages import guess as guesses
+from radarplan.planning.stages.budget import Budget, StallWatch
 from radarplan.planning.stages.continuation import continue_to_full_rules
 from radarplan.planning.stages.corridor import sampled, stealth_path
 from radarplan.planning.stages.formulation import (
@@ -29,6 +29,14 @@ from radarplan.planning.stages.formulation import (
     stealth_pd_bound,
 )
 from radarplan.planning.stages.profile import Profile, beyond_arc, profile_of, quiet_arcs
+from radarplan.planning.stages.records import (
+    BudgetSpent,
+    CandidateRecord,
+    Plan,
+    PlanningError,
+    Reporter,
+    StageRecord,
+)
 from radarplan.planning.stages.schedule import (
     Candidate,
     build_schedule,
@@ -38,7 +46,7 @@ from radarplan.planning.stages.schedule import (
     search_order,
 )
 from radarplan.planning.stages.types import PhasePlan, Sampled, Schedule
-from radarplan.planning.verify import FlightPhase, Track, Verdict, exposure_intervals, judge, resimulate
+from radarplan.planning.verify import FlightPhase, exposure_intervals, judge, resimulate
 
 PROFILE_STEP_S = 0.1
 # The stealth-route solve only improves a start: it may use this much of the budget left
@@ -46,189 +54,6 @@ PROFILE_STEP_S = 0.1
 STEALTH_ROUTE_SHARE = 0.25
 DYNAMICS_TOLERANCE = 1e-4  # relative error estimate an interval must meet when refining
 MEND_ROUNDS = 2   # a mended plan may stray elsewhere: one more mend, at most
-
-
-class PlanningError(Exception):
-    """No plan could be produced (the solver failed or the scenario is infeasible)."""
-
-
-class BudgetSpent(PlanningError):
-    """The planning budget ran out before a stage could start."""
-
-
-@dataclass(frozen=True)
-class Settling:
-    """When a feasible run counts as settled: after ``iterations``, at least half of the
-    last ``window`` feasible to ``feasible``, their objectives within ``change`` of its
-    size."""
-
-    iterations: int
-    window: int
-    feasible: float
-    change: float
-
-
-class StallWatch:
-    """Stops an IPOPT run that makes no progress.  By count: after WARMUP iterations, when
-    the best constraint violation of the last WINDOW iterations is no better than half the
-    best before them, while still above FEASIBLE.  By time: when the last SLOW_RUN
-    iterations took, at the median, over SLOW_FACTOR times the median of the run's first
-    ones (and over SLOW_MIN_S) without halving the violation, as MUMPS does when the KKT
-    system turns nearly singular (a 470 km loop went from 0.1 s to 8 s per iteration; a
-    table-RCS run alternated 1 s and 14 s iterations, which a bound on every one of them
-    missed).  Such runs were seen to go on for minutes and still fail; the continuation
-    moves on instead.
-
-    A run that has *settled* is stopped too, and its iterate taken (``settled``): after
-    ``FINAL.iterations``, the current one feasible to ``FINAL.feasible`` (IPOPT's own
-    constr_viol_tol) and at least half of the last ``FINAL.window`` as well, their
-    objective spread under ``FINAL.change`` of its size.  A fence took 1489 iterations
-    (158 s) to converge to within 1e-8 of where it stood at iteration 350, the violation
-    cycling between 5e-5 and 7e-3 all along.  A ``rough`` watch (a step whose plan only
-    starts the next one) settles by ``ROUGH``, sooner and looser: the next step finishes
-    its objective."""
-
-    WARMUP, WINDOW, FEASIBLE = 150, 100, 1e-3
-    SLOW_RUN, SLOW_FACTOR, SLOW_MIN_S, BASELINE = 5, 20.0, 2.0, 30
-    PACE = 3
-    FINAL = Settling(iterations=200, window=100, feasible=1e-4, change=1e-6)
-    ROUGH = Settling(iterations=60, window=40, feasible=1e-3, change=2e-3)
-
-    def __init__(self, clock=time.perf_counter, rough: bool = False):
-        self.settling = self.ROUGH if rough else self.FINAL
-        self.clock, self.last = clock, clock()
-        self.history: list[float] = []
-        self.steps: list[float] = []     # wall time of each iteration
-        self.objectives: list[float | None] = []
-        self.before = float("inf")       # best violation before the current window
-        self.fired, self.why, self.settled = False, "", False
-
-    def stalled(self, info: dict) -> bool:
-        now = self.clock()
-        self.steps.append(now - self.last)
-        self.last = now
-        self.history.append(float(info.get("infeasibility", 0.0)))
-        self.objectives.append(info.get("objective"))
-        n = len(self.history)
-        if n > self.WINDOW:
-            self.before = min(self.before, self.history[n - self.WINDOW - 1])
-        if n >= self.settling.iterations and self._settled():
-            # Not ``fired``: a settled run is not a stalled one.
-            self.settled = True
-            self.why = (f"settled: objective within {self.settling.change:g} of its size "
-                        f"over {self.settling.window} iterations")
-            return True
-        if self.history[-1] <= self.FEASIBLE:
-            return False
-        if n >= self.WARMUP:
-            recent = min(self.history[n - self.WINDOW:])
-            # Feasible iterates in the window: IPOPT is at work on the objective, whatever
-            # the violation does from one iteration to the next.
-            if recent > max(0.5 * self.before, self.FEASIBLE):
-                return self._fire(f"no progress in {self.WINDOW} iterations (violation "
-                                  f"{recent:.1e}, best before {self.before:.1e})", info)
-        if n > self.BASELINE + self.SLOW_RUN:
-            typical = float(np.median(self.steps[1:self.BASELINE]))
-            slow = float(np.median(self.steps[-self.SLOW_RUN:]))
-            earlier = min(self.history[:-self.SLOW_RUN])
-            if slow > max(self.SLOW_FACTOR * typical, self.SLOW_MIN_S) and \
-                    min(self.history[-self.SLOW_RUN:]) > max(0.5 * earlier, self.FEASIBLE):
-                return self._fire(f"iterations slowed to {slow:.1f} s at the median (from "
-                                  f"{typical:.2f} s) with no progress", info)
-        return False
-
-    def _settled(self) -> bool:
-        rule = self.settling
-        if self.history[-1] > rule.feasible or self.objectives[-1] is None:
-            return False
-        window = zip(self.history[-rule.window:], self.objectives[-rule.window:], strict=True)
-        feasible = [f for v, f in window if v <= rule.feasible]
-        if 2 * len(feasible) < rule.window:
-            return False
-        return max(feasible) - min(feasible) <= rule.change * max(1.0, abs(feasible[-1]))
-
-    def next_step_s(self) -> float:
-        """What the next iteration may take: the longest of the last PACE ones (the first,
-        which holds the NLP's build, left out)."""
-        return max(self.steps[max(1, len(self.steps) - self.PACE):], default=0.0)
-
-    def _fire(self, why: str, info: dict) -> bool:
-        self.fired, self.why = True, f"{why}: {info.get('worst', '')}"
-        return True
-
-
-class Reporter:
-    """Receives progress; the CLI shows it live, tests ignore it.  ``stopped()`` is how a
-    caller asks the planning to stop: IPOPT stops at its next iteration and the session
-    raises ``Interrupted`` after the solve."""
-
-    def stage(self, name: str) -> None: ...
-
-    def iteration(self, info: dict) -> None: ...
-
-    def note(self, text: str) -> None: ...
-
-    def finished(self, record: StageRecord) -> None: ...
-
-    def stopped(self) -> bool:
-        return False
-
-
-@dataclass
-class StageRecord:
-    name: str
-    wall_s: float
-    ipopt_s: float = 0.0
-    build_s: float = 0.0
-    iterations: int = 0
-    status: str = ""
-    detail: str = ""
-    reused: bool = False     # its NLP came built (a solver of the same structure)
-
-
-@dataclass
-class CandidateRecord:
-    label: str
-    schedule: str
-    status: str
-    objective: float | None
-    verdict: str
-    wall_s: float
-    reasons: list[str] = field(default_factory=list)
-
-
-@dataclass
-class CorridorRecord:
-    label: str
-    length_km: float | None      # of the corridor as searched (None: the first plan's)
-    tracks: int | None
-    search_cost: float | None    # the objective as the search estimated it at cruise speed
-    objective: float | None
-    verdict: str
-    note: str = ""
-    flown_km: float | None = None    # the distance its plan flies
-
-
-@dataclass
-class Plan:
-    scenario: Scenario
-    world: World
-    schedule: Schedule
-    result: ocp.Result
-    verdict: Verdict
-    track: Track
-    phases: list[FlightPhase]
-    weights: dict[str, float]
-    stages: list[StageRecord] = field(default_factory=list)
-    candidates: list[CandidateRecord] = field(default_factory=list)
-    continuation: list[str] = field(default_factory=list)
-    rules: bool = True
-    no_rules: ocp.Result | None = None   # the no-rules solve this plan started from
-    corridors: list[CorridorRecord] = field(default_factory=list)
-
-    @property
-    def won(self) -> bool:
-        return self.verdict.won
 
 
 class PlannerSession:
@@ -243,10 +68,7 @@ class PlannerSession:
         self.reporter = reporter or Reporter()
         self.cache = cache if cache is not None else ocp.SolverCache()
         self.stages: list[StageRecord] = []
-        self.started = time.perf_counter()
-        # The end (perf_counter) of the share of the budget the current corridor may use.
-        self.share_ends: float | None = None
-        self.reserved_s = 0.0   # of the budget, kept back for a stage still to come
+        self.budget = Budget(scenario.solver.planning_budget_s)
         self.hardest = ""   # the radar whose rules the last failed candidate broke most
         self.side_workers = 0   # worker processes at work beside this one (a Background)
 
@@ -262,29 +84,18 @@ class PlannerSession:
                              refs=self.refs, **overrides)
 
     def remaining_s(self) -> float:
-        """What is left of the planning budget, which bounds the whole run (and of the
-        current corridor's share of it)."""
-        return min(self.left_s())
-
-    def left_s(self) -> tuple[float, float]:
-        """(left of the whole run's budget, left of the share: inf without one)."""
-        now = time.perf_counter()
-        share = np.inf if self.share_ends is None else self.share_ends - now
-        return (self.scenario.solver.planning_budget_s - self.reserved_s
-                - (now - self.started)), share
+        """What is left of the planning budget (and of the current corridor's share)."""
+        return self.budget.remaining_s()
 
     def budget_name(self) -> str:
-        """The budget that runs out first: the whole run's or the corridor's share."""
-        run, share = self.left_s()
-        if share < run:
-            return "this corridor's share of the planning budget"
-        return f"planning budget {self.scenario.solver.planning_budget_s:g} s"
+        return self.budget.name()
 
     def share(self, fraction: float) -> None:
-        """From now on, until ``share(1)``, the stages may use ``fraction`` of what is left."""
-        self.share_ends = None
-        if fraction < 1.0:
-            self.share_ends = time.perf_counter() + fraction * max(self.remaining_s(), 0.0)
+        self.budget.share(fraction)
+
+    def weigh(self, weights: dict[str, float]) -> None:
+        """Plan from now on with these objective weights."""
+        self.weights = weights
 
     def solve(self, problem: ocp.Problem, guess, label: str, rough: bool = False,
               **kwargs) -> ocp.Result:
