@@ -197,12 +197,13 @@ def test_the_no_rules_plan_from_the_peak_free_optimum_is_a_better_optimum_of_the
     from radarplan.inputs.loader import load_scenario
     from radarplan.physics.world import build_world
     from radarplan.planning import ocp
+    from radarplan.planning.stages import starts
     from radarplan.planning.stages.session import PlannerSession
     corpus.main(["--count", "1", "--only-write", "--out", str(tmp_path)])
     scenario = load_scenario(tmp_path / "scenarios" / "corpus-00-layout.yaml")
     session = PlannerSession(scenario, build_world(scenario), scenario.objective.resolved())
-    free, direct = session.no_rules_solve()
-    kept = session.no_rules_restart(free, direct)
+    free, direct = starts.no_rules_solve(session)
+    kept = starts.no_rules_restart(session, free, direct)
     assert kept is not direct and kept.objective < direct.objective - 1e-3
     again = ocp.solve(session.problem(free), guess=kept)
     assert again.success and again.objective == pytest.approx(kept.objective, rel=1e-4)

@@ -12,6 +12,7 @@ from radarplan.app.cli import app
 from radarplan.inputs.loader import load_scenario
 from radarplan.physics.models.aircraft import N_STATE
 from radarplan.physics.world import build_world
+from radarplan.planning.stages import starts
 from radarplan.planning.stages.corridor import stealth_path
 
 BLOCKED = ROOT / "tests" / "data" / "blocked_leg.yaml"
@@ -59,10 +60,10 @@ def test_the_stealth_route_solve_takes_a_path_through_coverage_round_it():
     from radarplan.planning.stages.session import PlannerSession
     s = load_scenario(BLOCKED)
     session = PlannerSession(s, build_world(s), s.objective.resolved())
-    _, no_rules = session.no_rules_solve()
+    _, no_rules = starts.no_rules_solve(session)
     straight = session.sampled(no_rules)
     assert np.min(np.hypot(straight.x[0], straight.x[1])) < 5e3
-    path = session.stealth_route_solve(straight)
+    path = starts.stealth_route_solve(session, straight)
     assert path is not None
     assert np.min(np.sqrt(path.x[0] ** 2 + path.x[1] ** 2 + path.x[2] ** 2)) >= 20e3 * 0.98
 

@@ -4,6 +4,7 @@ stops a solve that stalls or has settled."""
 from __future__ import annotations
 
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,6 +38,16 @@ class Budget:
             self.share_ends = time.perf_counter() + share_s
         if fraction < 1.0:
             self.share_ends = time.perf_counter() + fraction * max(self.remaining_s(), 0.0)
+
+    @contextmanager
+    def limited(self, fraction: float):
+        """Within it, the stages may use ``fraction`` of what is left now."""
+        outer = self.share_ends
+        self.share_ends = time.perf_counter() + fraction * max(self.remaining_s(), 0.0)
+        try:
+            yield
+        finally:
+            self.share_ends = outer
 
     def reserve(self, seconds: float) -> None:
         """Keep ``seconds`` of the budget back from the stages from now on (0: none)."""

@@ -24,6 +24,7 @@ from radarplan.inputs.scenario import PhaseKind, Scenario, StartPoint
 from radarplan.physics.models.aircraft import STATE_NAMES
 from radarplan.planning import ocp
 from radarplan.planning.stages.formulation import state_bounds
+from radarplan.planning.stages.mending import refine
 from radarplan.planning.stages.records import Plan, PlanningError, Reporter, StageRecord
 from radarplan.planning.stages.session import PlannerSession
 from radarplan.planning.stages.types import Schedule
@@ -179,7 +180,7 @@ def join(session: PlannerSession, legs: list[Plan]) -> Plan:
     if result is not None and result.success:
         whole = session.verify(schedule, result, [*steps, "solved as one route"])
         if not stitched.won:
-            whole = session.refine(whole)
+            whole = refine(session, whole)
         if whole.won or not stitched.won:
             return _with_records(whole, legs)
     stitched.continuation.append("the solve as one route failed or lost: the legs' plans "

@@ -12,10 +12,11 @@ from radarplan.common.text import count
 from radarplan.inputs.scenario import Scenario
 from radarplan.physics.world import World
 from radarplan.planning import ocp
-from radarplan.planning.stages import route_search
+from radarplan.planning.stages import route_search, starts
 from radarplan.planning.stages.corridor import sampled as corridor_sampled
 from radarplan.planning.stages.formulation import weight_parameter
 from radarplan.planning.stages.legs import plan_by_legs
+from radarplan.planning.stages.mending import refine
 from radarplan.planning.stages.processes import (
     Background,
     even_share,
@@ -110,7 +111,7 @@ def _on_own_weights(session: PlannerSession, led: Plan, weights: dict[str, float
     except BudgetSpent as exc:
         result, why = None, str(exc)
     if result is not None and result.success:
-        own = session.refine(session.verify(
+        own = refine(session, session.verify(
             led.schedule, result, [*led.continuation, f"re-solved on the objective's own "
                                    f"weights from a plan on {_describe(lead)}"]))
         if own.won or not led.won:
@@ -147,18 +148,18 @@ def _plan(session: PlannerSession, opts: Options) -> Plan:
 
 def _stages(session: PlannerSession, opts: Options, legs: Background | None) -> Plan:
     scenario = session.scenario
-    free, no_rules = session.no_rules_solve(opts.seed)
+    free, no_rules = starts.no_rules_solve(session, opts.seed)
     if not opts.rules:
         if opts.seed is None:
-            no_rules = session.no_rules_restart(free, no_rules)
+            no_rules = starts.no_rules_restart(session, free, no_rules)
         session.reporter.stage("verify")
-        unruled = session.refine(session.verify(free, no_rules, [], rules=False))
+        unruled = refine(session, session.verify(free, no_rules, [], rules=False))
         unruled.no_rules = no_rules
         return unruled
 
     if manual_phases(scenario) is not None:
         return _along(session, opts.candidate_budget, session.sampled(no_rules), no_rules)
-    free_win = session.no_rules_plan_wins(free, no_rules)
+    free_win = starts.no_rules_plan_wins(session, free, no_rules)
     if free_win is not None:
         free_win.no_rules = no_rules
         return free_win
@@ -344,7 +345,7 @@ def _plan_corridor(session: PlannerSession, k: int, legs, exposures: int,
     path = corridor_sampled(legs, speed)
     if exposures == 0:
         session.reporter.stage(f"corridor {k} stealth solve")
-        path = session.fly_stealthy(legs, f"corridor {k} stealth solve")
+        path = starts.fly_stealthy(session, legs, f"corridor {k} stealth solve")
     return _along(session, candidate_budget, path, None, reroute=False)
 
 
@@ -378,7 +379,7 @@ def _along(session: PlannerSession, candidate_budget: int | None, path: Sampled,
     """The radar stages, scheduled along ``path`` (or, with ``reroute``, the stealthy
     grid route, when the path sits in quiet-aspect coverage too long)."""
     scenario = session.scenario
-    routed = session.stealth_route_solve(path) if reroute else None
+    routed = starts.stealth_route_solve(session, path) if reroute else None
     source = path if routed is None else routed
     session.reporter.stage("schedule")
     profile, samples = session.profile(source)

@@ -21,19 +21,18 @@ from radarplan.planning import ocp
 from radarplan.planning.stages import guess as guesses
 from radarplan.planning.stages.budget import Budget, StallWatch
 from radarplan.planning.stages.continuation import continue_to_full_rules
-from radarplan.planning.stages.corridor import sampled, stealth_path
 from radarplan.planning.stages.formulation import (
     aircraft_controls,
     build_problem,
     references,
     stealth_pd_bound,
 )
+from radarplan.planning.stages.mending import refine
 from radarplan.planning.stages.profile import Profile, beyond_arc, profile_of, quiet_arcs
 from radarplan.planning.stages.records import (
     BudgetSpent,
     CandidateRecord,
     Plan,
-    PlanningError,
     Reporter,
     StageRecord,
 )
@@ -42,18 +41,11 @@ from radarplan.planning.stages.schedule import (
     build_schedule,
     find_crossings,
     manual_schedule,
-    mend_stray_crossings,
     search_order,
 )
-from radarplan.planning.stages.types import PhasePlan, Sampled, Schedule
-from radarplan.planning.verify import FlightPhase, exposure_intervals, judge, resimulate
-
-PROFILE_STEP_S = 0.1
-# The stealth-route solve only improves a start: it may use this much of the budget left
-# (a 5-radar table case took all of its 180 s there, at up to 5 s per iteration).
-STEALTH_ROUTE_SHARE = 0.25
-DYNAMICS_TOLERANCE = 1e-4  # relative error estimate an interval must meet when refining
-MEND_ROUNDS = 2   # a mended plan may stray elsewhere: one more mend, at most
+from radarplan.planning.stages.starts import PROFILE_STEP_S
+from radarplan.planning.stages.types import Sampled, Schedule
+from radarplan.planning.verify import FlightPhase, judge, resimulate
 
 
 class PlannerSession:
@@ -137,97 +129,6 @@ class PlannerSession:
 
     # -- the stages ----------------------------------------------------------------
 
-    def no_rules_solve(self, seed: ocp.Result | None = None) -> tuple[Schedule, ocp.Result]:
-        """The route flown with no radar rule, from straight legs (or ``seed``)."""
-        self.reporter.stage("no-rules solve")
-        free = Schedule.free(len(self.scenario.route.points()) - 1)
-        result = self.solve(self.problem(free), seed or guesses.straight_line(self.scenario, free),
-                            "no-rules solve")
-        if not result.success:
-            raise PlanningError(self.diagnose())
-        return free, result
-
-    def no_rules_restart(self, free: Schedule, direct: ocp.Result) -> ocp.Result:
-        """The no-rules optimum reached from the peak-free RCS's, when better than
-        ``direct`` (the one from straight legs) on the same objective.
-
-        With the peaks, the stealth-Pd term has a bump wherever a node sees a radar on a
-        peak, and the solve from straight legs settles among the local optima of where
-        the nodes fall: on corpus-01 at 2.60, against 2.32 from the peak-free optimum.
-        """
-        quiet = self.world.quiet_rcs()
-        if quiet == self.world.rcs or not self.weights.get("stealth_pd", 0.0):
-            return direct   # the same problem (with no Pd term the RCS is not in it)
-        try:
-            label = "no-rules solve, peak-free RCS"
-            self.reporter.stage(label)
-            start = self.solve(self.problem(free, rcs=quiet),
-                               guesses.straight_line(self.scenario, free), label)
-            if not start.success:
-                return direct
-            label = "no-rules solve from the peak-free optimum"
-            self.reporter.stage(label)
-            again = self.solve(self.problem(free), start, label)
-        except BudgetSpent:
-            return direct
-        return again if again.success and again.objective < direct.objective else direct
-
-    def no_rules_plan_wins(self, free: Schedule, no_rules: ocp.Result) -> Plan | None:
-        """The no-rules plan, when it already wins the game: it is then the optimum with
-        the rules too (they bind nowhere on it), and the radar stages are skipped.  A dense
-        look at its Pd decides first whether the re-simulation is worth running."""
-        t = np.arange(0.0, no_rules.phases[-1].tf, PROFILE_STEP_S)
-        if self.world.detect(no_rules.sol(t)[0]).pd_network.max() >= self.scenario.game.p_low:
-            return None
-        plan = self.verify(free, no_rules, ["no radar rule binds: the no-rules plan wins"])
-        return plan if plan.won else None
-
-    def stealth_route_solve(self, path: Sampled) -> Sampled | None:
-        """A start that stays stealthy at the quiet aspect, when ``path`` (the no-rules
-        solve, or the plan being re-planned) does not.
-
-        Only when the path spends longer than t_exposure in quiet-aspect coverage: then
-        the shortest stealthy grid route seeds a solve with Pd <= p_low on the peak-free
-        RCS, and the schedule is planned along that instead; along the grid route itself
-        when that solve fails or outruns its STEALTH_ROUTE_SHARE of the budget left.
-        """
-        scenario, game = self.scenario, self.scenario.game
-        quiet = self.world.quiet_rcs()
-        every = max(1, int(round(1.0 / max(float(np.median(np.diff(path.t))), 1e-3))))
-        t, x = path.t[::every], path.x[:, ::every]
-        pd = self.world.detect(x, quiet).pd_network
-        if not any(b - a > game.t_exposure_s for a, b in exposure_intervals(t, pd, game.p_low)):
-            return None
-        self.reporter.stage("stealth-route solve")
-        legs = stealth_path(scenario, self.world)
-        if legs is None:
-            self.reporter.note("no stealthy grid route: scheduling on the no-rules solve")
-            return None
-        return self.fly_stealthy(legs, "stealth-route solve")
-
-    def fly_stealthy(self, legs: list[np.ndarray], label: str) -> Sampled:
-        """Grid polylines (one per leg) flown by a solve that keeps Pd <= p_low on the
-        peak-free RCS, within STEALTH_ROUTE_SHARE of the budget left; the polylines
-        themselves, flown at cruise speed, when it fails."""
-        speed = 0.5 * (self.scenario.uav.speed_min_mps + self.scenario.uav.speed_max_mps)
-        grid_path = sampled(legs, speed)
-        t_g, x_g, u_g, ends = grid_path.t, grid_path.x, grid_path.u, grid_path.leg_ends
-        starts = [0.0, *ends[:-1]]
-        schedule = Schedule([PhasePlan(PhaseKind.STEALTH, k, e - b) for k, (b, e) in
-                             enumerate(zip(starts, ends, strict=True))])
-        outer = self.share_ends
-        self.share_ends = time.perf_counter() + STEALTH_ROUTE_SHARE * max(self.remaining_s(),
-                                                                          0.0)
-        try:
-            result = self.solve(self.problem(schedule, rcs=self.world.quiet_rcs()),
-                                guesses.split(schedule, t_g, x_g, u_g, ends, ends), label)
-        finally:
-            self.share_ends = outer
-        if result.success:
-            return self.sampled(result)
-        self.reporter.note(f"{label} failed: scheduling along the grid route")
-        return grid_path
-
     @staticmethod
     def sampled(result: ocp.Result) -> Sampled:
         """A solve's path sampled densely, one leg per phase."""
@@ -275,7 +176,7 @@ class PlannerSession:
             return CandidateRecord(cand.label, schedule.describe(), "failed", None, "none",
                                    time.perf_counter() - t0,
                                    [self.hardest] if self.hardest else []), None
-        plan = self.refine(self.verify(schedule, result, steps))
+        plan = refine(self, self.verify(schedule, result, steps))
         return CandidateRecord(cand.label, schedule.describe(), plan.result.status.value,
                                plan.result.objective, plan.verdict.label,
                                time.perf_counter() - t0, plan.verdict.reasons), plan
@@ -342,94 +243,6 @@ class PlannerSession:
                                 detail="; ".join(verdict.reasons)))
         return Plan(self.scenario, self.world, schedule, result, verdict, track, phases,
                     self.weights, self.stages, [], list(continuation), rules)
-
-    def refine(self, plan: Plan) -> Plan:
-        """Mend the stray peak crossings of a lost plan; then, while it is still lost,
-        refine the mesh where it failed its check, re-solve, re-check.
-
-        Intervals holding a stealth violation are halved; intervals whose dynamics error
-        estimate exceeds the tolerance get more nodes or are split (``ocp.refine_problem``).
-        """
-        rule = ocp.Refinement(tolerance=DYNAMICS_TOLERANCE, min_nodes=6,
-                              max_nodes=max(self.scenario.solver.nodes_per_phase, 8))
-        # Mended first: a stray crossing moves with each finer mesh rather than going
-        # (corpus-33 lost after three rounds, its track 15.3, 15.1 and 15.0 s long;
-        # mended first it won in 126 s of its 180).
-        plan = self._mend_rounds(plan)
-        for round_no in range(1, self.scenario.solver.mesh_max_rounds + 1):
-            if plan.won:
-                return plan
-            bad = [t for a, b in plan.verdict.stealth_violations for t in (a, b)]
-            halve = {ph.name: [t for t in bad if ph.t0 <= t <= ph.tf]
-                     for ph in plan.result.phases}
-            finer = ocp.refine_problem(plan.result.problem, plan.result, rule, halve)
-            if finer is None:
-                break
-            refined = self._resolve(plan, plan.schedule, finer, plan.result,
-                                    f"refine round {round_no}",
-                                    f"mesh refined (round {round_no})", warm=True)
-            if refined is None:
-                break
-            plan = refined
-        return plan
-
-    def _mend_rounds(self, plan: Plan) -> Plan:
-        for round_no in range(1, MEND_ROUNDS + 1):
-            mended = None if plan.won else self._mend_stray_crossings(plan)
-            if mended is None:
-                return plan
-            # Started cold: warm, corpus-25's mended re-solve converged to a losing plan
-            # in 533 iterations, where cold it won in 407.
-            fixed = self._resolve(plan, *mended, f"mend round {round_no}",
-                                  f"stray peak crossings mended (round {round_no})",
-                                  warm=False)
-            if fixed is None:
-                return plan
-            plan = fixed
-        return plan
-
-    def _resolve(self, plan: Plan, schedule: Schedule, problem: ocp.Problem, guess,
-                 label: str, step: str, warm: bool) -> Plan | None:
-        """``problem`` solved from ``guess`` and verified; None when the solve fails or
-        the budget is spent (the plan at hand is kept: corpus-12's lost plan was dropped
-        for "no plan" when a mend round found the budget spent)."""
-        self.reporter.stage(label)
-        try:
-            result = self.solve(problem, guess, label, warm_start=warm)
-        except BudgetSpent:
-            return None
-        if not result.success:
-            return None
-        return self.verify(schedule, result, plan.continuation + [step], plan.rules)
-
-    def _mend_stray_crossings(self, plan: Plan):
-        """(schedule, problem, guess) with the plan's stray peak crossings mended
-        (``schedule.mend_stray_crossings``; a schedule without stealth phases has none),
-        or None when it has none."""
-        track, game = plan.track, self.scenario.game
-        ends = [ph.tf for ph in plan.result.phases]
-        mended = mend_stray_crossings(plan.schedule, ends, (track.t, track.phase_index,
-                                      track.pd, track.azimuth_deg),
-                                      quiet_arcs(self.world.rcs), game.p_low, game.t_loss_s,
-                                      game.t_exposure_s)
-        if mended is None:
-            return None
-        schedule, new_ends = mended
-        # The plan is a polynomial on each interval of its mesh, kinked at the breaks:
-        # sampled and re-interpolated it is no solution any more (corpus-12's started at
-        # a primal infeasibility of 0.6, 3.6 on a new uniform mesh, against 1e-3 as it
-        # is), so the new phases keep its breaks and nodes and start from it at them.
-        old = [(ph.t0 + a * (ph.tf - ph.t0), ph.t0 + b * (ph.tf - ph.t0), n)
-               for ph, spec in zip(plan.result.phases, plan.result.problem.phases, strict=True)
-               for a, b, n in zip(spec.mesh.breaks[:-1], spec.mesh.breaks[1:], spec.mesh.nodes,
-                                  strict=True)]
-        problem = self.problem(schedule)
-        spans = list(zip([0.0, *new_ends[:-1]], new_ends, strict=True))
-        phases = [dataclasses.replace(ph, mesh=ocp.mesh_within(old, lo, hi, ph.mesh))
-                  for ph, (lo, hi) in zip(problem.phases, spans, strict=True)]
-        guess = {ph.name: plan.result.guess_for(ph, lo, hi)
-                 for ph, (lo, hi) in zip(phases, spans, strict=True)}
-        return schedule, dataclasses.replace(problem, phases=phases), guess
 
     def hardest_radar(self, schedule: Schedule, result: ocp.Result) -> str:
         """Which radar the failed plan's stealth phases fail most at their nodes: the
