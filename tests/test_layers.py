@@ -84,3 +84,13 @@ def test_no_module_reads_another_modules_private_names():
                     node.attr not in own | public_api:
                 found.append(f"{path.name}:{node.lineno}: .{node.attr}")
     assert not found, "\n".join(found)
+
+
+def test_the_code_names_no_case_of_a_corpus():
+    # A setting says why its value in words; a generated case's id fits the code to it.
+    import re
+
+    found = [f"{p.relative_to(ROOT)}:{k}" for p in PACKAGE.rglob("*.py")
+             for k, line in enumerate(p.read_text().splitlines(), start=1)
+             if re.search(r"corpus-\d", line)]
+    assert not found, found

@@ -190,10 +190,10 @@ class TableRcs(RcsModel):
         off, broad lobes kept as they are.  Never below the quietest measured value: the
         spline through a spike rings below the samples either side of it, the opening
         kept those two dips and joined them across the spike, and a spike on the floor
-        of a 5 deg table (corpus-30's) became a band 1.8 dB quieter than any measured
+        of a 5 deg table (a generated spiky table's) became a band 1.8 dB quieter than any measured
         value, where the table is loudest.  (Opened on the samples joined by straight
-        lines instead, a spike on a loud beam lost its 0.25 dB band too, and corpus-17's
-        plan came out 26.5 km longer, its objective 2.41 against 2.21; corpus-39 lost.)"""
+        lines instead, a spike on a loud beam lost its 0.25 dB band too, and a generated loud-beam table's
+        plan came out 26.5 km longer, its objective 2.41 against 2.21; a generated loud-beam table lost.)"""
         from scipy.ndimage import maximum_filter1d, minimum_filter1d
         az = np.arange(0.0, 360.0, step_deg)
         size = max(int(round(width_deg / step_deg)), 1)

@@ -36,7 +36,7 @@ def continue_to_full_rules(build: Callable[..., ocp.Problem], solve, guess, ends
     steps = []
     # The quiet-sector step is a problem of its own: the same NLP with the Pd rows left
     # unbounded took 3x the iterations on Scenario 1 (185 against 66).
-    # Rough: its plan only starts the full solve, which finishes the objective (corpus-30's
+    # Rough: its plan only starts the full solve, which finishes the objective (a generated spiky table's
     # sectors step took 440 iterations, 64 s, to take its objective from 1 % above its
     # optimum to it).
     shaped = solve(build(p_low=1.0, end_windows=windows), guess, "sectors", rough=True)
@@ -66,12 +66,12 @@ def continue_to_full_rules(build: Callable[..., ocp.Problem], solve, guess, ends
                                                                  stealth_pd_bound(level))}))
             if not relaxed.success:
                 # The next level is tighter, from the same start: a harder problem
-                # (corpus-25: 0.5 stalled after 38 s, then 0.3 ran 37 s to the budget's end).
+                # (a generated closed fence: 0.5 stalled after 38 s, then 0.3 ran 37 s to the budget's end).
                 break
             guess = relaxed
             steps.append(f"p_low relaxed to {level:.2g}")
         # From the sectors plan again, the same NLP retraced the failed run to its
-        # iteration (corpus-20: 295 iterations both times, 19 s).
+        # iteration (a generated no-quiet-sector table: 295 iterations both times, 19 s).
         if guess is not start:
             full = solve(problem, guess, "full solve", reuse=full)
     if full.success:

@@ -2,7 +2,7 @@
 
 The whole route's NLP holds every leg's phases at once: its hardest leg sets how long
 every step of it takes, and one candidate schedule failing anywhere fails the route
-(corpus-01: no plan in 600 s; corpus-12: lost).  Each leg is planned on its own
+(two generated loops: no plan in 600 s, and lost).  Each leg is planned on its own
 instead, starting where the last one ended (its whole state, and the time since its
 last detection as ``lead_in_s``), so a leg's trouble is that leg's and its candidates
 are tried for it alone.  The legs' plans joined are then solved as one route (the time,
@@ -113,7 +113,7 @@ def plan_by_legs(session: PlannerSession,
     legs: list[Plan] = []
     for k in range(n):
         # Nothing is kept back for the joined solve: the legs joined are a plan already
-        # (corpus-01's third leg needed all that was left; the solve had 34 s then).
+        # (a generated loop's third leg needed all that was left; the solve had 34 s then).
         left = session.remaining_s()
         if left <= 0:
             raise PlanningError(f"planning by legs: the budget ran out before leg {k + 1}")
@@ -143,9 +143,9 @@ def join(session: PlannerSession, legs: list[Plan]) -> Plan:
     """The legs' plans as one schedule and one point of the whole route's NLP, solved from
     there and verified; the joined legs themselves, verified as one, when that solve fails
     or its plan loses (refined only when the joined legs lose too: a won plan is at hand,
-    and corpus-04's refinement of a lost joined solve took 100 s)."""
+    and a generated near-coverage target's refinement of a lost joined solve took 100 s)."""
     # A leg whose no-rules plan won is one free phase: held in stealth in the whole route,
-    # where it kept p_low, or the joined solve takes it into coverage (corpus-04).
+    # where it kept p_low, or the joined solve takes it into coverage (a generated near-coverage target).
     schedule = Schedule([dataclasses.replace(ph, leg=k, kind=PhaseKind.STEALTH
                                              if ph.kind == PhaseKind.FREE else ph.kind)
                          for k, p in enumerate(legs) for ph in p.schedule.phases])
@@ -190,8 +190,8 @@ def join(session: PlannerSession, legs: list[Plan]) -> Plan:
 
 def _on_meshes(problem: ocp.Problem, legs: list[Plan]) -> ocp.Problem:
     """``problem`` on the legs' own meshes, so that the joined legs laid out on it are
-    their verified polynomials (on other nodes, corpus-37's climbing last leg, flown open
-    loop, stalled)."""
+    their verified polynomials (on other nodes, a generated near-coverage target's
+    climbing last leg, flown open loop, stalled)."""
     meshes = [ph.mesh for p in legs for ph in p.result.transcription.problem.phases]
     return dataclasses.replace(problem, phases=tuple(
         dataclasses.replace(ph, mesh=m) for ph, m in zip(problem.phases, meshes, strict=True)))

@@ -29,7 +29,7 @@ def refine(session: PlannerSession, plan: Plan) -> Plan:
     rule = ocp.Refinement(tolerance=DYNAMICS_TOLERANCE, min_nodes=6,
                           max_nodes=max(session.scenario.solver.nodes_per_phase, 8))
     # Mended first: a stray crossing moves with each finer mesh rather than going
-    # (corpus-33 lost after three rounds, its track 15.3, 15.1 and 15.0 s long;
+    # (a generated layout lost after three rounds, its track 15.3, 15.1 and 15.0 s long;
     # mended first it won in 126 s of its 180).
     plan = _mend_rounds(session, plan)
     for round_no in range(1, session.scenario.solver.mesh_max_rounds + 1):
@@ -55,7 +55,7 @@ def _mend_rounds(session: PlannerSession, plan: Plan) -> Plan:
         mended = None if plan.won else _mend_stray_crossings(session, plan)
         if mended is None:
             return plan
-        # Started cold: warm, corpus-25's mended re-solve converged to a losing plan
+        # Started cold: warm, a generated closed fence's mended re-solve converged to a losing plan
         # in 533 iterations, where cold it won in 407.
         fixed = _resolve(session, plan, *mended, f"mend round {round_no}",
                               f"stray peak crossings mended (round {round_no})",
@@ -69,7 +69,7 @@ def _mend_rounds(session: PlannerSession, plan: Plan) -> Plan:
 def _resolve(session: PlannerSession, plan: Plan, schedule: Schedule, problem: ocp.Problem, guess,
              label: str, step: str, warm: bool) -> Plan | None:
     """``problem`` solved from ``guess`` and verified; None when the solve fails or
-    the budget is spent (the plan at hand is kept: corpus-12's lost plan was dropped
+    the budget is spent (the plan at hand is kept: a generated loop's lost plan was dropped
     for "no plan" when a mend round found the budget spent)."""
     session.reporter.stage(label)
     try:
@@ -95,7 +95,7 @@ def _mend_stray_crossings(session: PlannerSession, plan: Plan):
         return None
     schedule, new_ends = mended
     # The plan is a polynomial on each interval of its mesh, kinked at the breaks:
-    # sampled and re-interpolated it is no solution any more (corpus-12's started at
+    # sampled and re-interpolated it is no solution any more (a generated loop's started at
     # a primal infeasibility of 0.6, 3.6 on a new uniform mesh, against 1e-3 as it
     # is), so the new phases keep its breaks and nodes and start from it at them.
     old = [(ph.t0 + a * (ph.tf - ph.t0), ph.t0 + b * (ph.tf - ph.t0), n)

@@ -227,7 +227,7 @@ def _first_plan(session: PlannerSession, opts: Options, no_rules: ocp.Result,
     if legs is None:
         return whole
     if whole is not None and whole.won and not legs.done():
-        # Waited for, it took corpus-04 from 14 s to 134 s for the same plan.
+        # Waited for, it took a generated near-coverage target from 14 s to 134 s for the same plan.
         legs.close()
         session.reporter.note("the plan as one route won first: planning by legs stopped")
         return whole

@@ -299,19 +299,20 @@ def search_order(profile: Profile, crossings: list[Crossing], arcs, p_low: float
                              "shallow excursion(s) held")[0]
         # A held skim should cost a small turn.  Where the held arcs leave the nose no
         # heading along the guess, and miss by more than the proposal's arcs do, the path
-        # itself must move, and the proposal goes first: on corpus-30 and corpus-25 the
-        # held sectors missed by 21.6 and 16.1 deg (the proposal's by 6.3 and 3.2), and
-        # their sectors steps stalled after 68 s and 31 s of a 180 s budget; where held
+        # itself must move, and the proposal goes first: on a generated spiky table and a
+        # generated closed fence the held sectors missed by 21.6 and 16.1 deg (the
+        # proposal's by 6.3 and 3.2), and their sectors steps stalled after 68 s and 31 s
+        # of a 180 s budget; where held
         # candidates won (five fences and loops) they missed by at most 0.5 deg.
         first = misfit(holding) <= max(0.0, misfit(order[0]))
         order.insert(0 if first else 1, holding)
     turn = turned_candidate(profile, held, arcs, p_low, t_exposure, t_loss)
     # Laid out in phases, a radar gets its sector for the whole phase, where the search
     # freed it away from its peak's reach: the candidate goes only when its phases fit.
-    # Second: on Scenario 2 and corpus-34 a first candidate failing the test still won,
+    # Second: on Scenario 2 and a generated loop a first candidate failing the test still won,
     # nearer the optimum (the path moves, and the sight lines with it).  First when no
     # turn could fly the guess's own crossings and the first candidate's phases fail the
-    # test as well (corpus-33's stalled for 120 s of its 180 s).
+    # test as well (a generated layout's stalled for 120 s of its 180 s).
     if turn is not None and misfit(turn) <= 0.0:
         lead = turn.regrouped and misfit(order[0]) > 0.0
         order.insert(0 if lead else 1, turn)
@@ -481,7 +482,7 @@ def mend_stray_crossings(schedule: Schedule, ends: list[float], flown, arcs, p_l
     aspect = np.radians(azimuth_deg)
     arc = arc_index(aspect, arcs)
     # A radar is to blame where its aspect is on a peak and the network sees more than
-    # p_low while the other radars alone would not: on corpus-30's plan a peak gave its
+    # p_low while the other radars alone would not: on a generated spiky table's plan a peak gave its
     # radar 0.17 and another radar's quiet aspect 0.045, 0.21 together.
     network = network_pd(pd)
     others = np.array([network_pd(np.delete(pd, r, axis=0)) for r in range(pd.shape[0])])

@@ -42,7 +42,7 @@ def no_rules_restart(session: PlannerSession, free: Schedule, direct: ocp.Result
 
     With the peaks, the stealth-Pd term has a bump wherever a node sees a radar on a
     peak, and the solve from straight legs settles among the local optima of where
-    the nodes fall: on corpus-01 at 2.60, against 2.32 from the peak-free optimum.
+    the nodes fall: on a generated loop at 2.60, against 2.32 from the peak-free optimum.
     """
     quiet = session.world.quiet_rcs()
     if quiet == session.world.rcs or not session.weights.get("stealth_pd", 0.0):

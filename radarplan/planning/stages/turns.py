@@ -306,7 +306,7 @@ def turned(profile: Profile, crossings, arcs, p_low: float, relevant_fraction: f
     with them) that a turn can fly, the crossings that happen, each radar's arc at the
     start and whether they were regrouped; or None.  The crossings are each radar's in
     ``crossings`` up to its first that no window took (it holds its arc from there), and
-    any the guess never makes but a window needs (``_Regrouping``): corpus-33's guess
+    any the guess never makes but a window needs (``_Regrouping``): a generated layout's guess
     keeps two radars 3 deg apart on either side of a peak for a minute, and skims
     another's 180 deg peak while the radars in reach spread over more than one arc.
 
