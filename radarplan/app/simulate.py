@@ -26,9 +26,9 @@ from radarplan.physics.models.radar import network_pd
 from radarplan.physics.world import World, build_world
 from radarplan.planning.stages.corridor import sampled, stealth_path
 from radarplan.planning.stages.formulation import plan_controls
-from radarplan.planning.stages.horizon import HorizonPlanner
 from radarplan.planning.stages.legs import shifted, start_at
 from radarplan.planning.stages.pipeline import Options, Plan, PlanningError, Reporter, plan
+from radarplan.planning.stages.receding import HorizonPlanner
 from radarplan.planning.stages.types import PhasePlan, Sampled, Schedule
 from radarplan.planning.verify import (
     FlightPhase,

@@ -1,6 +1,6 @@
 """A result on the map: KML (Google Earth), GeoJSON (QGIS) and CZML (Cesium).
 
-Every format carries the same content, gathered once in a ``Mission``: the time-tagged
+Every format carries the same content, gathered once in a ``MapContent``: the time-tagged
 track, its exposure stretches (Pd above p_low), the route points, the radars, and each
 radar's coverage (its own Pd above p_low at the quietest aspect) as polygons at a few
 altitudes, drawn from the world's exact detection (horizon and terrain included).  Positions are
@@ -35,7 +35,7 @@ Ring = list[tuple[float, float, float]]   # (lon, lat, alt) around a polygon
 
 
 @dataclass
-class Mission:
+class MapContent:
     name: str
     start_utc: datetime
     t_s: np.ndarray
@@ -53,7 +53,7 @@ class Mission:
 
 
 def mission_of(tr: Trajectory, scenario: Scenario, world: World, start_utc: datetime,
-               altitudes_m: list[float] | None = None) -> Mission:
+               altitudes_m: list[float] | None = None) -> MapContent:
     if scenario.origin is None:
         raise ExportError(f"scenario {scenario.name!r} has no origin: map formats need one "
                           "(origin: {lat_deg: ..., lon_deg: ...})")
@@ -79,7 +79,7 @@ def mission_of(tr: Trajectory, scenario: Scenario, world: World, start_utc: date
     for a in altitudes_m:
         for name, polygons in _coverage(world, scenario, frame, x, y, a).items():
             coverage[(name, a)] = polygons
-    return Mission(scenario.name, start_utc, tr.t, lon, lat, h, exposures, route, radars,
+    return MapContent(scenario.name, start_utc, tr.t, lon, lat, h, exposures, route, radars,
                    coverage)
 
 
@@ -113,7 +113,7 @@ def _coverage(world: World, scenario: Scenario, frame: LocalFrame, x, y,
     return out
 
 
-def write(mission: Mission, fmt: str, path: Path) -> None:
+def write(mission: MapContent, fmt: str, path: Path) -> None:
     WRITERS[fmt](mission, path)
 
 
@@ -121,7 +121,7 @@ def _iso(when: datetime) -> str:
     return when.strftime("%Y-%m-%dT%H:%M:%S.%f")[:-3] + "Z"
 
 
-def _kml(m: Mission, path: Path) -> None:
+def _kml(m: MapContent, path: Path) -> None:
     import simplekml
 
     kml = simplekml.Kml(name=m.name)
@@ -156,7 +156,7 @@ def _kml(m: Mission, path: Path) -> None:
     kml.save(str(path))
 
 
-def _geojson(m: Mission, path: Path) -> None:
+def _geojson(m: MapContent, path: Path) -> None:
     def line(a: int, b: int) -> list:
         return [[float(m.lon[i]), float(m.lat[i]), float(m.alt_m[i])] for i in range(a, b)]
 
@@ -190,7 +190,7 @@ def _closed(ring: Ring) -> Ring:
     return ring if ring[0] == ring[-1] else [*ring, ring[0]]
 
 
-def _czml(m: Mission, path: Path) -> None:
+def _czml(m: MapContent, path: Path) -> None:
     from czml3 import (
         Clock,
         Color,
@@ -259,4 +259,4 @@ def _czml(m: Mission, path: Path) -> None:
 # One writer for each of formats.MAP_FORMATS.
 WRITERS = {"kml": _kml, "geojson": _geojson, "czml": _czml}
 
-__all__ = ["ExportError", "Mission", "WRITERS", "mission_of", "write"]
+__all__ = ["ExportError", "MapContent", "WRITERS", "mission_of", "write"]

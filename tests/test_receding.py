@@ -11,7 +11,7 @@ from radarplan.inputs.loader import load_scenario
 from radarplan.physics.models.radar import Radar
 from radarplan.physics.world import build_world
 from radarplan.planning.stages.formulation import plan_controls
-from radarplan.planning.stages.horizon import HorizonPlanner
+from radarplan.planning.stages.receding import HorizonPlanner
 from radarplan.planning.stages.types import Sampled
 
 SMALL = ROOT / "tests" / "data" / "small_crossing.yaml"
