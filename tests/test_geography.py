@@ -363,6 +363,9 @@ def test_exported_coverage_is_the_radar_equations_disc(tmp_path):
         expected = math.sqrt(10e3**2 - (alt - h0) ** 2)
         assert np.median(radius) == pytest.approx(expected, rel=0.01)
         assert max(radius) < 1.03 * expected and min(radius) > 0.97 * expected
+        # RFC 7946 3.1.6: an exterior ring runs counter-clockwise (shoelace area > 0).
+        lon, lat = np.array(rings[0])[:, 0], np.array(rings[0])[:, 1]
+        assert np.sum(lon[:-1] * lat[1:] - lon[1:] * lat[:-1]) > 0
 
 
 def test_export_needs_an_origin(tmp_path):

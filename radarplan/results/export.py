@@ -104,13 +104,21 @@ def _coverage(world: World, scenario: Scenario, frame: LocalFrame, x, y,
         polygons = []
         for points, offsets in zip(*gen.filled(scenario.game.p_low, 2.0), strict=True):
             rings = []
-            for a, b in zip(offsets[:-1], offsets[1:], strict=True):
+            for k, (a, b) in enumerate(zip(offsets[:-1], offsets[1:], strict=True)):
                 lat, lon = frame.to_geodetic(points[a:b, 0], points[a:b, 1])
+                # RFC 7946 and KML: the outer ring counter-clockwise, holes clockwise.
+                if (_signed_area(lon, lat) > 0) != (k == 0):
+                    lon, lat = lon[::-1], lat[::-1]
                 rings.append([(float(lo), float(la), float(altitude_m)) for lo, la in
                               zip(lon, lat, strict=True)])
             polygons.append(rings)
         out[spec.name] = polygons
     return out
+
+
+def _signed_area(x: np.ndarray, y: np.ndarray) -> float:
+    """Twice the shoelace area: positive for a counter-clockwise ring."""
+    return float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
 
 
 def write(mission: MapContent, fmt: str, path: Path) -> None:
