@@ -354,6 +354,44 @@ def _weight_grid(items: list[str]) -> dict[str, list[float]]:
     return values
 
 
+def _sweep_in_processes(scenario: Path, weights: list[dict], output: Path, jobs: int,
+                        timeout_s: float | None, dask: str | None) -> list:
+    """Each point its own ``radarplan solve`` (in worker threads' processes, or on Dask)."""
+    import json
+
+    from radarplan.app.batch import run_one
+    from radarplan.app.sweep import SweepPoint, label
+
+    def job(w, submit=None):
+        sets = ["objective.preset=null", f"objective.weights={json.dumps(w)}"]
+        args = (scenario, output / label(w), timeout_s, sets)
+        return submit(run_one, *args) if submit else run_one(*args, jobs)
+
+    if dask:
+        from distributed import Client
+        with Client(dask, timeout=30) as client:
+            results = [f.result() for f in [job(w, client.submit) for w in weights]]
+    else:
+        from concurrent.futures import ThreadPoolExecutor
+
+        from radarplan.app.batch import end_children
+        with interruptible(on_signal=end_children), \
+                ThreadPoolExecutor(max_workers=jobs) as pool:
+            results = list(pool.map(job, weights))
+        if STOP.is_set():
+            _say(err, "sweep: interrupted; the solves running were ended")
+            raise typer.Exit(exit_code())
+    points = []
+    for w, r in zip(weights, results, strict=True):
+        path = output / label(w) / "summary.json"
+        if r.verdict != "none" and path.exists():
+            d = json.loads(path.read_text())
+            points.append(SweepPoint(w, r.verdict, d["objective"]["terms"]))
+        else:
+            points.append(SweepPoint(w, "none", message=r.message))
+    return points
+
+
 @app.command()
 def sweep(
     scenario: Path = typer.Argument(..., help="Scenario YAML file."),
@@ -370,10 +408,8 @@ def sweep(
 ):
     """Solve a grid of objective weights; write sweep.csv, sweep.md and a Pareto-front
     figure with the dominated plans marked."""
-    import json
 
-    from radarplan.app.batch import run_one
-    from radarplan.app.sweep import SweepPoint, grid, label, mark_dominated, run_sequential, write
+    from radarplan.app.sweep import grid, mark_dominated, run_sequential, write
     from radarplan.physics.world import build_world
 
     values = _weight_grid(weight or ["time=0,1", "stealth_pd=0,1", "fuel=1"])
@@ -392,33 +428,7 @@ def sweep(
             _say(err, "sweep: interrupted")
             raise typer.Exit(exit_code()) from None
     else:
-        def job(w, submit=None):
-            sets = ["objective.preset=null", f"objective.weights={json.dumps(w)}"]
-            args = (scenario, output / label(w), timeout_s, sets)
-            return submit(run_one, *args) if submit else run_one(*args, jobs)
-
-        if dask:
-            from distributed import Client
-            with Client(dask, timeout=30) as client:
-                results = [f.result() for f in [job(w, client.submit) for w in weights]]
-        else:
-            from concurrent.futures import ThreadPoolExecutor
-
-            from radarplan.app.batch import end_children
-            with interruptible(on_signal=end_children), \
-                    ThreadPoolExecutor(max_workers=jobs) as pool:
-                results = list(pool.map(job, weights))
-            if STOP.is_set():
-                _say(err, "sweep: interrupted; the solves running were ended")
-                raise typer.Exit(exit_code())
-        points = []
-        for w, r in zip(weights, results, strict=True):
-            path = output / label(w) / "summary.json"
-            if r.verdict != "none" and path.exists():
-                d = json.loads(path.read_text())
-                points.append(SweepPoint(w, r.verdict, d["objective"]["terms"]))
-            else:
-                points.append(SweepPoint(w, "none", message=r.message))
+        points = _sweep_in_processes(scenario, weights, output, jobs, timeout_s, dask)
     mark_dominated(points)
     for path in write(points, output, s.name):
         _say(out, f"wrote {path}")
@@ -706,6 +716,12 @@ def _mission_command(scenario_path: Path, s, output: Path, quiet: bool, no_plots
             raise typer.Exit(EXIT_BAD_INPUT) from None
     finally:
         lock.close()
+    _print_mission(mission, s, data, scenario_path, output, quiet)
+    raise typer.Exit(EXIT_WON if mission.verdict.won else EXIT_LOST)
+
+
+def _print_mission(mission, s, data: dict, scenario_path: Path, output: Path,
+                   quiet: bool) -> None:
     for warning in mission.warnings:
         _say(err, f"{scenario_path}: warning: {warning}")
     v = mission.verdict
@@ -722,7 +738,6 @@ def _mission_command(scenario_path: Path, s, output: Path, quiet: bool, no_plots
               f"{count(v.n_exposures, 'exposure')} (longest {v.max_exposure_s:.1f} s)")
     if not quiet:
         _say(out, f"wrote {output}")
-    raise typer.Exit(EXIT_WON if v.won else EXIT_LOST)
 
 
 @app.command()
@@ -751,9 +766,7 @@ def solve(
     import json
 
     from radarplan.inputs.objective import complete
-    from radarplan.physics.world import build_world
-    from radarplan.planning.stages.feasibility import InfeasibleScenario, check
-    from radarplan.planning.stages.pipeline import Options, PlanningError, plan
+    from radarplan.planning.stages.pipeline import Options
     from radarplan.results.writer import OutputError, claim, summary
 
     def fail(code: int, message: str):
@@ -772,22 +785,12 @@ def solve(
     except OutputError as exc:
         fail(EXIT_BAD_INPUT, str(exc))
     try:
-        world = build_world(s)
-        weights = complete(PRESETS[objective]) if objective else None
-        try:
-            check(s, world)
-            reporter = QuietReporter() if quiet or as_json else LiveReporter(err, verbose)
-            with interruptible(), reporter, casadi_warnings_kept([], show=verbose):
-                result = plan(s, world, Options(rules=not no_radar_rules, weights=weights,
-                                                candidate_budget=candidates, reporter=reporter))
-        except Interrupted:
-            fail(exit_code(), f"{scenario}: interrupted; nothing written")
-        except InfeasibleScenario as exc:
-            fail(EXIT_NO_PLAN, f"{scenario}: infeasible, no plan can win: {exc}")
-        except PlanningError as exc:
-            fail(EXIT_NO_PLAN, f"{scenario}: {exc}")
-        except Exception as exc:  # noqa: BLE001 - one line, not a traceback, for any failure
-            fail(EXIT_NO_PLAN, f"{scenario}: {internal_error(exc)}")
+        options = Options(rules=not no_radar_rules,
+                          weights=complete(PRESETS[objective]) if objective else None,
+                          candidate_budget=candidates,
+                          reporter=QuietReporter() if quiet or as_json
+                          else LiveReporter(err, verbose))
+        result = _plan_or_fail(s, scenario, options, verbose, fail)
         data = summary(result, scenario, overrides)
         problems = _write_result(result, output, data, not no_plots, fail)
     finally:
@@ -796,6 +799,27 @@ def solve(
         _say(err, f"{output}: {problem}")
     _print_outcome(result, data, output, as_json, quiet, no_plots)
     raise typer.Exit(EXIT_WON if result.verdict.won else EXIT_LOST)
+
+
+def _plan_or_fail(s, scenario: Path, options, verbose: bool, fail):
+    """The proofs, then the plan; any failure is ``fail``'s one line and exit code."""
+    from radarplan.physics.world import build_world
+    from radarplan.planning.stages.feasibility import InfeasibleScenario, check
+    from radarplan.planning.stages.pipeline import PlanningError, plan
+
+    try:
+        world = build_world(s)
+        check(s, world)
+        with interruptible(), options.reporter, casadi_warnings_kept([], show=verbose):
+            return plan(s, world, options)
+    except Interrupted:
+        fail(exit_code(), f"{scenario}: interrupted; nothing written")
+    except InfeasibleScenario as exc:
+        fail(EXIT_NO_PLAN, f"{scenario}: infeasible, no plan can win: {exc}")
+    except PlanningError as exc:
+        fail(EXIT_NO_PLAN, f"{scenario}: {exc}")
+    except Exception as exc:  # noqa: BLE001 - one line, not a traceback, for any failure
+        fail(EXIT_NO_PLAN, f"{scenario}: {internal_error(exc)}")
 
 
 def _write_result(result, output: Path, data: dict, figures: bool, fail) -> list[str]:
