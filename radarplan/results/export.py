@@ -204,10 +204,8 @@ def _czml(m: MapContent, path: Path) -> None:
         Color,
         Document,
         Label,
-        Material,
         Packet,
         Point,
-        Polygon,
         Polyline,
         Position,
         PositionList,
@@ -215,7 +213,7 @@ def _czml(m: MapContent, path: Path) -> None:
         TimeInterval,
     )
     from czml3 import Path as CzmlPath
-    from czml3.properties import PolylineMaterial, PositionListOfLists
+    from czml3.properties import PolylineMaterial
 
     def colour(rgb, alpha=255):
         return SolidColorMaterial(color=Color(rgba=[*rgb, alpha]))
@@ -250,6 +248,15 @@ def _czml(m: MapContent, path: Path) -> None:
                                   position=Position(cartographicDegrees=[lon, lat, alt]),
                                   point=Point(pixelSize=10 if kind == "radar" else 7),
                                   label=Label(text=name)))
+    packets += _czml_coverage(m, colour(RED, 60))
+    path.write_text(Document(packets=packets).dumps())
+
+
+def _czml_coverage(m: MapContent, fill) -> list:
+    from czml3 import Material, Packet, Polygon, PositionList
+    from czml3.properties import PositionListOfLists
+
+    packets = []
     for (radar, alt), polygons in m.coverage.items():
         for j, rings in enumerate(polygons):
             outer = [v for p in rings[0] for v in p]
@@ -257,11 +264,10 @@ def _czml(m: MapContent, path: Path) -> None:
             polygon = Polygon(positions=PositionList(cartographicDegrees=outer),
                               holes=PositionListOfLists(cartographicDegrees=holes)
                               if holes else None,
-                              material=Material(solidColor=colour(RED, 60)),
-                              perPositionHeight=True)
+                              material=Material(solidColor=fill), perPositionHeight=True)
             packets.append(Packet(id=f"coverage-{radar}-{alt:.0f}m-{j}",
                                   name=f"{radar}: coverage at {alt:.0f} m", polygon=polygon))
-    path.write_text(Document(packets=packets).dumps())
+    return packets
 
 
 # One writer for each of formats.MAP_FORMATS.

@@ -188,7 +188,14 @@ def placed(exposures: list[Exposure], crossings: list[Crossing], t_exposure: flo
     k = int(np.argmin(cost[-1]))
     if not np.isfinite(cost[-1, k]):
         return items   # no room for them all t_loss apart: the layout drops what does not fit
-    out, i = [], n - 1
+    return _windows_chosen(items, start_of, best_at, ends, k, (lo, hi, cap), t_loss, leg_ends)
+
+
+def _windows_chosen(items, start_of, best_at, ends, k, spans, t_loss, leg_ends):
+    """The placement's groups read back from its tables, from the last window ending at
+    ``ends[k]`` to the first."""
+    lo, hi, cap = spans
+    out, i = [], len(items) - 1
     while i >= 0:
         j = int(start_of[i, k])
         group = items[j:i + 1]

@@ -346,11 +346,17 @@ def turned(profile: Profile, crossings, arcs, p_low: float, relevant_fraction: f
             break
     if found is None:
         return None
-    _, windows, ptr, search, arc = found
-    # Each radar's crossings up to its first that no window took.
-    kept = sorted(i for r, seq in enumerate(search.seq)
-                  for i in seq[:search.next_needing(ptr, r, profile.t.size)[1]])
-    happen = [search.crossings[i] for i in kept]
+    _, windows, ptr, way, arc = found
+    out, happen = _windows_taken(way, windows, ptr, profile.t.size)
+    return out, happen, arc, way is regroup
+
+
+def _windows_taken(way, windows, ptr, samples: int):
+    """The windows with their crossings as indices into the crossings that happen: each
+    radar's up to its first that no window took, then those a window adds."""
+    kept = sorted(i for r, seq in enumerate(way.seq)
+                  for i in seq[:way.next_needing(ptr, r, samples)[1]])
+    happen = [way.crossings[i] for i in kept]
     index = {old: new for new, old in enumerate(kept)}
     out = []
     for a, b, taken in windows:
@@ -362,4 +368,4 @@ def turned(profile: Profile, crossings, arcs, p_low: float, relevant_fraction: f
             else:
                 ids.append(index[c])
         out.append((a, b, tuple(ids)))
-    return out, happen, arc, search is regroup
+    return out, happen
