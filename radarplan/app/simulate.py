@@ -277,23 +277,13 @@ def _manoeuvre(known: Scenario, world_known: World, flown: list[Flown], original
     (with the flight so far) within ``deadline``; its record, and the manoeuvre if flown."""
     reporter.stage(f"horizon manoeuvre at {start:.1f} s ({event} appeared at {appear:g} s)")
     t0 = time.perf_counter()
-    game = known.game
     current = flown[-1]
-    track, _, _ = stitch(known, world_known, flown)
-    so_far = track.t <= start
-    detections = exposure_intervals(track.t[so_far], track.pd_network[so_far], game.p_low)
-    held = radar_tracks(detections, game.t_loss_s)
-    x0 = np.array([np.interp(start, track.t, row) for row in track.x])
-    running = held[-1] if held and world_known.detect(x0[:, None]).pd_network[0] > game.p_low \
-        else None
-    lead_max = 0.0 if running is None else game.t_exposure_s - (start - running[0]) - LEAD_MARGIN_S
+    x0, running, lead_max, lead_in = _situation(known, world_known, flown, start)
     record = Replan(f"{event} (horizon)", appear, start, 0.0, 0, "none", False)
     if running is not None and lead_max <= 0.0:
         record.note = (f"a track held since {running[0]:.1f} s cannot end within t_exposure "
                        "by then: no manoeuvre")
         return record, None
-    ended = [b for a, b in detections if b < start]
-    lead_in = max(game.t_loss_s - (start - ended[-1]), 0.0) if ended else 0.0
     course = _course(known, world_known, current, start, x0, known_at(known, appear))
     leg = _leg_at(current, start)
     weights = current.plan.weights
@@ -337,6 +327,24 @@ def _manoeuvre(known: Scenario, world_known: World, flown: list[Flown], original
     record.note = _join(record.note, "swept the threat across an RCS peak" if m.swept
                         else "stealthy throughout")
     return record, move
+
+
+def _situation(known: Scenario, world_known: World, flown: list[Flown], start: float):
+    """Where the flight is at ``start`` and what holds it: the state, the track running
+    then (or None), how long an exposure may still last, and how long since the last
+    detection ended counts toward t_loss."""
+    game = known.game
+    track, _, _ = stitch(known, world_known, flown)
+    so_far = track.t <= start
+    detections = exposure_intervals(track.t[so_far], track.pd_network[so_far], game.p_low)
+    held = radar_tracks(detections, game.t_loss_s)
+    x0 = np.array([np.interp(start, track.t, row) for row in track.x])
+    running = held[-1] if held and world_known.detect(x0[:, None]).pd_network[0] > game.p_low \
+        else None
+    lead_max = 0.0 if running is None else game.t_exposure_s - (start - running[0]) - LEAD_MARGIN_S
+    ended = [b for a, b in detections if b < start]
+    lead_in = max(game.t_loss_s - (start - ended[-1]), 0.0) if ended else 0.0
+    return x0, running, lead_max, lead_in
 
 
 def _course(known: Scenario, world_known: World, current: Flown, start: float,
@@ -535,25 +543,11 @@ def _replan(scenario: Scenario, world_all: World, flown: list[Flown], event: str
     scenario = known_scenario(scenario, appear)
     world_all = world_of(scenario)
     due = appear if offline else appear + scenario.replan.deadline_s if at_s is None else at_s
-    start, note = due, ""
-    track, _, _ = stitch(scenario, world_all, flown)
-    detections = exposure_intervals(track.t, track.pd_network, scenario.game.p_low)
-    # A detection the current plan flies into on its own (one of its exposures, within
-    # t_exposure) is left to it; one the new threats make is the re-plan's to end.
-    older = np.array([1.0] * len(scenario.radars) + [float(th.appears_at_s < appear)
-                                                     for th in scenario.threats])
-    own = exposure_intervals(track.t, network_pd(track.pd * older[:, None]),
-                             scenario.game.p_low)
-    inside = [b for a, b in own if a <= start <= b]
-    if inside:
-        start = inside[0] + AFTER_DETECTION_S
-        note = f"waited for the detection running at {due:.1f} s to end"
+    start, note, lead_in = _replan_start(scenario, world_all, flown, appear, due)
     current = flown[-1]
     if start >= _end_s(current) - 1.0:
         return Replan(event, appear, start, 0.0, 0, "none", False,
                       "the mission ends before a re-plan could take over"), None
-    last_end = max((b for a, b in detections if b <= start), default=None)
-    lead_in = 0.0 if last_end is None else max(scenario.game.t_loss_s - (start - last_end), 0.0)
     rest, first_leg = remainder(scenario, current, start, known_at(scenario, appear))
     if not offline:
         # A re-plan later than the deadline is not flown: it gets no more time than that;
@@ -599,6 +593,28 @@ def _replan(scenario: Scenario, world_all: World, flown: list[Flown], event: str
         return record, None
     record.adopted = True
     return record, adopted
+
+
+def _replan_start(scenario: Scenario, world_all: World, flown: list[Flown], appear: float,
+                  due: float) -> tuple[float, str, float]:
+    """When a re-plan due at ``due`` takes over (after a detection the new threats make
+    has ended), why so, and how long since the last detection counts toward t_loss."""
+    start, note = due, ""
+    track, _, _ = stitch(scenario, world_all, flown)
+    detections = exposure_intervals(track.t, track.pd_network, scenario.game.p_low)
+    # A detection the current plan flies into on its own (one of its exposures, within
+    # t_exposure) is left to it; one the new threats make is the re-plan's to end.
+    older = np.array([1.0] * len(scenario.radars) + [float(th.appears_at_s < appear)
+                                                     for th in scenario.threats])
+    own = exposure_intervals(track.t, network_pd(track.pd * older[:, None]),
+                             scenario.game.p_low)
+    inside = [b for a, b in own if a <= start <= b]
+    if inside:
+        start = inside[0] + AFTER_DETECTION_S
+        note = f"waited for the detection running at {due:.1f} s to end"
+    last_end = max((b for a, b in detections if b <= start), default=None)
+    lead_in = 0.0 if last_end is None else max(scenario.game.t_loss_s - (start - last_end), 0.0)
+    return start, note, lead_in
 
 
 def _join(a: str, b: str) -> str:
