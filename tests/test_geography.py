@@ -376,6 +376,22 @@ def test_export_needs_an_origin(tmp_path):
     lines = [ln for ln in r.output.splitlines() if ln.strip()]
     assert r.exit_code == 2 and len(lines) == 1 and "has no origin" in lines[0]
     assert not (tmp_path / "x").exists()
+    # Placed with --origin: A, 30 km west of the origin, lies 30 km from it, due west.
+    from radarplan.inputs.geodesy import geodesic_m
+
+    path = tmp_path / "placed.geojson"
+    r = runner.invoke(app, ["export", str(out), "--format", "geojson", "-o", str(path),
+                            "--origin", "46.0,8.0"])
+    assert r.exit_code == 0, r.output
+    a = next(f for f in json.loads(path.read_text())["features"]
+             if f["properties"]["kind"] == "route_point" and f["properties"]["name"] == "A")
+    lon, lat, _ = a["geometry"]["coordinates"]
+    assert geodesic_m(46.0, 8.0, lat, lon) == pytest.approx(30e3, rel=2e-3)
+    assert lon < 8.0 and lat == pytest.approx(46.0, abs=0.01)
+    for bad in ("46", "95,8", "x,y"):
+        r = runner.invoke(app, ["export", str(out), "--format", "kml", "-o",
+                                str(tmp_path / "y"), "--origin", bad])
+        assert r.exit_code == 2 and "--origin: needs LAT,LON" in r.output, r.output
 
 
 def _own_network_pd(x, y, h, radars, range_m=5000.0, antenna_m=10.0):

@@ -232,6 +232,9 @@ def export(
                                   help="Coverage polygons at these altitudes, comma "
                                        "separated (default: the flight's lowest, median and "
                                        "highest)."),
+    origin: str = typer.Option(None, "--origin",
+                               help="LAT,LON in degrees (WGS84): where a result planned "
+                                    "without an origin lies on the globe."),
 ):
     """Write a result as a map: track, exposures, route, radars and coverage polygons."""
     from radarplan.common.files import FileProblem, check_target, write_atomic
@@ -257,7 +260,7 @@ def export(
             raise typer.Exit(EXIT_BAD_INPUT) from None
     # Nothing of the result being read is written over, whatever name leads to it.
     protected = [*opened.files, *(p for p in opened.folder.iterdir() if p.is_file())]
-    s = opened.scenario
+    s = opened.scenario if origin is None else _placed_or_exit(opened.scenario, origin)
     try:
         check_target(output, protected)
         mission = mission_of(opened.trajectory, s, build_world(s), start, levels)
@@ -272,6 +275,26 @@ def export(
         _say(err, f"{output}: cannot write ({exc.strerror or exc})")
         raise typer.Exit(EXIT_BAD_INPUT) from None
     _say(out, f"wrote {output}")
+
+
+def _placed_or_exit(s, origin: str):
+    """The scenario with the origin ``--origin`` gives it; one that has its own keeps it."""
+    from pydantic import ValidationError
+
+    from radarplan.inputs.scenario import Origin
+
+    try:
+        lat, lon = (float(v) for v in origin.split(","))
+        placed = Origin(lat_deg=lat, lon_deg=lon)
+    except (ValueError, ValidationError):
+        _say(err, f"--origin: needs LAT,LON in degrees, latitude -90..90 and longitude "
+                  f"-180..180 (got {literal(origin)})")
+        raise typer.Exit(EXIT_BAD_INPUT) from None
+    if s.origin is not None and (s.origin.lat_deg, s.origin.lon_deg) != (lat, lon):
+        _say(err, f"--origin: the result was planned with its origin at "
+                  f"{s.origin.lat_deg:g}, {s.origin.lon_deg:g}; it cannot be moved")
+        raise typer.Exit(EXIT_BAD_INPUT)
+    return s.model_copy(update={"origin": placed})
 
 
 @app.command()

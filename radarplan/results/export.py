@@ -56,7 +56,8 @@ def mission_of(tr: Trajectory, scenario: Scenario, world: World, start_utc: date
                altitudes_m: list[float] | None = None) -> MapContent:
     if scenario.origin is None:
         raise ExportError(f"scenario {scenario.name!r} has no origin: map formats need one "
-                          "(origin: {lat_deg: ..., lon_deg: ...})")
+                          "(give it with --origin LAT,LON, or origin: {lat_deg: ..., "
+                          "lon_deg: ...} in the scenario)")
     frame = scenario.origin.frame()
     x, y, h = tr["x_km"] * 1e3, tr["y_km"] * 1e3, tr["h_m"]
     lat, lon = frame.to_geodetic(x, y)
