@@ -254,3 +254,23 @@ def test_a_file_name_with_emoji_codes_prints_as_written(tmp_path):
 
 def test_short_help_option():
     assert runner.invoke(app, ["solve", "-h"]).exit_code == 0
+
+
+def test_casadi_warnings_are_dropped_and_the_rest_of_stderr_passes():
+    import io
+    import sys
+
+    from radarplan.common.quiet import casadi_warnings_hidden
+
+    old, sys.stderr = sys.stderr, io.StringIO()
+    try:
+        with casadi_warnings_hidden():
+            sys.stderr.write("CasADi - 2026-12-25 WARNING(\"solver:nlp_g failed: ")
+            sys.stderr.write("NaN detected for output g\")\n")
+            sys.stderr.write("[   1.0 s] sectors: iteration 3\n")
+        with casadi_warnings_hidden(show=True):
+            sys.stderr.write("CasADi - shown with -v\n")
+        seen = sys.stderr.getvalue()
+    finally:
+        sys.stderr = old
+    assert seen == "[   1.0 s] sectors: iteration 3\nCasADi - shown with -v\n"

@@ -16,7 +16,7 @@ from rich.table import Table
 from radarplan import __version__
 from radarplan.common.exit_codes import ExitCode
 from radarplan.common.interrupt import STOP, Interrupted, critical, exit_code, interruptible
-from radarplan.common.quiet import casadi_warnings_kept
+from radarplan.common.quiet import casadi_warnings_hidden
 from radarplan.common.text import count, literal
 from radarplan.inputs.objective import PRESETS, TERMS
 from radarplan.results.formats import FIGURE_FORMATS, MAP_FORMATS, choices_help
@@ -707,7 +707,7 @@ def _mission_command(scenario_path: Path, s, output: Path, quiet: bool, no_plots
     try:
         reporter = QuietReporter() if quiet else LiveReporter(err, verbose)
         try:
-            with interruptible(), reporter, casadi_warnings_kept([], show=verbose):
+            with interruptible(), reporter, casadi_warnings_hidden(show=verbose):
                 mission = run(reporter)
         except Interrupted:
             _say(err, f"{scenario_path}: interrupted; nothing written")
@@ -833,7 +833,7 @@ def _plan_or_fail(s, scenario: Path, options, verbose: bool, fail):
     try:
         world = build_world(s)
         check(s, world)
-        with interruptible(), options.reporter, casadi_warnings_kept([], show=verbose):
+        with interruptible(), options.reporter, casadi_warnings_hidden(show=verbose):
             return plan(s, world, options)
     except Interrupted:
         fail(exit_code(), f"{scenario}: interrupted; nothing written")

@@ -2,8 +2,8 @@
 
 CasADi prints its warnings (``CasADi - <time> WARNING("...NaN detected...")``) through
 Python's ``sys.stderr``.  During planning they are the solver exploring, not news for
-the user: the stream is wrapped so that they are kept aside (shown with ``-v``) while
-everything else passes through unchanged.
+the user: the stream is wrapped so that they are dropped (``-v`` leaves the stream as it
+is) while everything else passes through unchanged.
 """
 
 from __future__ import annotations
@@ -15,13 +15,12 @@ CASADI_PREFIXES = ("CasADi - ", "NaN detected")
 
 
 class _Filtered:
-    def __init__(self, stream, kept: list[str]):
-        self._stream, self._kept = stream, kept
+    def __init__(self, stream):
+        self._stream = stream
         self._inside = False   # within a CasADi message that has not ended its line
 
     def write(self, text: str) -> int:
         if self._inside or text.lstrip().startswith(CASADI_PREFIXES):
-            self._kept.append(text)
             self._inside = not text.endswith("\n")
             return len(text)
         return self._stream.write(text)
@@ -31,14 +30,14 @@ class _Filtered:
 
 
 @contextlib.contextmanager
-def casadi_warnings_kept(kept: list[str], show: bool = False):
-    """Within the block, CasADi's warnings go to ``kept`` (and on, with ``show``)."""
+def casadi_warnings_hidden(show: bool = False):
+    """Within the block, CasADi's warnings are dropped from stderr (unless ``show``)."""
     if show:
-        yield kept
+        yield
         return
     old = sys.stderr
-    sys.stderr = _Filtered(old, kept)
+    sys.stderr = _Filtered(old)
     try:
-        yield kept
+        yield
     finally:
         sys.stderr = old

@@ -19,7 +19,7 @@ from typing import Any
 import yaml
 from pydantic import BaseModel, ValidationError
 
-from radarplan.common.files import FileProblem, read_bytes, sha256_hex
+from radarplan.common.files import FileProblem, inside, read_bytes, sha256_hex
 from radarplan.common.text import literal
 from radarplan.inputs.dem_file import MAX_DEM_BYTES, DemProblem, parse_dem, read_dem_bytes
 from radarplan.inputs.scenario import (
@@ -352,9 +352,9 @@ MAX_TABLE_ROWS = 100_000
 def confined_file(base_dir: Path, name: str, max_bytes: int = MAX_TABLE_BYTES) -> Path | str:
     """The file ``name`` inside ``base_dir`` (links resolved first), or why not: data files
     a scenario names must lie in the scenario's folder or below it."""
-    base = base_dir.resolve()
-    path = (base / name).resolve()
-    if not path.is_relative_to(base):
+    try:
+        path = inside(base_dir, name)
+    except FileProblem:
         return f"{name!r} is outside the scenario's folder; data files must lie in it or below"
     if not path.exists():
         return f"{name!r} not found"
