@@ -2,7 +2,7 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 
-.PHONY: venv test demo lint clean bench bench-quick reproduce corpus
+.PHONY: venv test demo lint clean bench bench-quick bench-determinism reproduce corpus
 
 venv: $(BIN)/radarplan
 
@@ -32,10 +32,15 @@ bench: venv
 	$(BIN)/python benchmarks/exposures.py
 	$(BIN)/python benchmarks/peak_free_source.py
 	$(BIN)/python benchmarks/sites.py
+	$(BIN)/python benchmarks/determinism.py
 
 bench-quick: venv
 	$(BIN)/python benchmarks/run.py --quick
 	$(BIN)/python benchmarks/figure.py
+
+# The same commands quiet and under load: identical plans? (about 10 minutes)
+bench-determinism: venv
+	$(BIN)/python benchmarks/determinism.py
 
 # The generated robustness corpus, each scenario within its planning budget (long).
 corpus: venv

@@ -264,14 +264,14 @@ def test_a_corridor_share_is_its_fraction_of_what_is_left_and_never_more():
     scenario = scenario.model_copy(update={"solver": scenario.solver.model_copy(
         update={"planning_budget_s": 100.0})})
     session = PlannerSession(scenario, build_world(scenario), scenario.objective.resolved())
-    session.budget.started -= 20.0                      # 80 s left of the run's 100 s
+    session.budget.charge(20.0)                  # 80 s left of the run's 100 s
     session.share(0.25)                          # a quarter of that: 20 s
-    assert session.remaining_s() == pytest.approx(20.0, abs=0.5)
+    assert session.remaining_s() == 20.0
     assert "share" in session.budget_name()
-    session.budget.share_ends -= 30.0                   # the share spent 10 s ago
-    assert session.remaining_s() == pytest.approx(-10.0, abs=0.5)
+    session.budget.charge(30.0)                  # 10 s past the share's end
+    assert session.remaining_s() == -10.0
     session.share(1.0)                           # the whole rest again
-    assert session.remaining_s() == pytest.approx(80.0, abs=0.5)
+    assert session.remaining_s() == 50.0
     assert session.budget_name() == "planning budget 100 s"
 
 
@@ -292,52 +292,33 @@ def test_a_stalled_solve_is_stopped_with_its_reason():
     assert not any(feasible.stalled({"infeasibility": 1e-4}) for _ in range(600))
 
 
-def test_a_solve_whose_iterations_slow_to_seconds_is_stopped():
-    from radarplan.planning.stages.budget import StallWatch
-    now = [0.0]
+def test_the_stall_rules_count_iterations_and_never_read_a_clock():
+    import inspect
 
-    def clock():
-        return now[0]
-
-    watch = StallWatch(clock)
-    fired = None
-    for k in range(200):
-        now[0] += 0.1 if k < 60 else 8.0       # 0.1 s per iteration, then 8 s
-        if watch.stalled({"infeasibility": 0.21, "worst": "link y"}):
-            fired = k
-            break
-    # The median of the last SLOW_RUN steps turns slow once more than half of them are.
-    assert fired == 60 + StallWatch.SLOW_RUN // 2
-    assert "slowed to 8.0 s" in watch.why
-    # Slow iterations with a quick one between (14 s, 1 s, 10 s, ... as MUMPS did on a
-    # table RCS) are a slowed run too.
-    mixed = StallWatch(clock)
-    fired = None
-    for k in range(200):
-        now[0] += 0.1 if k < 60 else (1.0 if k % 2 else 12.0)
-        if mixed.stalled({"infeasibility": 1.05, "worst": "defects"}):
-            fired = k
-            break
-    assert fired is not None and fired < 60 + 2 * StallWatch.SLOW_RUN
-    steady = StallWatch(clock)
-    for k in range(200):
-        now[0] += 3.0                           # slow from the start: not a change
-        assert not steady.stalled({"infeasibility": 0.5 * 0.99 ** k})
+    from radarplan.planning.stages import budget
+    # The same iterates stop the run at the same iteration however long each one took:
+    # a rule that read the clock would make the plan depend on the machine's load.
+    source = inspect.getsource(budget.StallWatch)
+    assert "time." not in source and "perf_counter" not in source
+    runs = []
+    for _ in range(2):
+        watch = budget.StallWatch()
+        runs.append(next(k for k in range(600) if watch.stalled({"infeasibility": 0.21})))
+    assert runs[0] == runs[1] == budget.StallWatch.WARMUP - 1
 
 
-def test_the_next_iteration_is_expected_to_take_as_long_as_the_longest_recent_one():
-    from radarplan.planning.stages.budget import StallWatch
-    now = [0.0]
-    watch = StallWatch(lambda: now[0])
-    assert watch.next_step_s() == 0.0
-    for step in (5.0, 0.1, 0.1, 3.0, 0.2):   # the first holds the NLP's build
-        now[0] += step
-        watch.stalled({"infeasibility": 1.0})
-    assert watch.next_step_s() == pytest.approx(3.0)
-    for _ in range(StallWatch.PACE):
-        now[0] += 0.2
-        watch.stalled({"infeasibility": 1.0})
-    assert watch.next_step_s() == pytest.approx(0.2)
+def test_an_iteration_is_charged_by_the_size_of_its_kkt_system():
+    from radarplan.planning.stages.budget import (
+        NONZERO_EXPONENT,
+        REFERENCE_ITERATION_S,
+        REFERENCE_NONZEROS,
+        iteration_cost_s,
+    )
+    assert iteration_cost_s(REFERENCE_NONZEROS) == pytest.approx(REFERENCE_ITERATION_S)
+    # Twice the non-zeros cost 2 ** exponent as much, more than twice (fill-in).
+    ratio = iteration_cost_s(2 * REFERENCE_NONZEROS) / iteration_cost_s(REFERENCE_NONZEROS)
+    assert ratio == pytest.approx(2.0 ** NONZERO_EXPONENT) and ratio > 2.0
+    assert iteration_cost_s(0) == 0.0
 
 
 def test_search_stops_at_the_first_won_candidate_unless_asked_for_all(tmp_path):
@@ -603,45 +584,50 @@ def test_what_is_kept_back_of_the_budget_is_not_left_to_the_stages_before():
     s = load_scenario(SMALL)
     session = PlannerSession(s, build_world(s), s.objective.resolved())
     budget = s.solver.planning_budget_s
-    assert budget - 1.0 < session.remaining_s() <= budget
+    assert session.remaining_s() == budget
     session.budget.reserve(0.25 * budget)
-    assert 0.75 * budget - 1.0 < session.remaining_s() <= 0.75 * budget
+    assert session.remaining_s() == 0.75 * budget
 
 
-def test_a_worker_counts_the_time_it_waited_for_a_process_against_the_budget():
+def test_a_worker_spends_the_budget_as_it_stood_at_hand_out():
     import time
 
     from radarplan.planning.stages.processes import Handout, worker_session
     s = load_scenario(SMALL)
     budget = s.solver.planning_budget_s
-    # Handed out 100 s into the run, started 30 s later: 130 s of the budget are gone,
-    # and 40 s were kept back. A share of 50 s at hand-out leaves 20 s; a quarter of
-    # what is left, (budget - 130) / 4.
+    # Handed out 100 s into the run, 40 s kept back: however long the worker waited for a
+    # free process, the counted budget left is the same. A share of 50 s at hand-out
+    # leaves 50 s; a quarter of what is left, (budget - 100) / 4.
     weights = s.objective.resolved()
-    handed_out = time.time() - 30.0
-    session = worker_session(s, weights, Handout(100.0, handed_out, reserved_s=40.0))
-    assert budget - 170.0 - 1.0 < session.remaining_s() <= budget - 170.0
-    shared = worker_session(s, weights, Handout(100.0, handed_out, share_s=50.0))
-    assert 19.0 < shared.remaining_s() <= 20.0
+    session = worker_session(s, weights, Handout(100.0, 3600.0, reserved_s=40.0))
+    time.sleep(0.2)
+    assert session.remaining_s() == budget - 140.0
+    shared = worker_session(s, weights, Handout(100.0, 3600.0, share_s=50.0))
+    assert shared.remaining_s() == 50.0
     assert shared.budget_name() == "this corridor's share of the planning budget"
-    quarter = worker_session(s, weights, Handout(100.0, handed_out, fraction=0.25))
-    assert (budget - 130.0) / 4 - 1.0 < quarter.remaining_s() <= (budget - 130.0) / 4
+    quarter = worker_session(s, weights, Handout(100.0, 3600.0, fraction=0.25))
+    assert quarter.remaining_s() == pytest.approx((budget - 100.0) / 4)
+    # The parent's wall-clock net, spent: nothing is left, and the budget says why.
+    late = worker_session(s, weights, Handout(100.0, 0.0))
+    assert late.remaining_s() == 0.0 and "wall-clock net" in late.budget_name()
 
 
 def _fraction_and_value(handout, value):
     return handout.fraction, value
 
 
-def test_corridors_in_workers_share_what_is_left_evenly_among_those_not_finished():
+def test_corridors_in_workers_each_get_an_even_part_whatever_the_number_of_workers():
     from radarplan.planning.stages.processes import in_order
     from radarplan.planning.stages.session import PlannerSession
     s = load_scenario(SMALL)
     session = PlannerSession(s, build_world(s), s.objective.resolved())
-    # 3 corridors on 2 workers: the first two start together, each with 2 of the 3 that
-    # are not finished; the third starts when one is done, with the 2 still running.
-    out = list(in_order(session, _fraction_and_value, 2, [("a",), ("b",), ("c",)], "corridor",
-                        shared_out=True))
-    assert out == [(pytest.approx(2 / 3), "a"), (pytest.approx(2 / 3), "b"), (1.0, "c")]
+    # 3 corridors get a third each of what is left at hand-out, on 2 workers as on 1:
+    # the plans must not depend on how many cores the machine has.
+    for jobs in (1, 2):
+        out = list(in_order(session, _fraction_and_value, jobs, [("a",), ("b",), ("c",)],
+                            "corridor", shared_out=True))
+        assert out == [(pytest.approx(1 / 3), "a"), (pytest.approx(1 / 3), "b"),
+                       (pytest.approx(1 / 3), "c")]
 
 
 def test_each_solve_of_a_batch_gets_its_share_of_the_cores_and_a_side_worker_holds_one(

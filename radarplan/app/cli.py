@@ -583,6 +583,9 @@ def simulate(
     no_plots: bool = typer.Option(False, "--no-plots", help="Do not draw the figure."),
     overrides: list[str] = typer.Option(None, "--set", help="Override a scenario field, "
                                         "key.path=value (repeatable)."),
+    real_time: bool = typer.Option(False, "--real-time", help="Charge each re-plan the wall "
+                                   "time it takes here, not its counted work (the same on "
+                                   "any machine): replan.clock=wall."),
 ):
     """Fly the mission: plan against the radars known at take-off, and re-plan in flight
     when each threat appears.  Writes the flown trajectory.csv, replans.csv, summary.json
@@ -590,7 +593,8 @@ def simulate(
     take-off; 2: bad input."""
     from radarplan.app.simulate import simulate as fly
 
-    s = load_or_exit(scenario, overrides)
+    overrides = [*(overrides or []), *(["replan.clock=wall"] if real_time else [])]
+    s = load_or_exit(scenario, overrides or None)
     output = output or Path("out") / f"{s.name}-flown"
     _mission_command(scenario, s, output, quiet, no_plots, overrides,
                      lambda reporter: fly(s, reporter), "no plan at take-off", verbose)

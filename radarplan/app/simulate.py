@@ -74,7 +74,7 @@ class Replan:
     event: str
     at_s: float            # when the threat appeared
     from_s: float          # the mission time the re-plan starts from
-    latency_s: float       # wall time of planning it
+    latency_s: float       # its time on the simulated clock (replan.clock)
     iterations: int
     verdict: str           # won, lost, none (no plan)
     adopted: bool
@@ -82,6 +82,7 @@ class Replan:
     to_go_km: float | None = None
     to_go_s: float | None = None
     to_go_fuel_kg: float | None = None
+    wall_s: float = 0.0    # the wall time it took here
 
 
 @dataclass
@@ -106,7 +107,10 @@ class Mission:
         last = self.flown[-1].plan
         return Plan(self.scenario, self.world, self.schedule, None, self.verdict,
                     self.track, self.phases, last.weights, [s for f in self.flown
-                                                            for s in f.plan.stages])
+                                                            for s in f.plan.stages],
+                    work_s=sum(f.plan.work_s for f in self.flown),
+                    stopped_by=next((f.plan.stopped_by for f in self.flown
+                                     if f.plan.stopped_by), ""))
 
 
 def as_radar(threat: ThreatSpec) -> RadarSpec:
@@ -265,8 +269,11 @@ def _keep(known: Scenario, world_known: World, flown: list[Flown], start: float,
         return None, None
     note = (f"the plan flown on for {at - start:.0f} s (the threat would see it from "
             f"{first:.0f} s) while the rest is re-planned")
+    # Counted, it costs nothing: no solve, only the verifier's check.
+    wall = time.perf_counter() - t0
     return Replan(f"{threat.name} (plan kept)", threat.appears_at_s, start,
-                  time.perf_counter() - t0, 0, "held", True, note, to_go_s=at - start), at
+                  wall if known.replan.clock == "wall" else 0.0, 0, "held", True, note,
+                  to_go_s=at - start, wall_s=wall), at
 
 
 def _manoeuvre(known: Scenario, world_known: World, flown: list[Flown], original: Flown,
@@ -304,10 +311,10 @@ def _manoeuvre(known: Scenario, world_known: World, flown: list[Flown], original
         return verdict.won
 
     m = planner.solve(x0, radars, _reference(original, x0), course=course, new=new,
-                      lead_max_s=lead_max, lead_in_s=lead_in,
-                      deadline_s=max(deadline - (time.perf_counter() - t0), 1e-3),
-                      accept=accept)
-    record.latency_s = time.perf_counter() - t0
+                      lead_max_s=lead_max, lead_in_s=lead_in, deadline_s=deadline,
+                      wall=known.replan.clock == "wall", accept=accept)
+    record.wall_s = time.perf_counter() - t0
+    record.latency_s = record.wall_s if known.replan.clock == "wall" else planner.work_s
     if m is None:
         record.note = _join(record.note, "no manoeuvre verified within the deadline" +
                             (f" (last solve: {planner.last_status})" if planner.last_status
@@ -527,6 +534,11 @@ def _options(base: Options, reporter, lead_in_s: float = 0.0,
                    reporter=reporter, cache=base.cache, lead_in_s=lead_in_s, source=source)
 
 
+def _latency(scenario: Scenario, work_s: float, wall_s: float) -> float:
+    """A re-plan's time on the simulated clock (``replan.clock``)."""
+    return wall_s if scenario.replan.clock == "wall" else work_s
+
+
 def _end_s(f: Flown) -> float:
     return f.start_s + float(f.plan.track.t[-1])
 
@@ -567,14 +579,16 @@ def _replan(scenario: Scenario, world_all: World, flown: list[Flown], event: str
         new = plan(rest, build_world(rest), _options(base, reporter, lead_in,
                                                      path if along else None))
     except PlanningError as exc:
-        latency = time.perf_counter() - t0
-        return Replan(event, appear, start, latency, 0, "none", False,
-                      _join(note, f"no plan: {exc}; current plan kept")), None
-    latency = time.perf_counter() - t0
+        wall = time.perf_counter() - t0
+        return Replan(event, appear, start, _latency(scenario, exc.work_s, wall), 0, "none",
+                      False, _join(note, f"no plan: {exc}; current plan kept"),
+                      wall_s=wall), None
+    wall = time.perf_counter() - t0
+    latency = _latency(scenario, new.work_s, wall)
     record = Replan(event, appear, start, latency,
                     sum(s.iterations for s in new.stages), new.verdict.label, False, note,
                     float(new.track.distance_m[-1] / 1e3), float(new.track.t[-1]),
-                    float(new.track.fuel_kg[-1]))
+                    float(new.track.fuel_kg[-1]), wall_s=wall)
     if not new.won:
         record.note = _join(note, "re-plan lost: " + "; ".join(new.verdict.reasons) +
                             "; current plan kept")

@@ -176,6 +176,9 @@ class ReplanSpec(Strict):
     # short exposure, sweeping the new threat across an RCS peak), while the rest of the
     # route is re-planned from its end (0: re-plan the whole rest at once).
     horizon_s: Annotated[NonNegative, Field(le=600.0)] = 60.0
+    # What a re-plan's time is on the simulated clock: counted, its counted work (the
+    # same on any machine, docs/planner.md "Budget"); wall, the time it took here.
+    clock: Literal["counted", "wall"] = "counted"
 
 
 class DetectionDefaults(Strict):

@@ -142,6 +142,10 @@ def summary(plan: Plan, scenario_path: Path, overrides: list[str] | None = None)
             "wall_s": float(sum(s.wall_s for s in plan.stages)),
             "ipopt_s": float(sum(s.ipopt_s for s in plan.stages)),
             "iterations": int(sum(s.iterations for s in plan.stages)),
+            # The counted budget spent, in reference seconds (docs/planner.md, "Budget"),
+            # and what stopped the run if the wall clock did (then machine-dependent).
+            "work_s": float(plan.work_s),
+            "stopped_by": plan.stopped_by or None,
         },
         "versions": versions(),
     }

@@ -89,6 +89,7 @@ class RoundStats:
     estimate_s: float = 0.0       # the mesh error estimate after the solve
     eval_s: float = 0.0           # of ipopt_s, spent evaluating the NLP's functions
     reused: bool = False          # the NLP came built (``reuse`` or a ``SolverCache``)
+    kkt_nonzeros: int = 0         # the size of the linear system each iteration solves
 
 
 @dataclass
@@ -257,7 +258,8 @@ def solve(problem: Problem, method: str = "lg", guess=None, *,
     mesh).  With ``refine``, the mesh is refined and the problem re-solved, each round
     warm-started from the last, until the error estimate meets the tolerance or the
     rounds run out.  ``on_iteration`` receives the iteration number, objective and
-    scaled constraint violation of every IPOPT iterate, and may return True to stop, or
+    scaled constraint violation of every IPOPT iterate, and the NLP's ``kkt_nonzeros``
+    (what the iteration's linear algebra works on); it may return True to stop, or
     ``ACCEPT`` to stop and have that iterate reported as ``Status.ACCEPTABLE`` (the
     caller's own termination test, as IPOPT's acceptable level is its own).
     ``bounds`` solves with other path-constraint and end-time bounds than the problem's;
@@ -506,6 +508,23 @@ def _build_solver(tr: Transcription, run: _Run) -> None:
         opts["ipopt"].update(warm_start_init_point="yes", warm_start_bound_push=1e-6,
                              warm_start_mult_bound_push=1e-6, mu_init=1e-4)
     tr.solver = ca.nlpsol("ocp", "ipopt", tr.nlp, opts)
+    tr.kkt_nonzeros = _kkt_nonzeros(tr)
+
+
+def _kkt_nonzeros(tr: Transcription) -> int:
+    a = tr.assembled
+    if a is not None and a.jac_g is not None and a.hess_lag is not None:
+        jac, hess = a.jac_g.sparsity_out(1), a.hess_lag.sparsity_out(0)
+    else:
+        jac = tr.solver.get_function("nlp_jac_g").sparsity_out(1)
+        hess = tr.solver.get_function("nlp_hess_l").sparsity_out(0)
+    lower = hess.nnz() if hess.is_tril() else _lower_nnz(hess)
+    return int(jac.nnz() + lower + tr.n_variables + tr.lbg.size)
+
+
+def _lower_nnz(sp: ca.Sparsity) -> int:
+    rows, cols = sp.get_triplet()
+    return int(np.count_nonzero(np.asarray(rows) >= np.asarray(cols)))
 
 
 def _solve_once(problem, guess, run: _Run, stats, round_no, reuse=None):
@@ -519,6 +538,7 @@ def _solve_once(problem, guess, run: _Run, stats, round_no, reuse=None):
         if run.deadline is not None and time.perf_counter() > run.deadline:
             timed_out.append(True)
             return True
+        info["kkt_nonzeros"] = tr.kkt_nonzeros
         verdict = on_iteration(info) if on_iteration is not None else False
         if verdict == ACCEPT:
             accepted.append(True)
@@ -548,7 +568,8 @@ def _solve_once(problem, guess, run: _Run, stats, round_no, reuse=None):
         status=status, iterations=int(st.get("iter_count", 0)), build_s=build_s,
         solve_s=solve_s, ipopt_s=ipopt_s, eval_s=eval_s, objective=result.objective,
         n_variables=tr.n_variables, n_constraints=int(tr.lbg.size),
-        inf_pr=_last(st, "inf_pr"), inf_du=_last(st, "inf_du"), reused=reused))
+        inf_pr=_last(st, "inf_pr"), inf_du=_last(st, "inf_du"), reused=reused,
+        kkt_nonzeros=tr.kkt_nonzeros))
     return result
 
 

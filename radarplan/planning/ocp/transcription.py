@@ -112,6 +112,9 @@ class Transcription:
     solver: ca.Function | None = None   # the nlpsol built on it, kept for re-solves
     callback: object | None = None
     last_gradient: object | None = None   # kept alive beside the solver that calls it
+    # Non-zeros of IPOPT's KKT matrix (Jacobian, Hessian's lower triangle, one diagonal
+    # entry per variable and row): the size an iteration's linear algebra works on.
+    kkt_nonzeros: int = 0
 
     @property
     def n_variables(self) -> int:

@@ -126,6 +126,7 @@ def plan_by_legs(session: PlannerSession,
             raise PlanningError(f"planning by legs: {name}: {exc}") from None
         session.stages.extend(dataclasses.replace(s, name=prefix + s.name)
                               for s in planned.stages)
+        session.budget.charge(sum(s.work_s for s in planned.stages))
         if not planned.won:
             raise PlanningError(f"planning by legs: {name} lost: "
                                 + "; ".join(planned.verdict.reasons))

@@ -19,7 +19,6 @@ from radarplan.planning.stages.legs import plan_by_legs
 from radarplan.planning.stages.mending import refine
 from radarplan.planning.stages.processes import (
     Background,
-    even_share,
     in_order,
     worker_session,
     workers,
@@ -72,14 +71,33 @@ def plan(scenario: Scenario, world: World, options: Options | None = None) -> Pl
     lead = lead_weights(weights) if opts.rules else None
     session = PlannerSession(scenario, world, lead or weights, opts.reporter, opts.cache,
                              opts.lead_in_s)
+    try:
+        planned = _led(session, opts, weights, lead)
+    except PlanningError as exc:
+        exc.work_s, exc.stopped_by = session.budget.spent_s(), _stopped_by(session)
+        raise
+    planned.work_s, planned.stopped_by = session.budget.spent_s(), _stopped_by(session)
+    return planned
+
+
+def _led(session: PlannerSession, opts: Options, weights: dict[str, float],
+         lead: dict[str, float] | None) -> Plan:
     if lead is None:
         return _plan(session, opts)
     # The re-solve on the objective's own weights gets a corridor's share, kept back from
     # the lead plan (with corridors: 3 on Scenario 2 it found the budget spent).
-    session.budget.reserve(scenario.solver.planning_budget_s / (scenario.solver.corridors + 1))
+    solver = session.scenario.solver
+    session.budget.reserve(solver.planning_budget_s / (solver.corridors + 1))
     planned = _plan(session, opts)
     session.budget.reserve(0.0)
     return _on_own_weights(session, planned, weights)
+
+
+def _stopped_by(session: PlannerSession) -> str:
+    """What ended the run's last stage cut short: the wall-clock net, or "" (counted work
+    or nothing: the same on any machine)."""
+    return "wall_clock" if session.budget.wall_fired or any(
+        s.status == "wall_clock" for s in session.stages) else ""
 
 
 def lead_weights(weights: dict[str, float]) -> dict[str, float] | None:
@@ -226,10 +244,11 @@ def _first_plan(session: PlannerSession, opts: Options, no_rules: ocp.Result,
         whole, failure = None, exc
     if legs is None:
         return whole
-    if whole is not None and whole.won and not legs.done():
-        # Waited for, it took a generated near-coverage target from 14 s to 134 s for the same plan.
+    if whole is not None and whole.won:
+        # Waited for, it took a generated near-coverage target from 14 s to 134 s for the
+        # same plan; and whether it is done by now depends on the machine.
         legs.close()
-        session.reporter.note("the plan as one route won first: planning by legs stopped")
+        session.reporter.note("the plan as one route won: planning by legs stopped")
         return whole
     try:
         saved, why, stages = legs.result(session, "the route leg by leg")
@@ -237,7 +256,7 @@ def _first_plan(session: PlannerSession, opts: Options, no_rules: ocp.Result,
         raise
     except Exception as exc:  # noqa: BLE001 - the side plan's failure must not lose the whole
         saved, why, stages = None, f"{type(exc).__name__}: {exc}", []
-    _take_stages(session, stages)
+    _take_stages(session, stages, beside=legs)
     by_legs = None if saved is None else session.restore(saved)
     if by_legs is None:
         session.reporter.note(f"planned leg by leg: no plan ({why})")
@@ -304,14 +323,15 @@ def _other_corridors(session: PlannerSession, opts: Options, no_rules: ocp.Resul
 
 
 def _corridors_in_turn(session: PlannerSession, opts: Options, todo) -> list:
-    """(plan or None, why not) of each corridor, one after another, each given its
-    ``even_share`` of what is left of the budget."""
+    """(plan or None, why not) of each corridor, one after another, each given an even
+    part of what was left when they began (what it would get in a worker process)."""
     out = []
-    for n, (k, c) in enumerate(todo, start=1):
+    allowance = session.remaining_s() / max(len(todo), 1)
+    for k, c in todo:
         if session.remaining_s() <= 0:
             out.append((None, f"{session.budget_name()} spent"))
             continue
-        session.share(even_share(n, len(todo), 1))
+        session.budget.allow(allowance)
         try:
             out.append((_plan_corridor(session, k, c.legs, c.exposures,
                                        opts.candidate_budget), ""))
@@ -476,10 +496,17 @@ def _corridor_in_worker(handout, scenario: Scenario, weights, k: int, legs, expo
     return session.portable(planned), "", session.stages
 
 
-def _take_stages(session: PlannerSession, stages: list[StageRecord], shown: bool = False
-                 ) -> None:
-    """A worker's stages, recorded here; shown too unless the worker's did it live."""
+def _take_stages(session: PlannerSession, stages: list[StageRecord], shown: bool = False,
+                 beside: Background | None = None) -> None:
+    """A worker's stages, recorded here and their work charged (as work done beside this
+    process's own since it started, for a ``Background``); shown too unless the worker's
+    did it live."""
     session.stages.extend(stages)
+    work = sum(s.work_s for s in stages)
+    if beside is None:
+        session.budget.charge(work)
+    else:
+        session.budget.beside(beside.started_at_s, work)
     if not shown:
         for stage in stages:
             session.reporter.finished(stage)

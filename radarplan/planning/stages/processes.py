@@ -1,5 +1,7 @@
 """Planner work in worker processes (IPOPT with MUMPS is not thread-safe), handed back in
-the order it was asked for, within the parent's planning budget."""
+the order it was asked for, within the parent's planning budget: each worker spends its
+share of the counted budget as it stood at hand-out, and the parent is charged what the
+work it takes back counted."""
 
 from __future__ import annotations
 
@@ -26,19 +28,11 @@ def workers(jobs: int, busy: int = 0) -> int:
     return jobs if jobs > 0 else max(1, cores() - busy)
 
 
-def even_share(k: int, n: int, jobs: int) -> float:
-    """The fraction of what is left that the k-th of n calls may use when it starts on
-    ``jobs`` workers: jobs / (calls not finished then).  The first ``jobs`` start
-    together, a later one when k - jobs are done; 1 / (n - k + 1) one after another, all
-    of it for the last."""
-    return min(1.0, jobs / (n - max(k - jobs, 0)))
-
-
 @dataclass(frozen=True)
 class Handout:
     """What a worker's session needs to spend the parent's budget."""
-    spent_s: float            # of the budget, when the work was handed out
-    handed_out: float         # time.time() then: the wall clock, which processes share
+    spent_s: float            # of the counted budget, when the work was handed out
+    wall_left_s: float        # of the parent's wall-clock net then
     reserved_s: float = 0.0   # kept back for a stage still to come
     share_s: float | None = None   # left of the parent's share then (None: no share)
     fraction: float = 1.0     # of what is left when the work starts
@@ -50,7 +44,8 @@ def in_order(session: PlannerSession, task: Callable, jobs: int, calls: list[tup
              ) -> Iterator:
     """``task(handout, *args)`` for each ``args`` of ``calls`` in ``jobs`` processes, the
     results yielded in order; the workers are stopped when the caller closes the
-    generator.  With ``shared_out`` each call gets its ``even_share`` of what is left."""
+    generator.  With ``shared_out`` each call gets an even part of what is left now, as
+    it would one after another: the plans do not depend on ``jobs``."""
     left = session.budget.left_s()[1]
     n = len(calls)
     names = names or [f"{what} {k}" for k in range(1, n + 1)]
@@ -62,9 +57,9 @@ def in_order(session: PlannerSession, task: Callable, jobs: int, calls: list[tup
     try:
         # The pool hands the calls out in the order they are submitted.
         pending = [pool.apply_async(task, (Handout(
-            session.budget.spent_s(), time.time(), session.budget.reserved_s,
+            session.budget.spent_s(), session.budget.wall_left_s(), session.budget.reserved_s,
             None if left == float("inf") else left,
-            even_share(k, n, jobs) if shared_out else 1.0, names[k - 1]), *args))
+            1.0 / n if shared_out else 1.0, names[k - 1]), *args))
             for k, args in enumerate(calls, start=1)]
         told = set()
         for k, job in enumerate(pending, start=1):
@@ -129,17 +124,15 @@ def _relay(said, reporter: Reporter) -> None:
 
 def worker_session(scenario: Scenario, weights: dict[str, float], handout: Handout,
                    lead_in_s: float = 0.0) -> PlannerSession:
-    """A session in a worker that spends the parent's budget (and share of it), its wait
-    for a free worker counted; then its fraction of what is left."""
+    """A session in a worker that spends the parent's budget (and share of it) as it
+    stood at hand-out, then its fraction of what is left."""
     # Only the workers of ``in_order`` speak: a Background's work runs beside the
     # parent's own, whose progress it would muddle.
     reporter = None if _progress is None else Forwarder(_progress, handout.tag)
     session = PlannerSession(scenario, build_world(scenario), weights, reporter,
                              lead_in_s=lead_in_s)
-    waited = max(time.time() - handout.handed_out, 0.0)
-    session.budget.resume(handout.spent_s + waited, handout.reserved_s,
-                          None if handout.share_s is None else handout.share_s - waited,
-                          handout.fraction)
+    session.budget.resume(handout.spent_s, handout.reserved_s, handout.share_s,
+                          handout.fraction, handout.wall_left_s)
     return session
 
 
@@ -153,12 +146,10 @@ class Background:
         self.session = session
         session.side_workers += 1
         self.pool = multiprocessing.get_context("spawn").Pool(1)
+        self.started_at_s = session.budget.spent_s()
         self.job = self.pool.apply_async(task, (Handout(
-            session.budget.spent_s(), time.time(), session.budget.reserved_s,
+            self.started_at_s, session.budget.wall_left_s(), session.budget.reserved_s,
             fraction=fraction), *args))
-
-    def done(self) -> bool:
-        return self.job.ready()
 
     def result(self, session: PlannerSession, what: str):
         """The task's return value, once it is done; the worker is then stopped."""

@@ -30,6 +30,7 @@ from radarplan.physics.models.aircraft import G0, STATE_NAMES, dynamics
 from radarplan.physics.models.radar import Radar
 from radarplan.physics.world import RADAR_FIELDS, World
 from radarplan.planning import ocp
+from radarplan.planning.stages.budget import iteration_cost_s, wall_net
 from radarplan.planning.stages.formulation import (
     PLAN_CONTROLS,
     aircraft_controls,
@@ -78,6 +79,7 @@ class Manoeuvre:
     lead_s: float
     horizon_s: float
     wall_s: float
+    work_s: float        # counted (budget.iteration_cost_s), every try's
     iterations: int
     reused: bool         # every try was solved on a solver built before
 
@@ -114,6 +116,7 @@ class HorizonPlanner:
                              _functions={})
         self.arcs = quiet_arcs(world.rcs)
         self.last_status = ""   # of the last try of the last solve (for the timeline)
+        self.work_s = 0.0       # counted work of the last solve's tries
         self.cache = cache if cache is not None else ocp.SolverCache(size=2)
         self.radar_names = [f"radar{k + 1}_{f}" for k in range(len(self.world.radars))
                          for f in RADAR_FIELDS]
@@ -272,13 +275,14 @@ class HorizonPlanner:
     def solve(self, x0: np.ndarray, radars: list[Radar], reference: Sampled, *,
               course: Sampled | None = None, new: list[int] = (), lead_max_s: float = 0.0,
               lead_in_s: float = 0.0, deadline_s: float | None = None,
-              accept=None) -> Manoeuvre | None:
+              wall: bool = False, accept=None) -> Manoeuvre | None:
         """The manoeuvre from ``x0`` against ``radars`` (the known ones, then the threats;
         ``new`` the indices of those just learnt of): the first that solves and that
         ``accept(manoeuvre)`` takes, or None.  ``reference`` is the plan being flown (from
         ``x0`` on), ``course`` a route round the threats (default ``reference``): the
         stealthy try starts from whichever of the two the radars see less of, the sweeps
-        from the course, and the cost-to-go is measured to a point along the course."""
+        from the course, and the cost-to-go is measured to a point along the course.
+        ``deadline_s`` bounds the tries' counted work (``wall``: their wall time)."""
         t_start = time.perf_counter()
         world = replace(self.world, radars=tuple(radars), _functions={})
         horizon, game = self.horizon_s, self.scenario.game
@@ -295,11 +299,21 @@ class HorizonPlanner:
             world.detect(g[0]).pd_network > (1.0 - MANOEUVRE_PD_MARGIN) * game.p_low)))
         solver = self.scenario.solver
         iterations, last, built = 0, None, False
-        self.last_status = ""
+        self.last_status, self.work_s = "", 0.0
+        counted = deadline_s is not None and not wall
+        net = None if deadline_s is None else deadline_s if wall else wall_net(deadline_s)
+
+        def count(info) -> bool:
+            cost = iteration_cost_s(info["kkt_nonzeros"])
+            self.work_s += cost
+            # As the planner's budget: an iteration that would end past it is not begun.
+            return counted and self.work_s + cost > deadline_s
+
         for second in self.options(world, guesses[1][0][:, -1], start, list(new)):
             sweep = second != start
             xg, ug = guesses[1] if sweep else stealthiest
-            left = None if deadline_s is None else deadline_s - (time.perf_counter() - t_start)
+            used = (time.perf_counter() - t_start) if wall else self.work_s
+            left = None if deadline_s is None else deadline_s - used
             if left is not None and left <= 0:
                 break
             hold_min = max(lead_in_s, game.t_loss_s if lead_max > 0 else 0.0) if sweep else 0.0
@@ -315,13 +329,15 @@ class HorizonPlanner:
                           guess=_guess(x0, lead_max, t_guess, xg, ug, hold_min),
                           tolerance=solver.tolerance,
                           max_iterations=MAX_ITERATIONS if sweep else MAX_STEALTHY_ITERATIONS,
-                          max_wall_time_s=left, values=self.values(radars, sectors, ref),
-                          bounds=bounds, cache=self.cache)
+                          max_wall_time_s=None if net is None else
+                          max(net - (time.perf_counter() - t_start), 1e-3),
+                          values=self.values(radars, sectors, ref), bounds=bounds,
+                          cache=self.cache, on_iteration=count)
             iterations += r.stats.iterations
             built = built or r.stats.reused < len(r.stats.rounds)
             self.last_status = r.status.value
             last = Manoeuvre(r, float(r.phases[0].tf), horizon, time.perf_counter() - t_start,
-                             iterations, not built)
+                             self.work_s, iterations, not built)
             if r.success and (accept is None or accept(last)):
                 return last
         return None

@@ -15,6 +15,9 @@ from radarplan.planning.verify import FlightPhase, Track, Verdict
 class PlanningError(Exception):
     """No plan could be produced (the solver failed or the scenario is infeasible)."""
 
+    work_s = 0.0      # the counted work spent before it was given up
+    stopped_by = ""   # "wall_clock" when the wall-clock net ended it
+
 
 class BudgetSpent(PlanningError):
     """The planning budget ran out before a stage could start."""
@@ -47,6 +50,7 @@ class StageRecord:
     status: str = ""
     detail: str = ""
     reused: bool = False     # its NLP came built (a solver of the same structure)
+    work_s: float = 0.0      # of the counted budget (budget.iteration_cost_s)
 
 
 @dataclass
@@ -88,6 +92,10 @@ class Plan:
     rules: bool = True
     no_rules: ocp.Result | None = None   # the no-rules solve this plan started from
     corridors: list[CorridorRecord] = field(default_factory=list)
+    work_s: float = 0.0   # the counted budget the run spent (budget.iteration_cost_s)
+    # "wall_clock" when the wall-clock net stopped a stage: such a plan may differ on
+    # another machine; "" when only counted work decided it.
+    stopped_by: str = ""
 
     @property
     def won(self) -> bool:

@@ -19,7 +19,7 @@ from radarplan.inputs.scenario import PhaseKind, Scenario
 from radarplan.physics.world import World
 from radarplan.planning import ocp
 from radarplan.planning.stages import guess as guesses
-from radarplan.planning.stages.budget import Budget, StallWatch
+from radarplan.planning.stages.budget import Budget, StallWatch, iteration_cost_s
 from radarplan.planning.stages.continuation import continue_to_full_rules
 from radarplan.planning.stages.formulation import (
     aircraft_controls,
@@ -91,38 +91,43 @@ class PlannerSession:
 
     def solve(self, problem: ocp.Problem, guess, label: str, rough: bool = False,
               **kwargs) -> ocp.Result:
-        """One solve, given what is left of the budget (never more than
-        ``solver.max_wall_time_s``), stopped early when it stalls (or, ``rough``, as soon
-        as it has roughly settled)."""
+        """One solve, given what is left of the budget, stopped early when it stalls (or,
+        ``rough``, as soon as it has roughly settled).  Each iteration is charged its
+        counted cost; one that would end past the budget is not begun.  Wall time bounds
+        it only as the net (``solver.max_wall_time_s``, and what is left of the run's)."""
         solver = self.scenario.solver
         t0 = time.perf_counter()
         if self.remaining_s() <= 0:
             raise BudgetSpent(f"{self.budget_name()} spent before {label}")
         stall = StallWatch(rough=rough)
-        over = []
+        over, charged = [], [0.0]
 
         def on_iteration(info):
             self.reporter.iteration({**info, "stage": label})
+            cost = iteration_cost_s(info["kkt_nonzeros"])
+            self.budget.charge(cost)
+            charged[0] += cost
             stalled = stall.stalled(info)
-            # IPOPT's own wall limit is fixed when its NLP is built, so it neither counts
-            # the build nor shrinks for a re-used NLP: the budget is checked here too, and
-            # an iteration that would likely end past it is not begun (one took 14 s).
-            if self.remaining_s() <= stall.next_step_s():
+            if self.remaining_s() < cost:
                 over.append(True)
                 return True
             if stall.settled:
                 return ocp.ACCEPT   # verified like any plan, as every plan is
             return self.reporter.stopped() or stalled
 
+        wall = min(solver.max_wall_time_s, max(self.budget.wall_left_s(), 1e-3))
         r = ocp.solve(problem, solver.method, guess=guess, tolerance=solver.tolerance,
-                      max_iterations=solver.max_iterations,
-                      max_wall_time_s=min(solver.max_wall_time_s, self.remaining_s()),
+                      max_iterations=solver.max_iterations, max_wall_time_s=wall,
                       on_iteration=on_iteration, cache=self.cache, **kwargs)
         status = "stalled" if stall.fired else "time_limit" if over else r.status.value
+        if r.status == ocp.Status.TIME_LIMIT and not over:
+            status = "wall_clock"
+            self.budget.wall_fired = True
         self.record(StageRecord(label, time.perf_counter() - t0, r.stats.ipopt_s,
                                 r.stats.build_s, r.stats.iterations, status,
                                 detail=stall.why or r.worst_constraint,
-                                reused=r.stats.reused == len(r.stats.rounds)))
+                                reused=r.stats.reused == len(r.stats.rounds),
+                                work_s=charged[0]))
         if self.reporter.stopped():
             raise Interrupted(f"stopped during {label}")
         return r
@@ -280,7 +285,7 @@ class PlannerSession:
         # Every candidate can fail with time to spare: the budget is then not what ended it.
         # A solve stopped for time stops with the next iteration's time still left.
         left = self.remaining_s()
-        spent = left <= 0 or (last is not None and last.status == "time_limit")
+        spent = left <= 0 or (last is not None and last.status in ("time_limit", "wall_clock"))
         when = "within the budget" if spent else f"with {left:.0f} s of the budget left"
         return (f"no plan found {when} ({what}); this is not a proof of infeasibility "
                 "(docs/planner.md says what is)")
