@@ -51,6 +51,8 @@ class StageRecord:
     detail: str = ""
     reused: bool = False     # its NLP came built (a solver of the same structure)
     work_s: float = 0.0      # of the counted budget (budget.iteration_cost_s)
+    variables: int = 0       # its (last round's) NLP: decision variables
+    kkt_nonzeros: int = 0    # and the non-zeros of its KKT matrix
 
 
 @dataclass

@@ -127,7 +127,7 @@ class PlannerSession:
                                 r.stats.build_s, r.stats.iterations, status,
                                 detail=stall.why or r.worst_constraint,
                                 reused=r.stats.reused == len(r.stats.rounds),
-                                work_s=charged[0]))
+                                work_s=charged[0], **_size(r.stats)))
         if self.reporter.stopped():
             raise Interrupted(f"stopped during {label}")
         return r
@@ -289,6 +289,12 @@ class PlannerSession:
         when = "within the budget" if spent else f"with {left:.0f} s of the budget left"
         return (f"no plan found {when} ({what}); this is not a proof of infeasibility "
                 "(docs/planner.md says what is)")
+
+
+def _size(stats: ocp.SolveStats) -> dict:
+    last = stats.rounds[-1] if stats.rounds else None
+    return {} if last is None else {"variables": last.n_variables,
+                                    "kkt_nonzeros": last.kkt_nonzeros}
 
 
 def manual_phases(scenario: Scenario) -> list[list[str]] | None:
