@@ -337,6 +337,70 @@ def test_ridge_exports_parse_back(ridge_result, tmp_path):
     assert packet["availability"].startswith("2026-06-01T12:00:00")
 
 
+def _to_segments(px, py, x, y):
+    """Each point's distance to the polyline through (px, py)."""
+    best = np.full(x.size, np.inf)
+    for (ax, ay, bx, by) in zip(px[:-1], py[:-1], px[1:], py[1:], strict=True):
+        dx, dy = bx - ax, by - ay
+        s = np.clip(((x - ax) * dx + (y - ay) * dy) / max(dx * dx + dy * dy, 1e-12), 0, 1)
+        best = np.minimum(best, np.hypot(ax + s * dx - x, ay + s * dy - y))
+    return best
+
+
+def test_mission_files_fly_the_planned_track_within_their_tolerance(ridge_result, tmp_path):
+    import gpxpy
+    from pymavlink import mavwp
+
+    tr = read_columns(ridge_result / "trajectory.csv")
+    scenario = load_scenario(RIDGE)
+    files = {}
+    for fmt in ("qgc-plan", "mavlink", "gpx"):
+        files[fmt] = tmp_path / f"ridge.{fmt}"
+        r = runner.invoke(app, ["export", str(ridge_result), "--format", fmt, "-o",
+                                str(files[fmt]), "--cross-track-m", "150", "--vertical-m",
+                                "40", "--start-utc", "2026-06-01T12:00:00Z"])
+        assert r.exit_code == 0, r.output
+    # GPX, read by gpxpy: the route's waypoints, the whole track with its times.
+    gpx = gpxpy.parse(files["gpx"].read_text())
+    route = gpx.routes[0].points
+    lat = np.array([p.latitude for p in route])
+    lon = np.array([p.longitude for p in route])
+    alt = np.array([p.elevation for p in route])
+    assert 2 < len(route) < tr["time_s"].size / 20     # reduced, and not to a line
+    assert [route[0].name, route[-1].name] == [p.name for p in (scenario.route.start,
+                                                                 scenario.route.end)]
+    track = gpx.tracks[0].segments[0].points
+    assert len(track) == tr["time_s"].size
+    assert (track[-1].time - track[0].time).total_seconds() == pytest.approx(
+        tr["time_s"][-1] - tr["time_s"][0], abs=1e-3)
+    # Every planned sample lies within the tolerance of the legs between waypoints
+    # (1e-7 degrees of rounding, about 1 cm), sideways and in height.
+    px, py = scenario.origin.frame().to_local(lat, lon)
+    x, y = tr["x_km"] * 1e3, tr["y_km"] * 1e3
+    assert _to_segments(px, py, x, y).max() <= 150.0 + 0.1
+    t_wp = np.array([(p.time - track[0].time).total_seconds() for p in route])
+    assert np.all(np.diff(t_wp) > 0)
+    assert np.abs(np.interp(tr["time_s"], t_wp, alt) - tr["h_m"]).max() < 2 * 40.0
+    # QGroundControl's plan: the same waypoints, in its global (AMSL) frame, and each
+    # commanded airspeed within the aircraft's speed range.
+    plan = json.loads(files["qgc-plan"].read_text())
+    assert (plan["fileType"], plan["version"], plan["mission"]["version"]) == ("Plan", 1, 2)
+    items = plan["mission"]["items"]
+    waypoints = [i["params"][4:7] for i in items if i["command"] == 16]
+    assert np.allclose(waypoints, np.column_stack([lat, lon, alt])[1:], rtol=0, atol=1e-9)
+    assert all(i["frame"] == 0 for i in items if i["command"] == 16)
+    assert [i["doJumpId"] for i in items] == list(range(1, len(items) + 1))
+    speeds = [i["params"][1] for i in items if i["command"] == 178]
+    uav = scenario.uav
+    assert speeds and all(uav.speed_min_mps <= v <= uav.speed_max_mps for v in speeds)
+    assert plan["mission"]["plannedHomePosition"] == pytest.approx([lat[0], lon[0], alt[0]])
+    # The MAVLink waypoint list, read by pymavlink: home, then the plan's items.
+    loader = mavwp.MAVWPLoader()
+    assert loader.load(str(files["mavlink"])) == len(items) + 1
+    nav = [loader.wp(k) for k in range(1, loader.count()) if loader.wp(k).command == 16]
+    assert np.allclose([(w.x, w.y, w.z) for w in nav], waypoints, rtol=0, atol=1e-6)
+
+
 def test_exported_coverage_is_the_radar_equations_disc(tmp_path):
     # Flat Earth, one radar whose reference point is Pd = p_low at -20 dBsm (the paper
     # RCS's quietest level, its peaks' skirts adding under 0.01 dB): at altitude h its
@@ -372,10 +436,11 @@ def test_export_needs_an_origin(tmp_path):
     small = SCENARIOS.parent / "tests" / "data" / "small_crossing.yaml"
     out = tmp_path / "out"
     solved(small, out)
-    r = runner.invoke(app, ["export", str(out), "--format", "kml", "-o", str(tmp_path / "x")])
-    lines = [ln for ln in r.output.splitlines() if ln.strip()]
-    assert r.exit_code == 2 and len(lines) == 1 and "has no origin" in lines[0]
-    assert not (tmp_path / "x").exists()
+    for fmt in ("kml", "qgc-plan", "gpx"):
+        r = runner.invoke(app, ["export", str(out), "--format", fmt, "-o", str(tmp_path / "x")])
+        lines = [ln for ln in r.output.splitlines() if ln.strip()]
+        assert r.exit_code == 2 and len(lines) == 1 and "has no origin" in lines[0]
+        assert not (tmp_path / "x").exists()
     # Placed with --origin: A, 30 km west of the origin, lies 30 km from it, due west.
     from radarplan.inputs.geodesy import geodesic_m
 

@@ -19,14 +19,19 @@ from radarplan.common.interrupt import STOP, Interrupted, critical, exit_code, i
 from radarplan.common.quiet import casadi_warnings_hidden
 from radarplan.common.text import count, literal
 from radarplan.inputs.objective import PRESETS, TERMS
-from radarplan.results.formats import FIGURE_FORMATS, MAP_FORMATS, choices_help
+from radarplan.results.formats import (
+    EXPORT_FORMATS,
+    FIGURE_FORMATS,
+    MISSION_FORMATS,
+    choices_help,
+)
 
 app = typer.Typer(no_args_is_help=True, pretty_exceptions_enable=False, rich_markup_mode=None,
                   context_settings={"help_option_names": ["-h", "--help"]},
                   help="Plan trajectories that win the radar game.")
 Preset = enum.Enum("Preset", {name: name for name in PRESETS}, type=str)
 FigureFormat = enum.Enum("FigureFormat", {f: f for f in FIGURE_FORMATS}, type=str)
-MapFormat = enum.Enum("MapFormat", {f: f for f in MAP_FORMATS}, type=str)
+ExportFormat = enum.Enum("ExportFormat", {f: f for f in EXPORT_FORMATS}, type=str)
 # Neither console interprets markup, emoji codes or highlighting: what they print includes
 # user text (names, descriptions, file names), which must appear as written.
 out = Console(markup=False, emoji=False, highlight=False, soft_wrap=True)
@@ -223,7 +228,7 @@ def _open_result(result: Path, scenario: Path | None):
 @app.command()
 def export(
     result: Path = typer.Argument(..., help="A solve output directory (or its trajectory.csv)."),
-    fmt: MapFormat = typer.Option(..., "--format", help=choices_help(MAP_FORMATS)),
+    fmt: ExportFormat = typer.Option(..., "--format", help=choices_help(EXPORT_FORMATS)),
     output: Path = typer.Option(..., "-o", "--output", help="The file to write."),
     start_utc: str = typer.Option(None, "--start-utc",
                                   help="UTC time of take-off, ISO 8601 (default: when the "
@@ -235,11 +240,18 @@ def export(
     origin: str = typer.Option(None, "--origin",
                                help="LAT,LON in degrees (WGS84): where a result planned "
                                     "without an origin lies on the globe."),
+    cross_track_m: float = typer.Option(100.0, "--cross-track-m", min=1.0, max=1e5,
+                                        help="Mission files: a waypoint wherever the track "
+                                             "strays this far sideways from the leg."),
+    vertical_m: float = typer.Option(30.0, "--vertical-m", min=1.0, max=1e5,
+                                     help="Mission files: ... or this far up or down."),
 ):
-    """Write a result as a map: track, exposures, route, radars and coverage polygons."""
+    """Write a result as a map (track, exposures, route, radars and coverage polygons) or
+    as a mission file (the track reduced to waypoints, with altitudes and speeds)."""
     from radarplan.common.files import FileProblem, check_target, write_atomic
     from radarplan.physics.world import build_world
     from radarplan.results.export import ExportError, mission_of, write
+    from radarplan.results.mission_files import WRITERS, mission_route
     from radarplan.results.reader import ResultProblem, start_time
 
     opened = _open_result(result, None)
@@ -263,8 +275,13 @@ def export(
     s = opened.scenario if origin is None else _placed_or_exit(opened.scenario, origin)
     try:
         check_target(output, protected)
-        mission = mission_of(opened.trajectory, s, build_world(s), start, levels)
-        write_atomic(output, lambda tmp: write(mission, MapFormat(fmt).value, tmp), protected)
+        name = ExportFormat(fmt).value
+        if name in MISSION_FORMATS:
+            route = mission_route(opened.trajectory, s, start, cross_track_m, vertical_m)
+            write_atomic(output, lambda tmp: WRITERS[name](route, tmp), protected)
+        else:
+            mission = mission_of(opened.trajectory, s, build_world(s), start, levels)
+            write_atomic(output, lambda tmp: write(mission, name, tmp), protected)
     except ExportError as exc:
         _say(err, f"{opened.folder}: {exc}")
         raise typer.Exit(EXIT_BAD_INPUT) from None

@@ -126,7 +126,7 @@ def write(mission: MapContent, fmt: str, path: Path) -> None:
     WRITERS[fmt](mission, path)
 
 
-def _iso(when: datetime) -> str:
+def iso_utc(when: datetime) -> str:
     return when.strftime("%Y-%m-%dT%H:%M:%S.%f")[:-3] + "Z"
 
 
@@ -136,7 +136,7 @@ def _kml(m: MapContent, path: Path) -> None:
     kml = simplekml.Kml(name=m.name)
     absolute = simplekml.AltitudeMode.absolute
     track = kml.newgxtrack(name=f"{m.name}: flight", altitudemode=absolute)
-    track.newwhen([_iso(m.when(t)) for t in m.t_s])
+    track.newwhen([iso_utc(m.when(t)) for t in m.t_s])
     track.newgxcoord(list(zip(m.lon.tolist(), m.lat.tolist(), m.alt_m.tolist(), strict=True)))
     track.style.linestyle.color = simplekml.Color.rgb(*BLUE)
     track.style.linestyle.width = 3
@@ -172,7 +172,7 @@ def _geojson(m: MapContent, path: Path) -> None:
     features = [{"type": "Feature", "geometry": {"type": "LineString",
                                                  "coordinates": line(0, m.t_s.size)},
                  "properties": {"kind": "flight", "name": m.name,
-                                "start_utc": _iso(m.start_utc),
+                                "start_utc": iso_utc(m.start_utc),
                                 "time_s": [float(t) for t in m.t_s]}}]
     for k, (a, b) in enumerate(m.exposures, start=1):
         b = min(b + 1, m.t_s.size)
