@@ -2,7 +2,7 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 
-.PHONY: venv test demo lint clean bench bench-quick bench-determinism reproduce corpus
+.PHONY: venv test demo lint clean bench bench-quick bench-determinism reproduce corpus corpus-held-out
 
 venv: $(BIN)/radarplan
 
@@ -45,6 +45,11 @@ bench-determinism: venv
 # The generated robustness corpus, each scenario within its planning budget (long).
 corpus: venv
 	$(BIN)/python benchmarks/corpus.py --count 40 --budget-s 180 --jobs 1
+
+# The held-out set: every kind, a seed never run while the planner is tuned; reported
+# beside the tuning set in docs/robustness.md, never tuned on (long).
+corpus-held-out: venv
+	$(BIN)/python benchmarks/corpus.py --count 112 --kinds all --seed 7077 --budget-s 120 --jobs 1 --held-out --out out/corpus-held-out
 
 # Every run of docs/reproduction.md (long: Scenario 2 included), then the paper's claims.
 reproduce: venv

@@ -3,16 +3,17 @@
     python benchmarks/corpus.py --count 40 --budget-s 180 --jobs 1   # make corpus
 
 One scenario at a time by default: a route of several legs is planned in two processes
-(the whole route, and leg by leg beside it), so two scenarios at once on two cores give a
-loop a quarter of the machine (corpus-01 and corpus-34 won alone, and found no plan two
-at a time).
+(the whole route, and leg by leg beside it), so two scenarios at once on two cores take
+longer each (the budget counts work, so the verdicts stay the same).
     python benchmarks/corpus.py --count 6 --budget-s 60 --only-write   # scenarios only
+    python benchmarks/corpus.py --count 112 --kinds all --seed 7077 --budget-s 120 --held-out
 
 Kinds (cycled, then varied by the seed): random layouts of 1-20 radars of mixed strength
 beside a transit; multi-target loops back to base; fences across the route with and
 without a gap; targets near coverage; arrival deadlines; measured-shape RCS tables (loud
 beams with a narrow spike, nose-low, several spikes, no clean quiet sector); low
-altitude ceilings.  Each scenario gets an independent verdict on winnability: the
+altitude ceilings; with ``--kinds all`` also long transits (500-1500 km past 10-40
+radars), loops over 3-5 targets, and sites on the globe behind the 4/3 Earth's horizon.  Each scenario gets an independent verdict on winnability: the
 shortest route on a 1 km grid that stays out of the network's p_low coverage at the
 quietest aspect and the most favourable allowed altitude, by its own radar equation and
 Dijkstra (not the planner's code).  Where such a route exists the scenario is winnable by
@@ -44,6 +45,14 @@ from scipy.sparse.csgraph import dijkstra
 ROOT = Path(__file__).resolve().parent.parent
 KINDS = ("layout", "loop", "fence_gap", "fence_closed", "near_target", "deadline",
          "table_beam", "table_nose_low", "table_spikes", "table_no_quiet", "low_ceiling")
+# Kinds the first corpus lacked: long transits past many radars, loops over several
+# targets, sites given on the globe where the 4/3 Earth's horizon hides a low flight.
+# ``--kinds all`` cycles through both sets; ``classic`` (the default) is the first set
+# alone, which reproduces the table its seed was reported with.
+NEW_KINDS = ("long_transit", "targets_loop", "horizon")
+KIND_SETS = {"classic": KINDS, "all": KINDS + NEW_KINDS}
+# A place near nothing in particular for the globe-placed kind (the frame is local anyway).
+HORIZON_ORIGIN = {"lat_deg": 46.0, "lon_deg": 8.0}
 
 
 def _radar(rng, name, x, y, strength=None):
@@ -96,6 +105,26 @@ def make(kind: str, k: int, rng: np.random.Generator) -> tuple[dict, list | None
         route["waypoints"] = [{"name": "T", "x_km": 0, "y_km": 30}]
         radars.append(_radar(rng, "R1", 0.0, 30 + rng.uniform(20, 28), 20.0))
         radars.append(_radar(rng, "R2", rng.uniform(-60, 60), -40.0, 25.0))
+    elif kind == "long_transit":
+        route, radars = _long_transit(rng)
+    elif kind == "targets_loop":
+        n = int(rng.integers(3, 6))
+        angles = np.sort(rng.uniform(-1.2, 1.2, n))
+        targets = [{"name": f"T{i + 1}", "x_km": round(float(r * np.cos(a)), 2),
+                    "y_km": round(float(r * np.sin(a)), 2)}
+                   for i, (a, r) in enumerate(zip(angles, rng.uniform(80, 180, n), strict=True))]
+        route = {"start": {"name": "base", "x_km": 0, "y_km": 0, "altitude_m": 1000},
+                 "waypoints": targets, "end": {"name": "base", "x_km": 0, "y_km": 0}}
+        for i in range(int(rng.integers(4, 9))):
+            radars.append(_radar(rng, f"R{i + 1}", rng.uniform(20, 190), rng.uniform(-150, 150),
+                                 rng.uniform(10, 35)))
+    elif kind == "horizon":
+        # Strong radars whose flat-Earth reach covers the route, on the 4/3 Earth with a
+        # low ceiling: the horizon hides much of what the grid check counts as seen.
+        uav = {"altitude_max_m": 1500, "altitude_min_m": 100}
+        for i in range(int(rng.integers(2, 6))):
+            radars.append(_radar(rng, f"R{i + 1}", rng.uniform(-length / 2, length / 2),
+                                 rng.choice([-1, 1]) * rng.uniform(40, 90), rng.uniform(60, 110)))
     if kind == "deadline":
         route["end"]["arrival_max_s"] = round(1.25 * length * 1e3 / 232.0, 1)
     if kind == "low_ceiling":
@@ -106,9 +135,27 @@ def make(kind: str, k: int, rng: np.random.Generator) -> tuple[dict, list | None
     scenario = {"name": f"corpus-{k:02d}-{kind}".replace("_", "-"),
                 "description": f"generated corpus scenario {k} ({kind})", "radars": radars,
                 "route": route, "objective": {"preset": "integrated"}}
+    if kind == "horizon":
+        scenario["origin"] = dict(HORIZON_ORIGIN)   # planned on the default 4/3 Earth
     if uav:
         scenario["uav"] = uav
     return scenario, table
+
+
+def _long_transit(rng) -> tuple[dict, list]:
+    """500-1500 km with a waypoint every 200-300 km, past 10-40 radars of mixed strength."""
+    length = float(rng.uniform(500, 1500))
+    n_legs = max(2, round(length / rng.uniform(200, 300)))
+    xs = np.linspace(-length / 2, length / 2, n_legs + 1)
+    waypoints = [{"name": f"W{k}", "x_km": round(float(x), 2),
+                  "y_km": round(float(rng.uniform(-40, 40)), 2)}
+                 for k, x in enumerate(xs[1:-1], start=1)]
+    route = {"start": {"name": "A", "x_km": round(float(xs[0]), 2), "y_km": 0, "altitude_m": 1000},
+             "waypoints": waypoints, "end": {"name": "B", "x_km": round(float(xs[-1]), 2), "y_km": 0}}
+    radars = [_radar(rng, f"R{i + 1}", rng.uniform(xs[0] + 10, xs[-1] - 10),
+                     rng.choice([-1, 1]) * rng.uniform(15, 90))
+              for i in range(int(rng.integers(10, 41)))]
+    return route, radars
 
 
 # -- the independent grid check ---------------------------------------------------------
@@ -172,21 +219,26 @@ def main(argv=None) -> dict:
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--out", type=Path, default=ROOT / "out" / "corpus")
     ap.add_argument("--only-write", action="store_true")
+    ap.add_argument("--kinds", choices=sorted(KIND_SETS), default="classic")
+    ap.add_argument("--held-out", action="store_true",
+                    help="a set to report, not to tune on: its table is written beside the "
+                         "tuning set's (benchmarks/corpus_held_out.json)")
     ap.add_argument("--conditions", default="",
                     help="how the machine was shared meanwhile, said in the table")
     ap.add_argument("--redraw", action="store_true",
                     help="rewrite docs/robustness.md from benchmarks/corpus.json")
     args = ap.parse_args(argv)
+    table = ROOT / "benchmarks" / ("corpus_held_out.json" if args.held_out else "corpus.json")
     if args.redraw:
-        result = json.loads((ROOT / "benchmarks" / "corpus.json").read_text())
-        _write_doc(result)
-        return result
+        _write_doc()
+        return json.loads(table.read_text())
     rng = np.random.default_rng(args.seed)
     folder = args.out / "scenarios"
     folder.mkdir(parents=True, exist_ok=True)
     bounds = {}
+    kinds = KIND_SETS[args.kinds]
     for k in range(args.count):
-        kind = KINDS[k % len(KINDS)]
+        kind = kinds[k % len(kinds)]
         scenario, table = make(kind, k, rng)
         path = folder / f"{scenario['name']}.yaml"
         path.write_text(yaml.safe_dump(scenario, sort_keys=False))
@@ -202,7 +254,8 @@ def main(argv=None) -> dict:
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-m", "radarplan", "batch", str(folder), "-o",
                     str(args.out / "runs"), "--jobs", str(args.jobs), "--timeout-s",
-                    str(args.budget_s + 60), "--set", f"solver.planning_budget_s={args.budget_s}"],
+                    str(_timeout_s(args.budget_s)), "--set",
+                    f"solver.planning_budget_s={args.budget_s}"],
                    cwd=ROOT, check=False)
     rows = []
     # The table names a scenario by its file alone: where --out put it is this machine's.
@@ -218,24 +271,34 @@ def main(argv=None) -> dict:
                          "winnable_by_grid": bound is not None,
                          **_solved(args.out / "runs" / stem / "summary.json", r["verdict"]),
                          "message": _named(r["message"], where)})
-    result = {"seed": args.seed, "budget_s": args.budget_s, "count": args.count,
+    result = {"seed": args.seed, "kinds": args.kinds, "budget_s": args.budget_s,
+              "count": args.count,
               "jobs": args.jobs, "conditions": args.conditions,
               "wall_s": time.perf_counter() - t0, "rows": rows}
-    (ROOT / "benchmarks" / "corpus.json").write_text(json.dumps(result, indent=2) + "\n")
-    _write_doc(result)
+    table.write_text(json.dumps(result, indent=2) + "\n")
+    _write_doc()
     return result
+
+
+def _timeout_s(budget_s: float) -> float:
+    """The batch's kill timer: past the planner's own wall-clock net, which stops the run
+    and says so first (a kill would make the verdict depend on the machine's load)."""
+    from radarplan.planning.stages.budget import wall_net
+
+    return wall_net(budget_s) + 60.0
 
 
 def _solved(summary: Path, verdict: str) -> dict:
     """Objective and IPOPT iterations by stage of a run that wrote its summary."""
     if verdict not in ("won", "lost") or not summary.is_file():
-        return {"objective": None, "iterations": None}
+        return {"objective": None, "iterations": None, "work_s": None}
     data = json.loads(summary.read_text())
     by_stage: dict[str, int] = {}
     for stage in data["solver"]["stages"]:
         if stage["iterations"]:
             by_stage[stage["name"]] = by_stage.get(stage["name"], 0) + stage["iterations"]
-    return {"objective": data["objective"]["value"], "iterations": by_stage}
+    return {"objective": data["objective"]["value"], "iterations": by_stage,
+            "work_s": data["solver"].get("work_s")}
 
 
 def _at_a_time(result: dict) -> str:
@@ -249,15 +312,29 @@ def _named(message: str, prefixes: tuple[str, ...]) -> str:
     return message
 
 
-def _write_doc(result: dict) -> None:
+def _write_doc() -> None:
+    """docs/robustness.md: the tuning set's table, then the held-out set's, when run."""
+    tuning = json.loads((ROOT / "benchmarks" / "corpus.json").read_text())
+    lines = _doc_lines(tuning, "# Robustness on a generated corpus")
+    held = ROOT / "benchmarks" / "corpus_held_out.json"
+    if held.is_file():
+        lines += ["", *_doc_lines(json.loads(held.read_text()),
+                                  "## The held-out set: generated with a seed never run while "
+                                  "the planner was tuned")]
+    (ROOT / "docs" / "robustness.md").write_text("\n".join(lines) + "\n")
+
+
+def _doc_lines(result: dict, title: str) -> list[str]:
     rows = result["rows"]
     decided = [r for r in rows if r["exit_status"] in ("won", "lost", "no plan")]
     winnable = [r for r in rows if r["winnable_by_grid"]]
     won_winnable = [r for r in winnable if r["verdict"] == "won"]
     walls = sorted(r["wall_s"] for r in rows)
     median = statistics.median(walls) if walls else float("nan")
-    lines = ["# Robustness on a generated corpus", "",
-             f"`make corpus` (`benchmarks/corpus.py`, seed {result['seed']}): "
+    work = sorted(r["work_s"] for r in rows if r.get("work_s") is not None)
+    lines = [title, "",
+             f"`benchmarks/corpus.py`, seed {result['seed']}, kinds "
+             f"{result.get('kinds', 'classic')}: "
              f"{result['count']} scenarios, planning budget {result['budget_s']:g} s each, "
              f"solved by `radarplan batch`{_at_a_time(result)}; JSON in "
              "`benchmarks/corpus.json`. The grid check "
@@ -271,7 +348,9 @@ def _write_doc(result: dict) -> None:
              f"diagnosis): {len(decided)} of {len(rows)}",
              f"- won where the grid check finds a never-exposed route at the quiet aspect: "
              f"{len(won_winnable)} of {len(winnable)}",
-             f"- median wall time {median:.1f} s; longest {max(walls, default=0):.1f} s", "",
+             f"- median wall time {median:.1f} s; longest {max(walls, default=0):.1f} s"
+             + (f"; median counted work {statistics.median(work):.1f} s (the same on any "
+                "machine)" if work else ""), "",
              "| scenario | kind | verdict | wall (s) | objective | distance (km) | grid bound (km) "
              "| IPOPT iterations by stage | what failed |",
              "|---|---|---|---|---|---|---|---|---|"]
@@ -283,7 +362,7 @@ def _write_doc(result: dict) -> None:
         iterations = ", ".join(f"{k} {v}" for k, v in (r.get("iterations") or {}).items()) or "-"
         lines.append(f"| {r['scenario']} | {r['kind']} | {r['verdict']} | {r['wall_s']:.1f} | "
                      f"{objective} | {dist} | {bound} | {iterations} | {why} |")
-    (ROOT / "docs" / "robustness.md").write_text("\n".join(lines) + "\n")
+    return lines
 
 
 if __name__ == "__main__":

@@ -103,7 +103,7 @@ def main(argv=None) -> dict:
         with Load():
             busy = _outcome(command, scenario, args.out / "busy", overrides)
         same = all(quiet.get(k) == busy.get(k) for k in (
-            "objective", "verdict", "work_s", "stages", "distance_km", "replans"))
+            "objective", "verdict", "work_s", "stages", "distance_km", "replans", "said"))
         rows.append({"case": name, "same": same, "quiet": quiet, "busy": busy})
         print(f"{name:40s} {'same' if same else 'DIFFERENT':9s} {quiet['verdict']:5s} "
               f"{quiet['objective']!r:>22} quiet {quiet['wall_s']:6.1f} s, busy "

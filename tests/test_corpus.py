@@ -25,6 +25,24 @@ def test_the_generator_is_deterministic_and_valid(tmp_path):
             load_scenario(p)   # every generated scenario is valid input
 
 
+def test_the_new_kinds_are_valid_input_and_as_long_as_they_say(tmp_path):
+    from radarplan.inputs.loader import load_scenario
+    count = len(corpus.KIND_SETS["all"])
+    corpus.main(["--count", str(count), "--kinds", "all", "--only-write", "--out",
+                 str(tmp_path)])
+    paths = {p.stem.split("-", 2)[2]: p for p in (tmp_path / "scenarios").glob("*.yaml")}
+    assert set(paths) >= {k.replace("_", "-") for k in corpus.NEW_KINDS}
+    transit = load_scenario(paths["long-transit"])
+    points = np.array(transit.route.points_m())
+    length_km = np.hypot(*np.diff(points[:, :2], axis=0).T).sum() / 1e3
+    assert 500 <= length_km <= 1500 * 1.01 and 10 <= len(transit.radars) <= 40
+    loop = load_scenario(paths["targets-loop"])
+    assert 3 <= len(loop.route.waypoints) <= 5
+    assert loop.route.start.x_km == loop.route.end.x_km == 0.0
+    horizon = load_scenario(paths["horizon"])
+    assert horizon.origin is not None and horizon.world.earth == "sphere"
+
+
 def test_the_table_names_a_scenario_by_its_file_wherever_the_run_put_it(tmp_path):
     folder = tmp_path / "out" / "scenarios"
     where = (f"{folder.resolve()}/", f"{folder}/")

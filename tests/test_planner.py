@@ -284,10 +284,10 @@ def test_a_stalled_solve_is_stopped_with_its_reason():
                    for k in range(600))
     stuck = StallWatch()
     fired = [k for k in range(600) if stuck.stalled({"infeasibility": 0.3 + 0.01 * (k % 7),
-                                                     "worst": "leg1_stealth1 path stealth_pd"})]
+                                                     "worst": "leg1_stealth1 path pd_limit"})]
     # Flat at about 0.3 from the start: stopped at the first check, at WARMUP.
     assert fired and fired[0] == StallWatch.WARMUP - 1
-    assert "stealth_pd" in stuck.why and "no progress" in stuck.why
+    assert "pd_limit" in stuck.why and "no progress" in stuck.why
     feasible = StallWatch()
     assert not any(feasible.stalled({"infeasibility": 1e-4}) for _ in range(600))
 
@@ -342,7 +342,7 @@ def test_relaxed_p_low_reuses_the_full_solves_nlp_with_the_bound_moved():
     from radarplan.planning.ocp.bounds import scaled_bounds
     from radarplan.planning.stages import guess as guesses
     from radarplan.planning.stages.formulation import (
-        STEALTH_PD,
+        PD_LIMIT,
         build_problem,
         stealth_pd_bound,
     )
@@ -353,11 +353,11 @@ def test_relaxed_p_low_reuses_the_full_solves_nlp_with_the_bound_moved():
     problem = build_problem(scenario, world, schedule, weights=scenario.objective.resolved(),
                             refs=references(scenario, world))
     first = ocp.solve(problem, guess=guesses.straight_line(scenario, schedule), max_iterations=2)
-    relaxed = ocp.Bounds(path={STEALTH_PD: (-np.inf, stealth_pd_bound(0.5))})
+    relaxed = ocp.Bounds(path={PD_LIMIT: (-np.inf, stealth_pd_bound(0.5))})
     again = ocp.solve(problem, guess=first, reuse=first, bounds=relaxed, max_iterations=2)
     tr = again.transcription
     assert tr is first.transcription and tr.solver is first.transcription.solver
-    rows = [k for k, label in enumerate(tr.g_labels) if label.endswith(f"path {STEALTH_PD}")]
+    rows = [k for k, label in enumerate(tr.g_labels) if label.endswith(f"path {PD_LIMIT}")]
     _, _, _, ubg = scaled_bounds(tr, relaxed)
     assert len(rows) == tr.layouts[0].n_col
     assert np.allclose(ubg[rows] * tr.g_scale[rows], 0.49)
@@ -415,7 +415,7 @@ def test_the_full_rules_are_tried_again_only_from_a_relaxed_plan_that_converged(
     from types import SimpleNamespace
 
     from radarplan.planning.stages.continuation import continue_to_full_rules
-    from radarplan.planning.stages.formulation import STEALTH_PD
+    from radarplan.planning.stages.formulation import PD_LIMIT
 
     def run(converges):
         tried = []
@@ -425,7 +425,7 @@ def test_the_full_rules_are_tried_again_only_from_a_relaxed_plan_that_converged(
             return SimpleNamespace(success=label in converges)
         def build(**overrides):
             return SimpleNamespace(phases=[SimpleNamespace(
-                path=[SimpleNamespace(name=STEALTH_PD)])])
+                path=[SimpleNamespace(name=PD_LIMIT)])])
         continue_to_full_rules(build, solve, None, [300.0, 600.0], 0.2, lambda text: None)
         return tried
 

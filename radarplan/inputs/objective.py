@@ -62,6 +62,10 @@ def register(term: Term) -> Term:
     return term
 
 
+# The stealth term, the one term whose weight the planner reads itself (lead weights,
+# corridor costs): named once.
+PD_TERM = "stealth_pd"
+
 def _time_cost(e, q, role, refs):
     return e.tf / refs.time_s if role.is_last else None
 
@@ -73,7 +77,7 @@ def _flight_time(flight) -> float:
 def _pd_cost(e, q, role, refs):
     if not role.counts_pd:
         return None
-    return q["stealth_pd"] / (e.tf - e.t0) / (role.n_pd_phases * refs.p)
+    return q[PD_TERM] / (e.tf - e.t0) / (role.n_pd_phases * refs.p)
 
 
 def mean_stealth_pd(flight) -> float:
@@ -98,7 +102,7 @@ register(Term("fuel", "kg", "fuel burnt, over the straight route's at mid speed"
               integrand=lambda x, u, models: models.fuel_rate(x, u), reference="fuel_kg",
               rate=lambda here, refs, mission_s: here.fuel_flow_kgps / refs.fuel_kg))
 
-register(Term("stealth_pd", "", "mean stealth-phase network Pd, over p_low", _pd_cost,
+register(Term(PD_TERM, "", "mean stealth-phase network Pd, over p_low", _pd_cost,
               mean_stealth_pd, integrand=lambda x, u, models: models.pd(x), reference="p",
               rate=lambda here, refs, mission_s: here.pd / (refs.p * mission_s)))
 register(Term("time", "s", "flight time, over the straight route's at mid speed",
@@ -106,11 +110,11 @@ register(Term("time", "s", "flight time, over the straight route's at mid speed"
               rate=lambda here, refs, mission_s: 1.0 / refs.time_s))
 
 PRESETS: dict[str, dict[str, float]] = {
-    "integrated": {"time": 1.0, "stealth_pd": 1.0, "fuel": 1.0},
+    "integrated": {"time": 1.0, PD_TERM: 1.0, "fuel": 1.0},
     "min_time": {"time": 1.0},
     # Detection alone leaves flight time free and costless (the optimum loiters far away
     # and IPOPT does not settle); a light time weight makes it well posed.
-    "min_detection": {"time": 0.3, "stealth_pd": 1.0},
+    "min_detection": {"time": 0.3, PD_TERM: 1.0},
     "min_fuel": {"fuel": 1.0},
 }
 

@@ -15,7 +15,7 @@ from collections.abc import Callable
 import numpy as np
 
 from radarplan.planning import ocp
-from radarplan.planning.stages.formulation import STEALTH_PD, stealth_pd_bound
+from radarplan.planning.stages.formulation import PD_LIMIT, stealth_pd_bound
 
 WINDOW_S = 10.0  # the sectors step holds each phase's end within this of the schedule's
 
@@ -56,13 +56,13 @@ def continue_to_full_rules(build: Callable[..., ocp.Problem], solve, guess, ends
     # (small bound pushes, small initial barrier) cut Scenario 1's full solve from 83 to
     # 30 iterations, to the same optimum.
     full = solve(problem, guess, "full solve", warm_start=True)
-    has_pd = any(c.name == STEALTH_PD for ph in problem.phases for c in ph.path)
+    has_pd = any(c.name == PD_LIMIT for ph in problem.phases for c in ph.path)
     if not full.success and has_pd:
         note("full solve failed; relaxing p_low and tightening again")
         start = guess
         for level in (min(0.5, 2.5 * p_low), 1.5 * p_low):
             relaxed = solve(problem, guess, f"relaxed p_low {level:.2g}", reuse=full,
-                            bounds=ocp.Bounds(path={STEALTH_PD: (-np.inf,
+                            bounds=ocp.Bounds(path={PD_LIMIT: (-np.inf,
                                                                  stealth_pd_bound(level))}))
             if not relaxed.success:
                 # The next level is tighter, from the same start: a harder problem

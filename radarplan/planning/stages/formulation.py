@@ -34,7 +34,8 @@ from radarplan.physics.world import RADAR_FIELDS, World
 from radarplan.planning import ocp
 from radarplan.planning.stages.types import PhasePlan, Schedule, Sector
 
-STEALTH_PD = "stealth_pd"
+# The stealth phases' network-Pd path constraint (not the objective's stealth term).
+PD_LIMIT = "pd_limit"
 # The lateral load factor is split into its positive and negative parts, so that the
 # |turn rate| of the fuel model is the exact, smooth sum (g/v cos gamma)(n_y+ + n_y-)
 # rather than a smoothed absolute value, whose kink at straight flight stalls IPOPT.
@@ -288,7 +289,7 @@ def _path_constraints(plan: PhasePlan, models: _Models, game, p_low: float,
     if plan.kind == PhaseKind.STEALTH:
         if p_low < 1.0:
             path.append(ocp.PathConstraint(network_pd, -np.inf, stealth_pd_bound(p_low),
-                                           STEALTH_PD))
+                                           PD_LIMIT))
         for sec in plan.sectors:
             path.append(ocp.PathConstraint(_sector_fn(models, sec), math.cos(sec.half_rad),
                                            np.inf, f"sector_r{sec.radar}"))

@@ -9,6 +9,7 @@ import numpy as np
 
 from radarplan.common.interrupt import Interrupted
 from radarplan.common.text import count
+from radarplan.inputs.objective import PD_TERM
 from radarplan.inputs.scenario import Scenario
 from radarplan.physics.world import World
 from radarplan.planning import ocp
@@ -109,8 +110,8 @@ def lead_weights(weights: dict[str, float]) -> dict[str, float] | None:
     weight, the integrated objective's balance (raising the Pd weight alone, with no fuel
     weight, stalled the sectors step there), and re-solved on the objective's own weights
     (``_on_own_weights``)."""
-    heaviest = max((w for name, w in weights.items() if name != "stealth_pd"), default=0.0)
-    if weights.get("stealth_pd", 0.0) >= heaviest:
+    heaviest = max((w for name, w in weights.items() if name != PD_TERM), default=0.0)
+    if weights.get(PD_TERM, 0.0) >= heaviest:
         return None
     return dict.fromkeys(weights, heaviest)
 

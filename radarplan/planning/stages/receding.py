@@ -32,6 +32,7 @@ from radarplan.physics.world import RADAR_FIELDS, World
 from radarplan.planning import ocp
 from radarplan.planning.stages.budget import iteration_cost_s, wall_net
 from radarplan.planning.stages.formulation import (
+    PD_LIMIT,
     PLAN_CONTROLS,
     aircraft_controls,
     control_bounds,
@@ -173,7 +174,7 @@ class HorizonPlanner:
 
         def stealthy(hold):
             return [ocp.PathConstraint(pd, -np.inf, (1.0 - MANOEUVRE_PD_MARGIN) * game.p_low,
-                                       "stealth_pd"),
+                                       PD_LIMIT),
                     *(ocp.PathConstraint(sector(hold, k), NO_SECTOR, np.inf,
                                          f"sector{hold + 1}_r{k + 1}") for k in range(n))]
 

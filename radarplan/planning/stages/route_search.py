@@ -265,7 +265,7 @@ def find(scenario: Scenario, world: World, count: int,
     weights = weights or scenario.objective.resolved()
     start, buffer_m = start_node(grid, scenario), max(10e3, 5 * cell)
     mission_s = None
-    if weights.get("stealth_pd", 0.0):
+    if weights.get(objective.PD_TERM, 0.0):
         # The mean Pd is over the mission's time, which the fastest corridor estimates.
         fastest = corridors(grid, list(pts), start, game.p_low, game.p_high, rules, 1)
         mission_s = fastest[0].cost if fastest else None

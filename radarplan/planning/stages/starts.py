@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from radarplan.inputs.objective import PD_TERM
 from radarplan.inputs.scenario import PhaseKind
 from radarplan.planning import ocp
 from radarplan.planning.stages import guess as guesses
@@ -45,7 +46,7 @@ def no_rules_restart(session: PlannerSession, free: Schedule, direct: ocp.Result
     the nodes fall: on a generated loop at 2.60, against 2.32 from the peak-free optimum.
     """
     quiet = session.world.quiet_rcs()
-    if quiet == session.world.rcs or not session.weights.get("stealth_pd", 0.0):
+    if quiet == session.world.rcs or not session.weights.get(PD_TERM, 0.0):
         return direct   # the same problem (with no Pd term the RCS is not in it)
     try:
         label = "no-rules solve, peak-free RCS"
