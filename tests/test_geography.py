@@ -321,10 +321,23 @@ def test_ridge_exports_parse_back(ridge_result, tmp_path):
     assert (lat, lon) == pytest.approx((tr["lat_deg"][-1], tr["lon_deg"][-1]), abs=1e-7)
     assert alt == pytest.approx(tr["h_m"][-1], abs=0.01)
     assert root.findall(".//k:Polygon", ns)          # coverage drawn
+    # Every placemark named; each exposure line has the time span it is flown in.
+    assert all(p.find("k:name", ns) is not None and p.find("k:name", ns).text
+               for p in root.iter(f"{{{ns['k']}}}Placemark"))
+
     gj = json.loads(files["geojson"].read_text())
     flight = next(f for f in gj["features"] if f["properties"]["kind"] == "flight")
     assert len(flight["geometry"]["coordinates"]) == n
-    assert flight["properties"]["time_s"] == pytest.approx(list(tr["time_s"]))
+    assert gj["times_s"] == pytest.approx(list(tr["time_s"]), abs=1e-3)
+    assert "time_s" not in flight["properties"]
+    assert flight["properties"]["duration_s"] == pytest.approx(
+        tr["time_s"][-1] - tr["time_s"][0], abs=1e-3)
+    # Coordinates at 1e-7 degrees: no more digits than that anywhere in the file.
+    digits = [len(str(v).split(".")[1]) for f in gj["features"]
+              for v in np.ravel(f["geometry"]["coordinates"]) if "." in str(v)]
+    assert max(digits) <= 7
+    lon, lat, _ = flight["geometry"]["coordinates"][-1]
+    assert (lat, lon) == pytest.approx((tr["lat_deg"][-1], tr["lon_deg"][-1]), abs=1e-7)
     assert {f["properties"]["kind"] for f in gj["features"]} >= {"route_point", "radar",
                                                                   "coverage"}
     assert {f["properties"].get("radar") for f in gj["features"]
@@ -453,6 +466,22 @@ def test_export_needs_an_origin(tmp_path):
     lon, lat, _ = a["geometry"]["coordinates"]
     assert geodesic_m(46.0, 8.0, lat, lon) == pytest.approx(30e3, rel=2e-3)
     assert lon < 8.0 and lat == pytest.approx(46.0, abs=0.01)
+    # Its exposures (the crossing has some) are KML lines flown in their own time spans.
+    kml = tmp_path / "placed.kml"
+    r = runner.invoke(app, ["export", str(out), "--format", "kml", "-o", str(kml),
+                            "--origin", "46.0,8.0", "--start-utc", "2026-06-01T12:00:00Z"])
+    assert r.exit_code == 0, r.output
+    ns = {"k": "http://www.opengis.net/kml/2.2"}
+    tr = read_columns(out / "trajectory.csv")
+    spans = [p.find("k:TimeSpan", ns) for p in ET.parse(kml).getroot().iter(f"{{{ns['k']}}}Placemark")
+             if p.find("k:name", ns).text.startswith("exposure")]
+    assert spans and all(s is not None for s in spans)
+    first = tr["time_s"][np.argmax(tr["pd_network"] > 0.2)]
+    begin = spans[0].find("k:begin", ns).text
+    assert begin.startswith("2026-06-01T12:") and spans[0].find("k:end", ns).text > begin
+    start = 12 * 3600
+    h, m_, sec = begin[11:23].split(":")
+    assert int(h) * 3600 + int(m_) * 60 + float(sec) - start == pytest.approx(first, abs=0.11)
     for bad in ("46", "95,8", "x,y"):
         r = runner.invoke(app, ["export", str(out), "--format", "kml", "-o",
                                 str(tmp_path / "y"), "--origin", bad])

@@ -25,6 +25,7 @@ from radarplan.planning.verify import exposure_intervals
 from radarplan.results.figures import Trajectory
 
 RED, BLUE, GREY = (220, 20, 20), (30, 100, 220), (120, 120, 120)
+COORD_DIGITS = 7   # decimal places of a degree written: about 1 cm
 
 
 class ExportError(Exception):
@@ -145,6 +146,8 @@ def _kml(m: MapContent, path: Path) -> None:
             name=f"exposure {k}: {m.t_s[a]:.1f}-{m.t_s[min(b, m.t_s.size - 1)]:.1f} s",
             coords=list(zip(m.lon[a:b + 1].tolist(), m.lat[a:b + 1].tolist(),
                             m.alt_m[a:b + 1].tolist(), strict=True)), altitudemode=absolute)
+        line.timespan.begin = iso_utc(m.when(m.t_s[a]))
+        line.timespan.end = iso_utc(m.when(m.t_s[min(b, m.t_s.size - 1)]))
         line.style.linestyle.color = simplekml.Color.rgb(*RED)
         line.style.linestyle.width = 6
     for name, lon, lat, alt in m.route:
@@ -156,8 +159,9 @@ def _kml(m: MapContent, path: Path) -> None:
     for (radar, alt), polygons in m.coverage.items():
         folder = kml.newfolder(name=f"{radar}: coverage at {alt:.0f} m (Pd > p_low, quietest "
                                     "aspect)")
-        for rings in polygons:
-            poly = folder.newpolygon(outerboundaryis=rings[0], innerboundaryis=rings[1:],
+        for k, rings in enumerate(polygons, start=1):
+            poly = folder.newpolygon(name=f"{radar} coverage at {alt:.0f} m, part {k}",
+                                     outerboundaryis=rings[0], innerboundaryis=rings[1:],
                                      altitudemode=absolute)
             poly.style.polystyle.color = simplekml.Color.changealphaint(
                 70, simplekml.Color.rgb(*RED))
@@ -165,15 +169,24 @@ def _kml(m: MapContent, path: Path) -> None:
     kml.save(str(path))
 
 
+def _position(lon: float, lat: float, alt: float) -> list[float]:
+    """1e-7 degrees (about 1 cm) and 1 cm of altitude: no more digits than the plan has."""
+    return [round(float(lon), COORD_DIGITS), round(float(lat), COORD_DIGITS),
+            round(float(alt), 2)]
+
+
 def _geojson(m: MapContent, path: Path) -> None:
     def line(a: int, b: int) -> list:
-        return [[float(m.lon[i]), float(m.lat[i]), float(m.alt_m[i])] for i in range(a, b)]
+        return [_position(m.lon[i], m.lat[i], m.alt_m[i]) for i in range(a, b)]
 
+    # The flight's sample times are the collection's foreign member "times_s", one per
+    # flight coordinate: a property that long is what GIS tools show in their tables.
     features = [{"type": "Feature", "geometry": {"type": "LineString",
                                                  "coordinates": line(0, m.t_s.size)},
                  "properties": {"kind": "flight", "name": m.name,
                                 "start_utc": iso_utc(m.start_utc),
-                                "time_s": [float(t) for t in m.t_s]}}]
+                                "end_utc": iso_utc(m.when(m.t_s[-1])),
+                                "duration_s": round(float(m.t_s[-1] - m.t_s[0]), 3)}}]
     for k, (a, b) in enumerate(m.exposures, start=1):
         b = min(b + 1, m.t_s.size)
         features.append({"type": "Feature", "geometry": {"type": "LineString",
@@ -183,16 +196,18 @@ def _geojson(m: MapContent, path: Path) -> None:
     for kind, items in (("route_point", m.route), ("radar", m.radars)):
         for name, lon, lat, alt in items:
             features.append({"type": "Feature",
-                             "geometry": {"type": "Point", "coordinates": [lon, lat, alt]},
+                             "geometry": {"type": "Point",
+                                          "coordinates": _position(lon, lat, alt)},
                              "properties": {"kind": kind, "name": name}})
     for (radar, alt), polygons in m.coverage.items():
         for rings in polygons:
-            coords = [[list(p) for p in _closed(r)] for r in rings]
+            coords = [[_position(*p) for p in _closed(r)] for r in rings]
             features.append({"type": "Feature",
                              "geometry": {"type": "Polygon", "coordinates": coords},
                              "properties": {"kind": "coverage", "radar": radar,
                                             "altitude_m": alt}})
-    path.write_text(json.dumps({"type": "FeatureCollection", "features": features}))
+    path.write_text(json.dumps({"type": "FeatureCollection", "features": features,
+                                "times_s": [round(float(t), 3) for t in m.t_s]}))
 
 
 def _closed(ring: Ring) -> Ring:
