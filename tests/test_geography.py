@@ -590,3 +590,13 @@ def test_the_nlp_never_hides_what_the_exact_mask_sees():
     assert seen.sum() > 500 and (~seen).sum() > 500
     assert smooth[seen].min() > 0.99
     assert np.median(smooth[~seen]) < 0.01
+
+
+def test_coverage_is_drawn_at_three_altitudes_unless_the_flight_is_level():
+    from radarplan.results.export import default_altitudes
+    # Lowest 1000, median 1000 (most of the flight at the floor), highest 3000: the
+    # middle of the range takes the median's place.
+    climb = np.r_[np.full(60, 1000.0), np.linspace(1000.0, 3000.0, 40)]
+    assert default_altitudes(climb) == [1000.0, 2000.0, 3000.0]
+    assert default_altitudes(np.linspace(500.0, 1500.0, 101)) == [500.0, 1000.0, 1500.0]
+    assert default_altitudes(np.full(10, 1234.0)) == [1230.0]

@@ -76,13 +76,22 @@ def mission_of(tr: Trajectory, scenario: Scenario, world: World, start_utc: date
         rlat, rlon = frame.to_geodetic(r.x_m, r.y_m)
         radars.append((spec.name, float(rlon), float(rlat), float(r.h_m)))
     if altitudes_m is None:
-        altitudes_m = sorted({round(float(v), -1) for v in np.percentile(h, [0, 50, 100])})
+        altitudes_m = default_altitudes(h)
     coverage = {}
     for a in altitudes_m:
         for name, polygons in _coverage(world, scenario, frame, x, y, a).items():
             coverage[(name, a)] = polygons
     return MapContent(scenario.name, start_utc, tr.t, lon, lat, h, exposures, route, radars,
                    coverage)
+
+
+def default_altitudes(h_m: np.ndarray) -> list[float]:
+    """The flight's lowest, median and highest altitude (to 10 m); where the median
+    rounds onto an end, the middle of the range instead; one level for a level flight."""
+    low, mid, high = (round(float(v), -1) for v in np.percentile(h_m, [0, 50, 100]))
+    if mid in (low, high):
+        mid = round(0.5 * (low + high), -1)
+    return sorted({low, mid, high})
 
 
 def _coverage(world: World, scenario: Scenario, frame: LocalFrame, x, y,
