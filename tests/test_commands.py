@@ -274,3 +274,25 @@ def test_casadi_warnings_are_dropped_and_the_rest_of_stderr_passes():
     finally:
         sys.stderr = old
     assert seen == "[   1.0 s] sectors: iteration 3\nCasADi - shown with -v\n"
+
+
+def test_quiet_and_verbose_together_are_refused_on_every_command_that_has_both(tmp_path):
+    for args in (["solve", str(SMALL)], ["simulate", str(SCENARIOS / "popup_threat.yaml")]):
+        r = runner.invoke(app, [*args, "-q", "-v", "-o", str(tmp_path / "x")])
+        lines = [ln for ln in r.output.splitlines() if ln.strip()]
+        assert r.exit_code == 2 and lines == ["-q/--quiet and -v/--verbose: choose one"]
+        assert not (tmp_path / "x").exists()
+
+
+def test_export_to_standard_output_writes_no_file_named_dash(tmp_path, monkeypatch):
+    import xml.etree.ElementTree as ET
+
+    out = tmp_path / "out"
+    solved(SMALL, out)
+    monkeypatch.chdir(tmp_path)
+    r = runner.invoke(app, ["export", str(out), "--format", "gpx", "-o", "-",
+                            "--origin", "46,8"])
+    assert r.exit_code == 0, r.output
+    assert not (tmp_path / "-").exists()
+    root = ET.fromstring(r.stdout_bytes)
+    assert root.tag == "{http://www.topografix.com/GPX/1/1}gpx"

@@ -74,6 +74,13 @@ def main(version: bool = typer.Option(False, "--version", callback=_version, is_
     """Plan trajectories that win the radar game."""
 
 
+def _one_voice_or_exit(quiet: bool, verbose: bool) -> None:
+    """-q and -v ask for opposite things: one of them, not both."""
+    if quiet and verbose:
+        _say(err, "-q/--quiet and -v/--verbose: choose one")
+        raise typer.Exit(EXIT_BAD_INPUT)
+
+
 def _say(console: Console, text: str) -> None:
     """Print one message with any user text in it shown literally."""
     console.print(literal(text))
@@ -229,7 +236,8 @@ def _open_result(result: Path, scenario: Path | None):
 def export(
     result: Path = typer.Argument(..., help="A solve output directory (or its trajectory.csv)."),
     fmt: ExportFormat = typer.Option(..., "--format", help=choices_help(EXPORT_FORMATS)),
-    output: Path = typer.Option(..., "-o", "--output", help="The file to write."),
+    output: Path = typer.Option(..., "-o", "--output",
+                                help="The file to write (-: standard output)."),
     start_utc: str = typer.Option(None, "--start-utc",
                                   help="UTC time of take-off, ISO 8601 (default: when the "
                                        "plan was made, from summary.json)."),
@@ -273,15 +281,24 @@ def export(
     # Nothing of the result being read is written over, whatever name leads to it.
     protected = [*opened.files, *(p for p in opened.folder.iterdir() if p.is_file())]
     s = opened.scenario if origin is None else _placed_or_exit(opened.scenario, origin)
+    to_stdout = str(output) == "-"
     try:
-        check_target(output, protected)
         name = ExportFormat(fmt).value
         if name in MISSION_FORMATS:
             route = mission_route(opened.trajectory, s, start, cross_track_m, vertical_m)
-            write_atomic(output, lambda tmp: WRITERS[name](route, tmp), protected)
+
+            def writer(tmp):
+                WRITERS[name](route, tmp)
         else:
             mission = mission_of(opened.trajectory, s, build_world(s), start, levels)
-            write_atomic(output, lambda tmp: write(mission, name, tmp), protected)
+
+            def writer(tmp):
+                write(mission, name, tmp)
+        if to_stdout:
+            _write_stdout(writer)
+            return
+        check_target(output, protected)
+        write_atomic(output, writer, protected)
     except ExportError as exc:
         _say(err, f"{opened.folder}: {exc}")
         raise typer.Exit(EXIT_BAD_INPUT) from None
@@ -292,6 +309,19 @@ def export(
         _say(err, f"{output}: cannot write ({exc.strerror or exc})")
         raise typer.Exit(EXIT_BAD_INPUT) from None
     _say(out, f"wrote {output}")
+
+
+def _write_stdout(writer) -> None:
+    """What ``writer(path)`` writes, on standard output (every export format is text)."""
+    import sys
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "export"
+        writer(path)
+        sys.stdout.flush()
+        sys.stdout.buffer.write(path.read_bytes())
+        sys.stdout.flush()
 
 
 def _placed_or_exit(s, origin: str):
@@ -610,6 +640,7 @@ def simulate(
     take-off; 2: bad input."""
     from radarplan.app.simulate import simulate as fly
 
+    _one_voice_or_exit(quiet, verbose)
     overrides = [*(overrides or []), *(["replan.clock=wall"] if real_time else [])]
     s = load_or_exit(scenario, overrides or None)
     output = output or Path("out") / f"{s.name}-flown"
@@ -639,6 +670,7 @@ def replan(
     lost; 4: no re-plan; 2: bad input."""
     from radarplan.app.simulate import replan_stored
 
+    _one_voice_or_exit(quiet, verbose)
     if not result.is_dir():
         _say(err, f"{result}: not a result folder")
         raise typer.Exit(EXIT_BAD_INPUT)
@@ -820,6 +852,7 @@ def solve(
             _say(err, message)
         raise typer.Exit(code)
 
+    _one_voice_or_exit(quiet, verbose)
     objective = None if objective is None else Preset(objective).value
     s = load_or_exit(scenario, overrides)
     output = output or Path("out") / s.name
