@@ -296,3 +296,18 @@ def test_export_to_standard_output_writes_no_file_named_dash(tmp_path, monkeypat
     assert not (tmp_path / "-").exists()
     root = ET.fromstring(r.stdout_bytes)
     assert root.tag == "{http://www.topografix.com/GPX/1/1}gpx"
+
+
+def test_help_names_what_each_value_is_and_cuts_no_description():
+    top = runner.invoke(app, ["--help"], terminal_width=100)
+    listed = top.output.split("Commands:")[1]
+    assert top.exit_code == 0 and "..." not in listed
+    commands = re.findall(r"^  (\w+)\s{2,}", top.output, re.M)
+    assert {"solve", "simulate", "replan", "export", "batch", "sweep", "plot",
+            "validate"} <= set(commands)
+    for name in commands:
+        r = runner.invoke(app, [name, "--help"], terminal_width=100)
+        assert r.exit_code == 0, name
+        for internal in ("<list[str]>", "<int range>", "<float range>", "<str>", "<float>",
+                         "<int>", "{scenario}", "{result}"):
+            assert internal not in r.output, (name, internal)

@@ -125,10 +125,11 @@ def finite_seconds(value: float | None) -> float | None:
     return value
 
 
-@app.command()
-def validate(scenario: Path = typer.Argument(..., help="Scenario YAML file."),
+@app.command(short_help="Check a scenario: radars, detection ranges, route legs and the proofs.")
+def validate(scenario: Path = typer.Argument(..., help="Scenario YAML file.", metavar="SCENARIO"),
              overrides: list[str] = typer.Option(None, "--set", help="Override a scenario "
-                                                 "field, key.path=value (repeatable).")):
+                                                 "field, key.path=value (repeatable).",
+                                                 metavar="KEY.PATH=VALUE")):
     """Check a scenario and print its radars' detection ranges and its route legs."""
     from radarplan.physics.world import build_world, leg_lengths_km, pd_half_ranges_km
 
@@ -190,16 +191,17 @@ def _prove_or_exit(path: Path, s, world) -> None:
         raise typer.Exit(EXIT_NO_PLAN) from None
 
 
-@app.command()
+@app.command(short_help="Draw a result's figures.")
 def plot(
-    result: Path = typer.Argument(..., help="A trajectory.csv or a solve output directory."),
+    result: Path = typer.Argument(..., help="A trajectory.csv or a solve output directory.",
+                                  metavar="PATH"),
     scenario: Path = typer.Option(None, "--scenario",
                                   help="Scenario file (default: the result's "
-                                       "scenario.resolved.yaml)."),
+                                       "scenario.resolved.yaml).", metavar="PATH"),
     output: Path = typer.Option(None, "-o", "--output", help="Where to write (default: beside "
-                                                             "the trajectory)."),
+                                                             "the trajectory).", metavar="DIR"),
     fmt: FigureFormat = typer.Option("png", "--format", help=choices_help(FIGURE_FORMATS)),
-    dpi: int = typer.Option(150, "--dpi", min=20, max=1200),
+    dpi: int = typer.Option(150, "--dpi", min=20, max=1200, metavar="N"),
 ):
     """Draw the plan view, detection, profile, 3-D and RCS figures of a result."""
     from radarplan.physics.world import build_world
@@ -232,27 +234,30 @@ def _open_result(result: Path, scenario: Path | None):
         raise typer.Exit(EXIT_BAD_INPUT) from None
 
 
-@app.command()
+@app.command(short_help="Write a result as a map (KML, GeoJSON, CZML) or a mission file (QGC, MAVLink, GPX).")
 def export(
-    result: Path = typer.Argument(..., help="A solve output directory (or its trajectory.csv)."),
+    result: Path = typer.Argument(..., help="A solve output directory (or its trajectory.csv).",
+                                  metavar="RESULT"),
     fmt: ExportFormat = typer.Option(..., "--format", help=choices_help(EXPORT_FORMATS)),
     output: Path = typer.Option(..., "-o", "--output",
-                                help="The file to write (-: standard output)."),
+                                help="The file to write (-: standard output).", metavar="DIR"),
     start_utc: str = typer.Option(None, "--start-utc",
                                   help="UTC time of take-off, ISO 8601 (default: when the "
-                                       "plan was made, from summary.json)."),
+                                       "plan was made, from summary.json).", metavar="START_UTC"),
     altitudes: str = typer.Option(None, "--altitudes-m",
                                   help="Coverage polygons at these altitudes, comma "
                                        "separated (default: the flight's lowest, median and "
-                                       "highest)."),
+                                       "highest).", metavar="ALTITUDES"),
     origin: str = typer.Option(None, "--origin",
                                help="LAT,LON in degrees (WGS84): where a result planned "
-                                    "without an origin lies on the globe."),
+                                    "without an origin lies on the globe.", metavar="ORIGIN"),
     cross_track_m: float = typer.Option(100.0, "--cross-track-m", min=1.0, max=1e5,
                                         help="Mission files: a waypoint wherever the track "
-                                             "strays this far sideways from the leg."),
+                                             "strays this far sideways from the leg.",
+                                        metavar="METRES"),
     vertical_m: float = typer.Option(30.0, "--vertical-m", min=1.0, max=1e5,
-                                     help="Mission files: ... or this far up or down."),
+                                     help="Mission files: ... or this far up or down.",
+                                     metavar="METRES"),
 ):
     """Write a result as a map (track, exposures, route, radars and coverage polygons) or
     as a mission file (the track reduced to waypoints, with altitudes and speeds)."""
@@ -344,17 +349,21 @@ def _placed_or_exit(s, origin: str):
     return s.model_copy(update={"origin": placed})
 
 
-@app.command()
+@app.command(short_help="Solve many scenarios; write summary.csv and summary.md.")
 def batch(
-    paths: list[Path] = typer.Argument(..., help="Scenario files or directories of them."),
-    output: Path = typer.Option(Path("out/batch"), "-o", "--output", help="Output directory."),
-    jobs: int = typer.Option(2, "--jobs", min=1, help="Scenarios solved at once."),
+    paths: list[Path] = typer.Argument(..., help="Scenario files or directories of them.",
+                                       metavar="PATHS"),
+    output: Path = typer.Option(Path("out/batch"), "-o", "--output", help="Output directory.",
+                                metavar="DIR"),
+    jobs: int = typer.Option(2, "--jobs", min=1, help="Scenarios solved at once.", metavar="N"),
     timeout_s: float = typer.Option(None, "--timeout-s", min=1.0, callback=finite_seconds,
-                                    help="Stop a scenario after this many seconds."),
+                                    help="Stop a scenario after this many seconds.",
+                                    metavar="SECONDS"),
     overrides: list[str] = typer.Option(None, "--set", help="key.path=value for every "
-                                                            "scenario (repeatable)."),
+                                                            "scenario (repeatable).",
+                                        metavar="KEY.PATH=VALUE"),
     dask: str = typer.Option(None, "--dask", help="Address of a Dask scheduler to run on "
-                                                  "(needs radarplan[dask])."),
+                                                  "(needs radarplan[dask]).", metavar="ADDRESS"),
 ):
     """Solve many scenarios in parallel; write summary.csv and summary.md.  Exit code 0
     when every scenario won, 1 otherwise."""
@@ -462,19 +471,22 @@ def _sweep_in_processes(scenario: Path, weights: list[dict], output: Path, jobs:
     return points
 
 
-@app.command()
+@app.command(short_help="Solve a grid of objective weights; write the Pareto table and figure.")
 def sweep(
-    scenario: Path = typer.Argument(..., help="Scenario YAML file."),
+    scenario: Path = typer.Argument(..., help="Scenario YAML file.", metavar="SCENARIO"),
     weight: list[str] = typer.Option(
         None, "--weight", help="TERM=v1,v2,... weights of one objective term (repeatable; "
         f"terms: {', '.join(TERMS)}; terms not given weigh 0). Default: time=0,1 "
-        "stealth_pd=0,1 fuel=1."),
-    output: Path = typer.Option(Path("out/sweep"), "-o", "--output", help="Output directory."),
+        "stealth_pd=0,1 fuel=1.", metavar="WEIGHT"),
+    output: Path = typer.Option(Path("out/sweep"), "-o", "--output", help="Output directory.",
+                                metavar="DIR"),
     jobs: int = typer.Option(1, "--jobs", min=1,
-                             help="Points solved at once; 1 seeds each from the last."),
+                             help="Points solved at once; 1 seeds each from the last.",
+                             metavar="N"),
     timeout_s: float = typer.Option(None, "--timeout-s", min=1.0, callback=finite_seconds,
-                                    help="Per point, with --jobs > 1 or --dask."),
-    dask: str = typer.Option(None, "--dask", help="Address of a Dask scheduler."),
+                                    help="Per point, with --jobs > 1 or --dask.",
+                                    metavar="SECONDS"),
+    dask: str = typer.Option(None, "--dask", help="Address of a Dask scheduler.", metavar="ADDRESS"),
 ):
     """Solve a grid of objective weights; write sweep.csv, sweep.md and a Pareto-front
     figure with the dominated plans marked."""
@@ -619,17 +631,19 @@ class QuietReporter:
         return STOP.is_set()
 
 
-@app.command()
+@app.command(short_help="Fly the mission, re-planning in flight as threats appear.")
 def simulate(
-    scenario: Path = typer.Argument(..., help="Scenario YAML file (with threats:)."),
+    scenario: Path = typer.Argument(..., help="Scenario YAML file (with threats:).",
+                                    metavar="SCENARIO"),
     output: Path = typer.Option(None, "-o", "--output",
-                                help="Result folder, replaced whole (default: out/NAME-flown)."),
+                                help="Result folder, replaced whole (default: out/NAME-flown).",
+                                metavar="DIR"),
     quiet: bool = typer.Option(False, "-q", "--quiet", help="Print only the verdict line."),
     verbose: bool = typer.Option(False, "-v", "--verbose",
                                  help="Also show IPOPT's progress and CasADi's warnings."),
     no_plots: bool = typer.Option(False, "--no-plots", help="Do not draw the figure."),
     overrides: list[str] = typer.Option(None, "--set", help="Override a scenario field, "
-                                        "key.path=value (repeatable)."),
+                                        "key.path=value (repeatable).", metavar="KEY.PATH=VALUE"),
     real_time: bool = typer.Option(False, "--real-time", help="Charge each re-plan the wall "
                                    "time it takes here, not its counted work (the same on "
                                    "any machine): replan.clock=wall."),
@@ -648,17 +662,19 @@ def simulate(
                      lambda reporter: fly(s, reporter), "no plan at take-off", verbose)
 
 
-@app.command()
+@app.command(short_help="Re-plan a stored result once, from --at-s, against new threats.")
 def replan(
-    result: Path = typer.Argument(..., help="A result folder (radarplan solve or simulate)."),
+    result: Path = typer.Argument(..., help="A result folder (radarplan solve or simulate).",
+                                  metavar="RESULT"),
     at_s: float = typer.Option(..., "--at-s", callback=finite_seconds,
-                               help="Mission time to re-plan from (s)."),
+                               help="Mission time to re-plan from (s).", metavar="SECONDS"),
     threat: list[str] = typer.Option(..., "--threat", help="A threat learnt of at --at-s: a "
                                      "YAML file, or an inline mapping like '{name: T1, "
                                      "x_km: 40, y_km: 0, detection: {range_km: 12, "
-                                     "rcs_dbsm: -20, pd: 0.2}}' (repeatable)."),
+                                     "rcs_dbsm: -20, pd: 0.2}}' (repeatable).", metavar="THREAT"),
     output: Path = typer.Option(None, "-o", "--output",
-                                help="Result folder, replaced whole (default: RESULT-replan)."),
+                                help="Result folder, replaced whole (default: RESULT-replan).",
+                                metavar="DIR"),
     quiet: bool = typer.Option(False, "-q", "--quiet", help="Print only the verdict line."),
     verbose: bool = typer.Option(False, "-v", "--verbose",
                                  help="Also show IPOPT's progress and CasADi's warnings."),
@@ -816,25 +832,27 @@ def _print_mission(mission, s, data: dict, scenario_path: Path, output: Path,
         _say(out, f"wrote {output}")
 
 
-@app.command()
+@app.command(short_help="Plan a trajectory that wins the radar game, verify it, write the result.")
 def solve(
-    scenario: Path = typer.Argument(..., help="Scenario YAML file."),
+    scenario: Path = typer.Argument(..., help="Scenario YAML file.", metavar="SCENARIO"),
     output: Path = typer.Option(None, "-o", "--output",
-                                help="Result folder, replaced whole (default: out/NAME)."),
+                                help="Result folder, replaced whole (default: out/NAME).",
+                                metavar="DIR"),
     objective: Preset = typer.Option(None, "--objective",
                                      help="Override the scenario's objective with a preset."),
     no_radar_rules: bool = typer.Option(False, "--no-radar-rules",
                                         help="Plan without the radar game (the no-rules solve), "
                                              "then judge the result against it."),
     candidates: int = typer.Option(None, "--candidates", min=1,
-                                   help="Schedules to try (default: the scenario's)."),
+                                   help="Schedules to try (default: the scenario's).", metavar="N"),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
     quiet: bool = typer.Option(False, "-q", "--quiet", help="Print only the verdict line."),
     verbose: bool = typer.Option(False, "-v", "--verbose",
                                  help="Also log every tenth IPOPT iteration."),
     no_plots: bool = typer.Option(False, "--no-plots", help="Do not draw the figures."),
     overrides: list[str] = typer.Option(None, "--set", help="Override a scenario field, "
-                                        "key.path=value (repeatable), e.g. game.p_low=0.3."),
+                                        "key.path=value (repeatable), e.g. game.p_low=0.3.",
+                                        metavar="KEY.PATH=VALUE"),
 ):
     """Plan a trajectory that wins the radar game, verify it, write trajectory.csv and
     summary.json.  Exit code 0: won; 3: plan found but verification lost; 4: no feasible
