@@ -311,3 +311,45 @@ def test_help_names_what_each_value_is_and_cuts_no_description():
         for internal in ("<list[str]>", "<int range>", "<float range>", "<str>", "<float>",
                          "<int>", "{scenario}", "{result}"):
             assert internal not in r.output, (name, internal)
+
+
+def test_init_writes_templates_that_plan_and_never_a_file_over_another(tmp_path):
+    plane, geo = tmp_path / "mine.yaml", tmp_path / "geo.yaml"
+    assert runner.invoke(app, ["init", str(plane)]).exit_code == 0
+    assert runner.invoke(app, ["init", str(geo), "--geo"]).exit_code == 0
+    r = runner.invoke(app, ["solve", str(plane), "--no-plots", "-q", "-o", str(tmp_path / "o")])
+    assert r.exit_code == 0, r.output      # won as it stands
+    r = runner.invoke(app, ["validate", str(geo)])
+    assert r.exit_code == 0, r.output
+    from radarplan.inputs.loader import load_scenario
+    placed = load_scenario(geo)
+    assert placed.origin is not None
+    # Its sites are where its comments say: A 30 km west of the origin, R1 15 km north.
+    assert placed.route.start.x_km == pytest.approx(-30.0, abs=0.5)
+    assert placed.radars[0].y_km == pytest.approx(15.0, abs=0.1)
+    before = plane.read_bytes()
+    r = runner.invoke(app, ["init", str(plane)])
+    assert r.exit_code == 2 and "exists" in r.output and plane.read_bytes() == before
+
+
+def test_the_schema_accepts_every_shipped_scenario_and_refuses_what_the_loader_refuses():
+    import jsonschema
+    import yaml
+
+    r = runner.invoke(app, ["schema"])
+    assert r.exit_code == 0
+    schema = json.loads(r.output)
+    shipped = [*SCENARIOS.glob("*.yaml"), *SCENARIOS.glob("terrain/*.yaml")]
+    assert len(shipped) >= 6
+    for path in shipped:
+        jsonschema.validate(yaml.safe_load(path.read_text()), schema)
+    data = yaml.safe_load((SCENARIOS / "paper_scenario1.yaml").read_text())
+    for field, value in (("p_low", 1.0), ("p_low", 0.0), ("t_loss_s", -5.0)):
+        bad = json.loads(json.dumps(data))
+        bad["game"][field] = value
+        with pytest.raises(jsonschema.ValidationError):
+            jsonschema.validate(bad, schema)
+    bad = json.loads(json.dumps(data))
+    bad["game"]["p_lo"] = 0.2                 # a typo: no unknown fields
+    with pytest.raises(jsonschema.ValidationError):
+        jsonschema.validate(bad, schema)

@@ -125,6 +125,42 @@ def finite_seconds(value: float | None) -> float | None:
     return value
 
 
+@app.command(short_help="Write a commented scenario to start from.")
+def init(
+    path: Path = typer.Argument(..., help="The scenario file to write (it must not exist).",
+                                metavar="FILE"),
+    geo: bool = typer.Option(False, "--geo", help="Sites by latitude and longitude about an "
+                                                  "origin, on the 4/3 Earth."),
+):
+    """Write a commented scenario template that plans as it stands, to edit from there."""
+    from radarplan.common.files import FileProblem, write_atomic
+    from radarplan.inputs.templates import TEMPLATES
+
+    if os.path.lexists(path):
+        _say(err, f"{path}: exists; init writes a new file only")
+        raise typer.Exit(EXIT_BAD_INPUT)
+    text = TEMPLATES["geo" if geo else "plane"]
+    try:
+        write_atomic(path, lambda tmp: tmp.write_text(text))
+    except FileProblem as exc:
+        _say(err, str(exc))
+        raise typer.Exit(EXIT_BAD_INPUT) from None
+    except OSError as exc:
+        _say(err, f"{path}: cannot write ({exc.strerror or exc})")
+        raise typer.Exit(EXIT_BAD_INPUT) from None
+    _say(out, f"wrote {path}; next: radarplan validate {path}")
+
+
+@app.command(short_help="Print the scenario format as JSON Schema, for editors.")
+def schema():
+    """Print the JSON Schema of a scenario file (docs/scenario.md says how an editor uses it)."""
+    import json
+
+    from radarplan.inputs.scenario import Scenario
+
+    typer.echo(json.dumps(Scenario.model_json_schema(), indent=2))
+
+
 @app.command(short_help="Check a scenario: radars, detection ranges, route legs and the proofs.")
 def validate(scenario: Path = typer.Argument(..., help="Scenario YAML file.", metavar="SCENARIO"),
              overrides: list[str] = typer.Option(None, "--set", help="Override a scenario "

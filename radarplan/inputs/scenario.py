@@ -74,10 +74,16 @@ def _plain_text(value: str) -> str:
 # Strict: YAML's yes/no/true/false are not numbers, nor is a quoted "5".
 Number = Annotated[float, Field(strict=True)]
 Whole = Annotated[int, Field(strict=True)]
-Probability = Annotated[Number, AfterValidator(_open_probability)]
-ProbabilityUpToOne = Annotated[Number, AfterValidator(_probability_upto_one)]
-Positive = Annotated[Number, AfterValidator(_positive)]
-NonNegative = Annotated[Number, AfterValidator(_non_negative)]
+# The validators word the errors; the schema extras say the same bounds to an editor
+# (``radarplan schema``).
+Probability = Annotated[Number, AfterValidator(_open_probability),
+                        Field(json_schema_extra={"exclusiveMinimum": 0, "exclusiveMaximum": 1})]
+ProbabilityUpToOne = Annotated[Number, AfterValidator(_probability_upto_one),
+                               Field(json_schema_extra={"exclusiveMinimum": 0, "maximum": 1})]
+Positive = Annotated[Number, AfterValidator(_positive),
+                     Field(json_schema_extra={"exclusiveMinimum": 0})]
+NonNegative = Annotated[Number, AfterValidator(_non_negative),
+                        Field(json_schema_extra={"minimum": 0})]
 Km = Annotated[Number, Field(ge=-MAX_EXTENT_KM, le=MAX_EXTENT_KM)]
 Altitude = Annotated[Number, Field(ge=ALTITUDE_RANGE_M[0], le=ALTITUDE_RANGE_M[1])]
 Seconds = Annotated[Positive, Field(le=MAX_TIME_S)]
