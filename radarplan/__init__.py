@@ -1,6 +1,7 @@
 """radarplan: tactical trajectory planning for low-observable aircraft against radar networks.
 
-``radarplan.solve(scenario, overrides=...)`` plans, verifies and returns a ``PlanResult``
+``radarplan.solve(scenario, overrides=...)`` plans, verifies and returns a ``PlanResult``;
+``validate`` and ``simulate`` mirror their commands
 (docs/api.md); the rest is imported on first use, so ``import radarplan`` stays light.
 """
 
@@ -13,17 +14,20 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 __version__ = "0.1.0"
 
-_API = ("solve", "PlanResult", "PlanningError", "InfeasibleScenario")
+_API = ("solve", "validate", "simulate", "PlanResult", "PlanningError", "InfeasibleScenario",
+        "ScenarioError")
 
 
 def __getattr__(name):
     if name in _API:
         from radarplan.app import api
         return getattr(api, name)
-    if name == "ScenarioError":
-        from radarplan.inputs.loader import ScenarioError
-        return ScenarioError
     raise AttributeError(f"module 'radarplan' has no attribute {name!r}")
 
 
-__all__ = [*_API, "ScenarioError", "__version__"]
+def __dir__():
+    # What completion offers (IPython, editors): the API too, though imported on first use.
+    return sorted({*globals(), *_API})
+
+
+__all__ = [*_API, "__version__"]

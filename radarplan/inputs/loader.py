@@ -69,10 +69,21 @@ def load_scenario(path: str | Path, overrides: list[str] | None = None,
     that takes the physics, which the front ends hand in (radarplan.physics.reach).
     Without it every site is kept."""
     path = Path(path)
-    file = str(path)
+    try:
+        text = read_limited(path)
+    except YamlProblem as exc:
+        raise ScenarioError([Problem(str(path), exc.line, exc.column, "", exc.message)]) from None
+    return scenario_from_text(text, str(path), path.parent, overrides, prune_sites)
+
+
+def scenario_from_text(text, file: str = "<scenario>", base_dir: Path | None = None,
+                       overrides: list[str] | None = None,
+                       prune_sites: Callable[[Scenario, int], int] | None = None) -> Scenario:
+    """As ``load_scenario``, from YAML text; problems are located in ``file``.  Without
+    ``base_dir`` (text not read from a folder) a scenario may name no files."""
     early: list[Problem] = []
     try:
-        data, root = compose(read_limited(path),
+        data, root = compose(text,
                              inspect=lambda root: early.extend(key_problems(root, file)))
     except YamlProblem as exc:
         raise ScenarioError(early + [Problem(file, exc.line, exc.column, "",
@@ -95,15 +106,20 @@ def load_scenario(path: str | Path, overrides: list[str] | None = None,
     except RecursionError:
         raise ScenarioError([Problem(file, None, None, "", "nested too deeply")]) from None
     inline = len(scenario.radars)
+    named = _named_files(scenario)
+    if base_dir is None and named:
+        raise ScenarioError([where.problem(loc, "a scenario given as text or a mapping "
+                                           "names no files: write it to a file beside them")
+                             for loc in named])
     if scenario.radar_files:
-        sites = _load_radar_files(scenario, path.parent, where)
+        sites = _load_radar_files(scenario, base_dir, where)
         if sites:
             raise ScenarioError(sites)
     issues = cross_checks(scenario)
     if isinstance(scenario.uav.rcs, TableRcsSpec) and not issues:
-        issues += _load_rcs_table(scenario.uav.rcs, path.parent)
+        issues += _load_rcs_table(scenario.uav.rcs, base_dir)
     if scenario.world.terrain is not None and not issues:
-        issues += _load_terrain(scenario, path.parent)
+        issues += _load_terrain(scenario, base_dir)
     if issues:
         raise ScenarioError([where.problem(loc, msg) for loc, msg in issues])
     if len(scenario.radars) > inline:
@@ -112,6 +128,16 @@ def load_scenario(path: str | Path, overrides: list[str] | None = None,
         if radar.altitude_m is None:   # no terrain: sites at sea level
             radar.altitude_m = 0.0
     return scenario
+
+
+def _named_files(scenario: Scenario) -> list[Loc]:
+    """Where the scenario names a file of its own (site files, RCS table, terrain)."""
+    named: list[Loc] = [("radar_files", k) for k in range(len(scenario.radar_files))]
+    if isinstance(scenario.uav.rcs, TableRcsSpec) and scenario.uav.rcs.file is not None:
+        named.append(("uav", "rcs", "file"))
+    if scenario.world.terrain is not None:
+        named.append(("world", "terrain", "file"))
+    return named
 
 
 class _Locator:

@@ -9,6 +9,7 @@ same folder fails on; a folder holding anything radarplan did not write is never
 from __future__ import annotations
 
 import csv
+import hashlib
 import os
 import platform
 import re
@@ -95,9 +96,12 @@ def _csv_samples(t: np.ndarray) -> np.ndarray:
     return np.flatnonzero(np.isclose(np.round(ticks), ticks, atol=1e-6))
 
 
-def inputs_record(scenario_path: Path, scenario: Scenario) -> dict:
-    """Every input file by name with the SHA-256 of the bytes the loader read."""
-    inputs = {"scenario": {"file": str(scenario_path), "sha256": _sha256(scenario_path)}}
+def inputs_record(scenario_path: Path, scenario: Scenario, text: str | None = None) -> dict:
+    """Every input file by name with the SHA-256 of the bytes the loader read (``text``:
+    a scenario given as text, not read from ``scenario_path``)."""
+    digest = _sha256(scenario_path) if text is None else \
+        hashlib.sha256(text.encode()).hexdigest()
+    inputs = {"scenario": {"file": str(scenario_path), "sha256": digest}}
     rcs = scenario.uav.rcs
     if isinstance(rcs, TableRcsSpec) and rcs.file is not None:
         inputs["rcs_table"] = {"file": rcs.file, "sha256": rcs.sha256}
@@ -107,10 +111,11 @@ def inputs_record(scenario_path: Path, scenario: Scenario) -> dict:
     return inputs
 
 
-def summary(plan: Plan, scenario_path: Path, overrides: list[str] | None = None) -> dict:
+def summary(plan: Plan, scenario_path: Path, overrides: list[str] | None = None,
+            text: str | None = None) -> dict:
     track = plan.track
     names = plan.schedule.names()
-    inputs = inputs_record(scenario_path, plan.scenario)
+    inputs = inputs_record(scenario_path, plan.scenario, text)
     return {
         "schema_version": SCHEMA_VERSION,
         "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
