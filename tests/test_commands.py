@@ -197,12 +197,22 @@ def test_ctrl_c_stops_a_solve_promptly_and_writes_nothing(tmp_path):
     # Scenario 2, which plans for minutes: Scenario 1 can be planned and written within
     # the 4 s on an idle machine, and the signal then reaches a finished command.
     proc = subprocess.Popen([sys.executable, "-m", "radarplan", "solve",
-                             str(SCENARIOS / "paper_scenario2.yaml"), "-o", str(out), "--quiet"],
+                             str(SCENARIOS / "paper_scenario2.yaml"), "-o", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(4.0)   # past the imports, inside NLP construction or IPOPT
+    # Past the imports, inside the first stage: however loaded the machine, the signal
+    # reaches the planner, not the interpreter's start.
+    said = []
+    for line in proc.stderr:
+        said.append(line)
+        if "stage 1:" in line:
+            break
+    time.sleep(1.0)
     sent = time.perf_counter()
     proc.send_signal(signal.SIGINT)
-    _, stderr = proc.communicate(timeout=30)
+    # It returns once every process holding the command's stderr has ended: a worker left
+    # planning on after the command exited (the legs of Scenario 2) would hold it open.
+    _, rest = proc.communicate(timeout=60)
+    stderr = "".join(said) + rest
     waited = time.perf_counter() - sent
     assert proc.returncode == 130, stderr
     assert "interrupted" in stderr and "Traceback" not in stderr

@@ -13,6 +13,7 @@ Outputs being moved into place (``critical()``) are let finish first.
 from __future__ import annotations
 
 import contextlib
+import multiprocessing
 import os
 import signal
 import socket
@@ -45,6 +46,14 @@ def critical():
         yield
 
 
+def _end_children() -> None:
+    """Worker processes (the planner's pools) end with the command: an exit that skips
+    clean-up would leave them planning on, orphaned, holding the command's output open."""
+    for child in multiprocessing.active_children():
+        with contextlib.suppress(Exception):
+            child.kill()
+
+
 @contextlib.contextmanager
 def interruptible(on_signal: Callable[[], None] | None = None):
     """Within this block, SIGINT and SIGTERM stop the command as described above."""
@@ -68,6 +77,7 @@ def interruptible(on_signal: Callable[[], None] | None = None):
             if code is None:
                 continue
             if STOP.is_set():
+                _end_children()
                 os._exit(code)
             _received[:] = [code]
             STOP.set()
@@ -78,6 +88,7 @@ def interruptible(on_signal: Callable[[], None] | None = None):
             with _critical:
                 sys.stderr.write("interrupted\n")
                 sys.stderr.flush()
+                _end_children()
                 os._exit(code)
 
     watcher = threading.Thread(target=watch, name="radarplan-interrupt", daemon=True)
