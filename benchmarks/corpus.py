@@ -228,10 +228,10 @@ def main(argv=None) -> dict:
     ap.add_argument("--redraw", action="store_true",
                     help="rewrite docs/robustness.md from benchmarks/corpus.json")
     args = ap.parse_args(argv)
-    table = ROOT / "benchmarks" / ("corpus_held_out.json" if args.held_out else "corpus.json")
+    written = ROOT / "benchmarks" / ("corpus_held_out.json" if args.held_out else "corpus.json")
     if args.redraw:
         _write_doc()
-        return json.loads(table.read_text())
+        return json.loads(written.read_text())
     rng = np.random.default_rng(args.seed)
     folder = args.out / "scenarios"
     folder.mkdir(parents=True, exist_ok=True)
@@ -275,7 +275,7 @@ def main(argv=None) -> dict:
               "count": args.count,
               "jobs": args.jobs, "conditions": args.conditions,
               "wall_s": time.perf_counter() - t0, "rows": rows}
-    table.write_text(json.dumps(result, indent=2) + "\n")
+    written.write_text(json.dumps(result, indent=2) + "\n")
     _write_doc()
     return result
 

@@ -393,7 +393,9 @@ class SolverSpec(Strict):
     tolerance: Annotated[Number, Field(gt=0.0, lt=1.0)] = 1e-6
     # IPOPT reads it as a C int: beyond 2^31 - 1 it would wrap negative.
     max_iterations: Annotated[Whole, Field(ge=1, le=2**31 - 1)] = 3000
-    max_wall_time_s: Seconds = 600.0
+    # A wall-clock net for each solve (None: only the run's, 4 x the planning budget).  A
+    # net fires on a slow or loaded machine, and the result says so (stopped_by).
+    max_wall_time_s: Seconds | None = None
     mesh_max_rounds: Annotated[Whole, Field(ge=0, le=20)] = 3
     schedule_candidates: Annotated[Whole, Field(ge=1, le=50)] = 3
     # until_won: stop at the first candidate whose plan verifies as won; all: solve every

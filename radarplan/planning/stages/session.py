@@ -115,7 +115,9 @@ class PlannerSession:
                 return ocp.ACCEPT   # verified like any plan, as every plan is
             return self.reporter.stopped() or stalled
 
-        wall = min(solver.max_wall_time_s, max(self.budget.wall_left_s(), 1e-3))
+        wall = max(self.budget.wall_left_s(), 1e-3)
+        if solver.max_wall_time_s is not None:
+            wall = min(wall, solver.max_wall_time_s)
         r = ocp.solve(problem, solver.method, guess=guess, tolerance=solver.tolerance,
                       max_iterations=solver.max_iterations, max_wall_time_s=wall,
                       on_iteration=on_iteration, cache=self.cache, **kwargs)
