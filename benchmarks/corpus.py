@@ -13,15 +13,15 @@ beside a transit; multi-target loops back to base; fences across the route with 
 without a gap; targets near coverage; arrival deadlines; measured-shape RCS tables (loud
 beams with a narrow spike, nose-low, several spikes, no clean quiet sector); low
 altitude ceilings; with ``--kinds all`` also long transits (500-1500 km past 10-40
-radars), loops over 3-5 targets, and sites on the globe behind the 4/3 Earth's horizon.  Each scenario gets an independent verdict on winnability: the
-shortest route on a 1 km grid that stays out of the network's p_low coverage at the
-quietest aspect and the most favourable allowed altitude, by its own radar equation and
-Dijkstra (not the planner's code).  Where such a route exists the scenario is winnable by
-construction.  Every scenario is then solved by `radarplan batch` within the budget; the
-table (docs/robustness.md, benchmarks/corpus.json) says verdict, wall time, distance
-against the grid route (16 directions on 1 km cells: a few per cent over the continuous
-shortest route, tested against the tangent-arc-tangent detour round one disc), and what
-failed.
+radars), loops over 3-5 targets, and sites on the globe behind the 4/3 Earth's horizon.
+Each scenario gets an independent verdict on winnability: the shortest route on a 1 km
+grid that stays out of the network's p_low coverage at the quietest aspect and the most
+favourable allowed altitude, by its own radar equation and Dijkstra (not the planner's
+code). Where such a route exists the scenario is winnable by construction. Every
+scenario is then solved by `radarplan batch` within the budget; the table
+(docs/robustness.md, benchmarks/corpus.json) says verdict, wall time, distance against
+the grid route (16 directions on 1 km cells: a few per cent over the continuous shortest
+route, tested against the tangent-arc-tangent detour round one disc), and what failed.
 """
 
 from __future__ import annotations
@@ -315,13 +315,41 @@ def _named(message: str, prefixes: tuple[str, ...]) -> str:
 def _write_doc() -> None:
     """docs/robustness.md: the tuning set's table, then the held-out set's, when run."""
     tuning = json.loads((ROOT / "benchmarks" / "corpus.json").read_text())
-    lines = _doc_lines(tuning, "# Robustness on a generated corpus")
     held = ROOT / "benchmarks" / "corpus_held_out.json"
+    sets = [("tuning", tuning)]
     if held.is_file():
-        lines += ["", *_doc_lines(json.loads(held.read_text()),
-                                  "## The held-out set: generated with a seed never run while "
-                                  "the planner was tuned")]
+        sets.append(("held-out", json.loads(held.read_text())))
+    lines = ["# Robustness on a generated corpus", "",
+             "The tuning set is what the planner's settings were chosen on; the held-out "
+             "set is generated with a seed never run while they were, and only reported. "
+             "A gap between the two is overfitting.", "",
+             "| set | seed | kinds | scenarios | decided | won where the grid finds a "
+             "never-exposed route | median counted work (s) | stopped by the wall-clock net |",
+             "|---|---|---|---|---|---|---|---|"]
+    for name, result in sets:
+        lines.append(_side_by_side(name, result))
+    lines += ["", *_doc_lines(tuning, "## The tuning set")]
+    if len(sets) > 1:
+        lines += ["", *_doc_lines(sets[1][1], "## The held-out set")]
     (ROOT / "docs" / "robustness.md").write_text("\n".join(lines) + "\n")
+
+
+def _netted(r: dict) -> bool:
+    """Whether the wall-clock net cut the run short: its verdict is the machine's."""
+    return bool(r.get("stopped_by")) or "wall_clock" in (r.get("message") or "")
+
+
+def _side_by_side(name: str, result: dict) -> str:
+    rows = result["rows"]
+    decided = sum(r["exit_status"] in ("won", "lost", "no plan") for r in rows)
+    winnable = [r for r in rows if r["winnable_by_grid"]]
+    won = sum(r["verdict"] == "won" for r in winnable)
+    work = [r["work_s"] for r in rows if r.get("work_s") is not None]
+    share = f"{100 * won / len(winnable):.0f} %" if winnable else "-"
+    median = f"{statistics.median(work):.1f}" if work else "-"
+    return (f"| {name} | {result['seed']} | {result.get('kinds', 'classic')} | {len(rows)} | "
+            f"{decided} | {won} of {len(winnable)} ({share}) | {median} | "
+            f"{sum(_netted(r) for r in rows)} |")
 
 
 def _doc_lines(result: dict, title: str) -> list[str]:
