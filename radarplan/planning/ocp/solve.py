@@ -244,9 +244,6 @@ def laid_out(problem: Problem, guess, method: str = "lg",
                   max_violation=math.nan, stats=SolveStats(), transcription=tr, vector=v)
 
 
-AMD_ORDERING = 0   # IPOPT's mumps_pivot_order for approximate minimum degree
-
-
 def solve(problem: Problem, method: str = "lg", guess=None, *,
           tolerance: float = 1e-8, max_iterations: int = 3000,
           max_wall_time_s: float | None = None, refine: Refinement | None = None,
@@ -275,12 +272,8 @@ def solve(problem: Problem, method: str = "lg", guess=None, *,
     if method not in METHODS:
         raise ProblemDefinitionError(f"unknown method {method!r}; choose one of "
                                      f"{tuple(METHODS)}")
-    # MUMPS's own choice of ordering (QAMD) fills collocation KKT systems, whose phase
-    # times are dense columns, with 39 % more factor entries than AMD does: AMD (0) cut
-    # IPOPT's time on the planner's NLPs by 10-25 % for the same iterations
-    # (docs/performance.md).
     options = dict(tol=tolerance, max_iter=max_iterations, print_level=5 if verbose else 0,
-                   sb="yes", mu_strategy="adaptive", mumps_pivot_order=AMD_ORDERING)
+                   sb="yes", mu_strategy="adaptive")
     options.update(ipopt_options or {})
     # One budget for the whole refined run, not one per round; kept by the iteration
     # callback, since IPOPT's own wall limit is fixed when its NLP is built.
