@@ -61,7 +61,9 @@ def _outcome(command: str, scenario: Path, out: Path, overrides: list[str]) -> d
     if done.returncode not in (0, 3) or not summary.exists():
         return {"exit": done.returncode, "wall_s": wall, "objective": None, "verdict": "none",
                 "work_s": None, "stopped_by": None,
-                "said": (done.stdout + done.stderr).strip().splitlines()[-1:]}
+                # The scenario named by its file alone: where it lies is this machine's.
+                "said": [line.replace(f"{scenario.parent}/", "") for line in
+                         (done.stdout + done.stderr).strip().splitlines()[-1:]]}
     data = json.loads(summary.read_text())
     solver = data.get("solver", {})
     return {"exit": done.returncode, "wall_s": wall,
