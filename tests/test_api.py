@@ -40,6 +40,16 @@ def test_bad_input_in_any_form_is_a_scenario_error_naming_the_field():
         radarplan.solve(42)
 
 
+def test_a_loaded_scenario_with_files_of_its_own_plans_as_it_stands():
+    # A Scenario read from a file keeps what it was read with: the ridge's, which names a
+    # DEM, plans as its path does.
+    ridge = SCENARIOS / "terrain" / "ridge.yaml"
+    loaded = radarplan.validate(ridge)
+    assert loaded.world.terrain is not None
+    assert radarplan.solve(loaded).plan.result.objective == \
+        radarplan.solve(ridge).plan.result.objective
+
+
 def test_completion_sees_the_api():
     names = dir(radarplan)
     assert {"solve", "validate", "simulate", "ScenarioError", "PlanResult"} <= set(names)

@@ -292,32 +292,46 @@ def test_a_stalled_solve_is_stopped_with_its_reason():
     assert not any(feasible.stalled({"infeasibility": 1e-4}) for _ in range(600))
 
 
-def test_the_stall_rules_count_iterations_and_never_read_a_clock():
-    import inspect
+def test_the_stall_rules_count_iterations_and_never_read_a_clock(monkeypatch):
+    import time
 
     from radarplan.planning.stages import budget
-    # The same iterates stop the run at the same iteration however long each one took:
-    # a rule that read the clock would make the plan depend on the machine's load.
-    source = inspect.getsource(budget.StallWatch)
-    assert "time." not in source and "perf_counter" not in source
-    runs = []
-    for _ in range(2):
+    # A run flat at 0.21 is stopped at the first check, at WARMUP, however long each of
+    # its iterations took: with a clock that jumps 10 s between calls, the same iteration
+    # (a rule that read the clock would make the plan depend on the machine's load).
+    def run() -> int:
         watch = budget.StallWatch()
-        runs.append(next(k for k in range(600) if watch.stalled({"infeasibility": 0.21})))
-    assert runs[0] == runs[1] == budget.StallWatch.WARMUP - 1
+        return next(k for k in range(600) if watch.stalled({"infeasibility": 0.21}))
+
+    quiet = run()
+    now = [0.0]
+
+    def slow_clock() -> float:
+        now[0] += 10.0
+        return now[0]
+
+    monkeypatch.setattr(time, "perf_counter", slow_clock)
+    monkeypatch.setattr(time, "monotonic", slow_clock)
+    assert run() == quiet == budget.StallWatch.WARMUP - 1
 
 
-def test_an_iteration_is_charged_by_the_size_of_its_kkt_system():
-    from radarplan.planning.stages.budget import (
-        NONZERO_EXPONENT,
-        REFERENCE_ITERATION_S,
-        REFERENCE_NONZEROS,
-        iteration_cost_s,
-    )
-    assert iteration_cost_s(REFERENCE_NONZEROS) == pytest.approx(REFERENCE_ITERATION_S)
-    # Twice the non-zeros cost 2 ** exponent as much, more than twice (fill-in).
-    ratio = iteration_cost_s(2 * REFERENCE_NONZEROS) / iteration_cost_s(REFERENCE_NONZEROS)
-    assert ratio == pytest.approx(2.0 ** NONZERO_EXPONENT) and ratio > 2.0
+# Measured on the reference machine (docs/performance.md, "The work clock"): KKT
+# non-zeros, iterations and IPOPT's own ms per iteration of 11 NLPs.
+MEASURED_ITERATIONS = [(34_763, 16, 14.8), (34_763, 23, 22.7), (34_763, 149, 22.3),
+                       (71_373, 71, 64.9), (72_453, 26, 54.5), (87_517, 80, 90.7),
+                       (88_717, 34, 97.5), (104_331, 216, 112.4), (281_921, 106, 247.6),
+                       (362_595, 121, 442.6), (368_055, 284, 468.5)]
+
+
+def test_an_iteration_is_charged_what_it_took_on_the_reference_machine():
+    from radarplan.planning.stages.budget import iteration_cost_s
+    ratios = [iteration_cost_s(n) / (ms / 1e3) for n, _, ms in MEASURED_ITERATIONS]
+    assert all(0.8 <= r <= 1.7 for r in ratios), ratios
+    counted = sum(it * iteration_cost_s(n) for n, it, _ in MEASURED_ITERATIONS)
+    measured = sum(it * ms / 1e3 for _, it, ms in MEASURED_ITERATIONS)
+    assert counted == pytest.approx(measured, rel=0.02)
+    # More non-zeros, more than proportionally more (fill-in); nothing, nothing.
+    assert iteration_cost_s(200_000) > 2 * iteration_cost_s(100_000)
     assert iteration_cost_s(0) == 0.0
 
 

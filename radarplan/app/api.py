@@ -138,7 +138,12 @@ def _loaded(scenario, overrides) -> tuple[Scenario, Path, list[str], str | None]
     if isinstance(overrides, dict):
         overrides = [f"{k}={json.dumps(v)}" for k, v in overrides.items()]
     overrides = list(overrides or [])
+    if isinstance(scenario, Scenario) and not overrides:
+        # Validated already, its files read and attached: used as it stands.
+        text = yaml.safe_dump(scenario.model_dump(mode="json"), sort_keys=False)
+        return scenario, Path(f"<{scenario.name}>"), overrides, text
     if isinstance(scenario, Scenario):
+        # Overrides are applied to the fields before validation, as to a file's.
         scenario = scenario.model_dump(mode="json", exclude_none=True)
     if isinstance(scenario, dict):
         text = yaml.safe_dump(json.loads(json.dumps(scenario)), sort_keys=False)

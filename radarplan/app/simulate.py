@@ -272,7 +272,7 @@ def _keep(known: Scenario, world_known: World, flown: list[Flown], start: float,
     # Counted, it costs nothing: no solve, only the verifier's check.
     wall = time.perf_counter() - t0
     return Replan(f"{threat.name} (plan kept)", threat.appears_at_s, start,
-                  wall if known.replan.clock == "wall" else 0.0, 0, "held", True, note,
+                  _latency(known, 0.0, wall), 0, "held", True, note,
                   to_go_s=at - start, wall_s=wall), at
 
 
@@ -314,7 +314,7 @@ def _manoeuvre(known: Scenario, world_known: World, flown: list[Flown], original
                       lead_max_s=lead_max, lead_in_s=lead_in, deadline_s=deadline,
                       wall=known.replan.clock == "wall", accept=accept)
     record.wall_s = time.perf_counter() - t0
-    record.latency_s = record.wall_s if known.replan.clock == "wall" else planner.work_s
+    record.latency_s = _latency(known, planner.work_s, record.wall_s)
     if m is None:
         record.note = _join(record.note, "no manoeuvre verified within the deadline" +
                             (f" (last solve: {planner.last_status})" if planner.last_status

@@ -81,7 +81,11 @@ class Budget:
         if share_s is not None:
             self.share_ends = spent_s + share_s
         if fraction < 1.0:
-            self.share_ends = self.spent + fraction * max(self.remaining_s(), 0.0)
+            self.share_ends = self._share_end(fraction)
+
+    def _share_end(self, fraction: float) -> float:
+        """The counted spend at which ``fraction`` of what is left now is used up."""
+        return self.spent + fraction * max(self.remaining_s(), 0.0)
 
     def beside(self, started_at_s: float, work_s: float) -> None:
         """Work done in another process beside this one's since ``started_at_s``: the
@@ -92,7 +96,7 @@ class Budget:
     def limited(self, fraction: float):
         """Within it, the stages may use ``fraction`` of what is left now."""
         outer = self.share_ends
-        self.share_ends = self.spent + fraction * max(self.remaining_s(), 0.0)
+        self.share_ends = self._share_end(fraction)
         try:
             yield
         finally:
@@ -129,7 +133,7 @@ class Budget:
         """From now on, until ``share(1)``, the stages may use ``fraction`` of what is left."""
         self.share_ends = None
         if fraction < 1.0:
-            self.share_ends = self.spent + fraction * max(self.remaining_s(), 0.0)
+            self.share_ends = self._share_end(fraction)
 
 
 @dataclass(frozen=True)
